@@ -1,0 +1,23 @@
+"""Datasets → rays + target Stokes.
+
+- :func:`load_dataset` reads our ``transforms.json`` layout and NeSpoF's per-split layout
+  into a :class:`PolarDataset` (:mod:`nesp_s2l2.data.loaders`);
+- :func:`view_rays` / :func:`split_rays` turn views into :class:`RayBundle` s with Mitsuba's own
+  rays and camera Stokes frames (:mod:`nesp_s2l2.data.rays`).
+"""
+
+from nesp_s2l2.data.loaders import SPLITS, STOKES_FRAME, load_dataset
+from nesp_s2l2.data.rays import pixel_directions, split_rays, view_rays
+from nesp_s2l2.data.types import PolarDataset, RayBundle, View
+
+__all__ = [
+    "SPLITS",
+    "STOKES_FRAME",
+    "PolarDataset",
+    "RayBundle",
+    "View",
+    "load_dataset",
+    "pixel_directions",
+    "split_rays",
+    "view_rays",
+]
