@@ -139,14 +139,35 @@ def check_frame(name: str, frame: torch.Tensor, validate: bool = True) -> None:
     check_finite(name, frame)
     f = frame.detach()
     tol = FRAME_TOL.get(f.dtype, 1e-2)
-    eye = torch.eye(3, dtype=f.dtype, device=f.device)
-    err = (f.transpose(-1, -2) @ f - eye).abs().amax()
-    if float(err) > tol:
-        raise ValueError(
-            f"{name}: frame is not orthonormal (max |F^T F - I| = {float(err):.3g} > {tol:g})"
+    # max |F^T F − I| and det F = (x × y)·z from the nine entries (elementwise: ~10× faster
+    # than a batched 3×3 matmul and LU determinant on CPU).
+    (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = (row.unbind(-1) for row in f.unbind(-2))
+
+    def dot(a: tuple[torch.Tensor, ...], b: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return torch.addcmul(torch.addcmul(a[0] * b[0], a[1], b[1]), a[2], b[2])
+
+    x, y, z = (x0, x1, x2), (y0, y1, y2), (z0, z1, z2)
+    gram_err = torch.stack(
+        (
+            (dot(x, x) - 1).abs().amax(),
+            (dot(y, y) - 1).abs().amax(),
+            (dot(z, z) - 1).abs().amax(),
+            dot(x, y).abs().amax(),
+            dot(x, z).abs().amax(),
+            dot(y, z).abs().amax(),
         )
-    det = torch.linalg.det(f)
-    if bool((det <= 0).any()):
+    )
+    err = float(gram_err.amax())
+    if err > tol:
+        raise ValueError(
+            f"{name}: frame is not orthonormal (max |F^T F - I| = {err:.3g} > {tol:g})"
+        )
+    cross = (
+        torch.addcmul(x1 * y2, x2, y1, value=-1),
+        torch.addcmul(x2 * y0, x0, y2, value=-1),
+        torch.addcmul(x0 * y1, x1, y0, value=-1),
+    )
+    if bool((dot(cross, z) <= 0).any()):
         raise ValueError(f"{name}: frame is not right-handed (det F <= 0; need x × y = z)")
 
 

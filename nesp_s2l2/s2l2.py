@@ -51,8 +51,33 @@ __all__ = [
 ]
 
 NUM_S2L2 = 12
-_SQRT_HALF = math.sqrt(0.5)
 _SQRT_3_2 = math.sqrt(1.5)
+
+
+def _spin2_terms(frame: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """2·₂Y₂ₘ(F)/K for m = −2..2 as five (real, imag) pairs of ``(...)`` tensors.
+
+    With A = 2^{1/2}·a = u + i v, B = 2^{1/2}·b = p + i q and Z = 2^{1/2}·m_z = x_z + i y_z
+    (u = x_x + y_y, v = y_x − x_y, p = x_x − y_y, q = y_x + x_y), the terms are
+    A²/2, A Z, sqrt(3/2) Z², −B Z, B²/2, i.e. twice ₂Y₂ₘ/K. The common factor ½ is applied
+    once by the callers. Kept unstacked and fused (``addcmul``): this is the hot path of
+    ``to_s2l2`` / ``from_s2l2`` and avoids ``(..., 5)`` temporaries.
+    """
+    x0, x1, x2 = frame[..., :, 0].unbind(-1)
+    y0, y1, y2 = frame[..., :, 1].unbind(-1)
+    x2 = x2.contiguous()  # read by ten kernels below; strided reads cost ~1.5x on CPU
+    y2 = y2.contiguous()
+    u = x0 + y1
+    v = y0 - x1
+    p = x0 - y1
+    q = y0 + x1
+    return [
+        (0.5 * torch.addcmul(u * u, v, v, value=-1), u * v),
+        (torch.addcmul(u * x2, v, y2, value=-1), torch.addcmul(u * y2, v, x2)),
+        (_SQRT_3_2 * torch.addcmul(x2 * x2, y2, y2, value=-1), (2 * _SQRT_3_2) * (x2 * y2)),
+        (torch.addcmul(q * y2, p, x2, value=-1), torch.addcmul(-(p * y2), q, x2, value=-1)),
+        (0.5 * torch.addcmul(p * p, q, q, value=-1), p * q),
+    ]
 
 
 def spin2_harmonics(frame: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -64,35 +89,9 @@ def spin2_harmonics(frame: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     Returns:
         (real, imag), each ``(..., 5)`` ordered m = −2, −1, 0, 1, 2. Σ_m |·|² = 1.
     """
-    x = frame[..., :, 0]
-    y = frame[..., :, 1]
-    # a = m_x − i m_y, b = m_x + i m_y, m_z, with m = (x + i y)/√2.
-    a_re = _SQRT_HALF * (x[..., 0] + y[..., 1])
-    a_im = _SQRT_HALF * (y[..., 0] - x[..., 1])
-    b_re = _SQRT_HALF * (x[..., 0] - y[..., 1])
-    b_im = _SQRT_HALF * (y[..., 0] + x[..., 1])
-    z_re = _SQRT_HALF * x[..., 2]
-    z_im = _SQRT_HALF * y[..., 2]
-    real = torch.stack(
-        (
-            0.5 * (a_re * a_re - a_im * a_im),
-            a_re * z_re - a_im * z_im,
-            _SQRT_3_2 * (z_re * z_re - z_im * z_im),
-            -(b_re * z_re - b_im * z_im),
-            0.5 * (b_re * b_re - b_im * b_im),
-        ),
-        dim=-1,
-    )
-    imag = torch.stack(
-        (
-            a_re * a_im,
-            a_re * z_im + a_im * z_re,
-            _SQRT_3_2 * 2 * z_re * z_im,
-            -(b_re * z_im + b_im * z_re),
-            b_re * b_im,
-        ),
-        dim=-1,
-    )
+    terms = _spin2_terms(frame)
+    real = 0.5 * torch.stack([re for re, _ in terms], dim=-1)
+    imag = 0.5 * torch.stack([im for _, im in terms], dim=-1)
     return real, imag
 
 
@@ -114,17 +113,17 @@ def to_s2l2(stokes: torch.Tensor, frame: torch.Tensor, *, validate: bool = True)
     broadcast_batch({"stokes": (stokes, 1), "frame": (frame, 2)})
     if validate:
         check_finite("stokes", stokes)
-    y_re, y_im = spin2_harmonics(frame)
-    s0 = stokes[..., 0:1]
-    c_re = stokes[..., 1:2]
-    c_im = stokes[..., 2:3]
-    s3 = stokes[..., 3:4]
-    # c · conj(Y): real = c_re Y_re + c_im Y_im, imag = c_im Y_re − c_re Y_im.
-    r_re = c_re * y_re + c_im * y_im
-    r_im = c_im * y_re - c_re * y_im
-    spin = torch.stack((r_re, r_im), dim=-1).flatten(-2)  # (..., 10) interleaved re, im
-    s0, spin, s3 = _broadcast_last(s0, spin, s3)
-    return torch.cat((s0, spin, s3), dim=-1)
+    terms = _spin2_terms(frame)
+    s0, c_re, c_im, s3 = stokes.unbind(-1)
+    c_re = 0.5 * c_re  # the ½ of _spin2_terms
+    c_im = 0.5 * c_im
+    parts = [s0]
+    for t_re, t_im in terms:
+        # c · conj(Y): real = c_re Y_re + c_im Y_im, imag = c_im Y_re − c_re Y_im.
+        parts.append(torch.addcmul(c_re * t_re, c_im, t_im))
+        parts.append(torch.addcmul(c_im * t_re, c_re, t_im, value=-1))
+    parts.append(s3)
+    return torch.stack(torch.broadcast_tensors(*parts), dim=-1)
 
 
 @array_function
@@ -146,13 +145,21 @@ def from_s2l2(r: torch.Tensor, frame: torch.Tensor, *, validate: bool = True) ->
     broadcast_batch({"r": (r, 1), "frame": (frame, 2)})
     if validate:
         check_finite("r", r)
-    y_re, y_im = spin2_harmonics(frame)
-    spin = r[..., 1:11].unflatten(-1, (5, 2))
-    r_re, r_im = spin[..., 0], spin[..., 1]
-    s1 = (r_re * y_re - r_im * y_im).sum(-1, keepdim=True)
-    s2 = (r_re * y_im + r_im * y_re).sum(-1, keepdim=True)
-    s0, s1, s2, s3 = _broadcast_last(r[..., 0:1], s1, s2, r[..., 11:12])
-    return torch.cat((s0, s1, s2, s3), dim=-1)
+    terms = _spin2_terms(frame)
+    comps = r.unbind(-1)
+    # σ = Σ_m R_m Y_m, R_m = r_{2m+5} + i r_{2m+6}; accumulated with fused multiply-adds.
+    s1 = s2 = None
+    for k, (t_re, t_im) in enumerate(terms):
+        r_re, r_im = comps[2 * k + 1], comps[2 * k + 2]
+        if s1 is None or s2 is None:
+            s1 = torch.addcmul(r_re * t_re, r_im, t_im, value=-1)
+            s2 = torch.addcmul(r_re * t_im, r_im, t_re)
+        else:
+            s1 = torch.addcmul(torch.addcmul(s1, r_re, t_re), r_im, t_im, value=-1)
+            s2 = torch.addcmul(torch.addcmul(s2, r_re, t_im), r_im, t_re)
+    assert s1 is not None and s2 is not None
+    parts = (comps[0], 0.5 * s1, 0.5 * s2, comps[11])  # the ½ of _spin2_terms
+    return torch.stack(torch.broadcast_tensors(*parts), dim=-1)
 
 
 def _broadcast_last(*parts: torch.Tensor) -> list[torch.Tensor]:
