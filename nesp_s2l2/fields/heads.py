@@ -1,0 +1,236 @@
+"""Polarimetric output heads: raw network outputs → compositable quantity → camera Stokes.
+
+A head turns the ``num_outputs`` raw outputs of a network at one sample into the quantity
+that is composited along the ray (:meth:`PolarHead.linear`, ``(..., K)``), and the composited
+quantity into Stokes vectors in the ray's camera frame (:meth:`PolarHead.to_camera`,
+``(..., C, 4)``). All samples of a ray share its propagation direction, so compositing with
+non-negative volume weights is linear in that direction's fibre for every head.
+
+Heads (``C`` colour channels, outputs ordered channel-major):
+
+- ``s2l2`` — 12 S2L2 values per channel, composited in S2L2 space and turned into camera-
+  frame Stokes by :class:`nesp_s2l2.s2l2.S2L2Inv`. No world frame field anywhere.
+- ``duff`` — NeSpoF's (s0, DoP, χ, ψ) per channel → Stokes in the Duff et al. frame of the
+  world propagation direction, composited there, rotated to the camera frame. Jumps where
+  rays cross the world xy-plane (the Duff frame's seam).
+- ``duff_linear`` — Stokes output linearly in the Duff frame (NeSpoF's non-intermediate
+  mode): the same seam without the angle-wrapping streaks of ψ.
+- ``theta_phi`` — the (s0, DoP, χ, ψ) parameterization in the θφ frame (singular at ±z).
+
+Physical validity (s0 ≥ 0, DoP ≤ 1) of every output:
+
+- ``s2l2``: r0 = s0 = softplus(a0); the polarized part p = (r1 … r11) = s0 · v / sqrt(1 + |v|²)
+  for the raw 11-vector v, so |p| < s0. S2L2Inv at any frame is the adjoint of an isometry
+  onto the polarized fibre, so |(s1, s2, s3)| ≤ |p| < s0 (Cauchy–Schwarz with
+  Σ_m |₂Y₂ₘ|² = 5/4π), and compositing (a non-negative sum) preserves s0 ≥ |(s1, s2, s3)|.
+- ``duff`` / ``theta_phi``: s0 = softplus(a0), DoP = sigmoid(a1), χ = (π/4)·tanh(a2),
+  ψ = π·sigmoid(a3) (NeSpoF's ψ ∈ (0, π), which wraps), Stokes
+  s0·(1, DoP cos2χ cos2ψ, DoP cos2χ sin2ψ, DoP sin2χ).
+- ``duff_linear``: s0 = softplus(a0), (s1, s2, s3) = s0 · v / sqrt(1 + |v|²).
+
+Compositing valid Stokes vectors of one direction with non-negative weights keeps them valid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.s2l2 import NUM_S2L2, S2L2Inv
+
+__all__ = [
+    "HEAD_NAMES",
+    "PolarHead",
+    "S2L2Head",
+    "AngleHead",
+    "LinearFrameHead",
+    "build_head",
+    "singular_set",
+]
+
+HEAD_NAMES = ("s2l2", "duff", "duff_linear", "theta_phi")
+
+_FRAME_FIELDS = {"duff": duff_frame, "theta_phi": theta_phi_frame}
+
+
+def _bounded(s0: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """s0 · v / sqrt(1 + |v|²): a polarized part of norm < s0. ``(..., 1)``, ``(..., n)``."""
+    return s0 * v * torch.rsqrt(1.0 + (v * v).sum(-1, keepdim=True))
+
+
+class PolarHead(nn.Module):
+    """Base class: ``num_outputs`` raw values per sample → ``K`` compositable → ``(C, 4)``.
+
+    Attributes:
+        name: head name (one of :data:`HEAD_NAMES`).
+        channels: colour channels C.
+        num_outputs: raw network outputs per sample (all channels).
+        num_linear: K, size of the per-sample compositable quantity (all channels).
+    """
+
+    name: str = ""
+    per_channel: int = 4
+
+    def __init__(self, channels: int = 3) -> None:
+        super().__init__()
+        if int(channels) < 1:
+            raise ValueError(f"channels: must be a positive integer, got {channels}")
+        self.channels = int(channels)
+
+    @property
+    def num_outputs(self) -> int:
+        return self.per_channel * self.channels
+
+    @property
+    def num_linear(self) -> int:
+        return self.per_channel * self.channels
+
+    def _split(self, raw: torch.Tensor) -> torch.Tensor:
+        if raw.shape[-1] != self.num_outputs:
+            raise ValueError(
+                f"raw: head {self.name!r} with {self.channels} channels expects "
+                f"(..., {self.num_outputs}) outputs, got {tuple(raw.shape)}"
+            )
+        return raw.unflatten(-1, (self.channels, self.per_channel))
+
+    def linear(self, raw: torch.Tensor, directions: torch.Tensor) -> torch.Tensor:
+        """Per-sample compositable quantity ``(..., K)`` from raw outputs ``(..., num_outputs)``.
+
+        ``directions``: ``(..., 3)`` world PROPAGATION directions (= −camera ray direction).
+        """
+        raise NotImplementedError
+
+    def to_camera(
+        self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
+    ) -> torch.Tensor:
+        """Stokes ``(..., C, 4)`` in ``camera_frames`` ``(..., 3, 3)`` from ``linear`` ``(..., K)``."""
+        raise NotImplementedError
+
+    def forward(
+        self, raw: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
+    ) -> torch.Tensor:
+        """``to_camera(linear(raw, z), z, F)``: raw outputs straight to camera-frame Stokes."""
+        return self.to_camera(self.linear(raw, directions), directions, camera_frames)
+
+    def extra_repr(self) -> str:
+        return f"channels={self.channels}"
+
+
+class S2L2Head(PolarHead):
+    """12 S2L2 values per channel; ``to_camera`` is S2L2Inv in the camera frame."""
+
+    name = "s2l2"
+    per_channel = NUM_S2L2
+
+    def __init__(self, channels: int = 3) -> None:
+        super().__init__(channels)
+        self.inverse = S2L2Inv(validate=False)
+
+    def linear(self, raw: torch.Tensor, directions: torch.Tensor | None = None) -> torch.Tensor:
+        a = self._split(raw)
+        s0 = F.softplus(a[..., :1])
+        return torch.cat((s0, _bounded(s0, a[..., 1:])), dim=-1).flatten(-2)
+
+    def to_camera(
+        self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
+    ) -> torch.Tensor:
+        r = linear.unflatten(-1, (self.channels, NUM_S2L2))
+        return self.inverse(r, camera_frames.unsqueeze(-3))
+
+
+class _WorldFrameHead(PolarHead):
+    """Stokes in a world frame field of the propagation direction, rotated to the camera."""
+
+    frame_field: str = "duff"
+
+    def world_frames(self, directions: torch.Tensor) -> torch.Tensor:
+        """``(..., 3, 3)`` frames of the head's world frame field at ``directions``."""
+        return _FRAME_FIELDS[self.frame_field](directions, validate=False)
+
+    def stokes(self, raw: torch.Tensor) -> torch.Tensor:
+        """``(..., C, 4)`` valid Stokes in the world frame from raw ``(..., 4C)``."""
+        raise NotImplementedError
+
+    def linear(self, raw: torch.Tensor, directions: torch.Tensor | None = None) -> torch.Tensor:
+        return self.stokes(raw).flatten(-2)
+
+    def to_camera(
+        self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
+    ) -> torch.Tensor:
+        s = linear.unflatten(-1, (self.channels, 4))
+        world = self.world_frames(directions).unsqueeze(-3)
+        return rotate_stokes(s, world, camera_frames.unsqueeze(-3), validate=False)
+
+    def extra_repr(self) -> str:
+        return f"channels={self.channels}, frame_field={self.frame_field!r}"
+
+
+class AngleHead(_WorldFrameHead):
+    """NeSpoF's (s0, DoP, χ, ψ) per channel in a world frame field (Duff or θφ)."""
+
+    def __init__(self, channels: int = 3, frame_field: str = "duff") -> None:
+        super().__init__(channels)
+        if frame_field not in _FRAME_FIELDS:
+            raise ValueError(
+                f"frame_field: expected one of {sorted(_FRAME_FIELDS)}, got {frame_field!r}"
+            )
+        self.frame_field = frame_field
+        self.name = "duff" if frame_field == "duff" else "theta_phi"
+
+    @staticmethod
+    def angles(raw_c: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """(s0, DoP, χ, ψ) from raw ``(..., C, 4)``."""
+        s0 = F.softplus(raw_c[..., 0])
+        rho = torch.sigmoid(raw_c[..., 1])
+        chi = (0.25 * math.pi) * torch.tanh(raw_c[..., 2])
+        psi = math.pi * torch.sigmoid(raw_c[..., 3])
+        return s0, rho, chi, psi
+
+    def stokes(self, raw: torch.Tensor) -> torch.Tensor:
+        s0, rho, chi, psi = self.angles(self._split(raw))
+        lin = s0 * rho * torch.cos(2 * chi)
+        return torch.stack(
+            (s0, lin * torch.cos(2 * psi), lin * torch.sin(2 * psi), s0 * rho * torch.sin(2 * chi)),
+            dim=-1,
+        )
+
+
+class LinearFrameHead(_WorldFrameHead):
+    """Stokes output linearly (bounded polarized part) in the Duff frame field."""
+
+    name = "duff_linear"
+    frame_field = "duff"
+
+    def stokes(self, raw: torch.Tensor) -> torch.Tensor:
+        a = self._split(raw)
+        s0 = F.softplus(a[..., :1])
+        return torch.cat((s0, _bounded(s0, a[..., 1:])), dim=-1)
+
+
+def build_head(name: str, channels: int = 3) -> PolarHead:
+    """The polarimetric head called ``name`` (``"s2l2"``, ``"duff"``, ``"duff_linear"``,
+    ``"theta_phi"``) for ``channels`` colour channels."""
+    if name == "s2l2":
+        return S2L2Head(channels)
+    if name == "duff":
+        return AngleHead(channels, "duff")
+    if name == "theta_phi":
+        return AngleHead(channels, "theta_phi")
+    if name == "duff_linear":
+        return LinearFrameHead(channels)
+    raise ValueError(f"head: unknown name {name!r}; expected one of {', '.join(HEAD_NAMES)}")
+
+
+def singular_set(name: str) -> str:
+    """Where the frame field a head depends on is singular: ``"duff_plane"`` or ``"poles"``.
+
+    ``s2l2`` has none; its band metrics are measured at the Duff plane, the set the NeSpoF
+    baseline it is compared with fails on.
+    """
+    if name not in HEAD_NAMES:
+        raise ValueError(f"head: unknown name {name!r}; expected one of {', '.join(HEAD_NAMES)}")
+    return "poles" if name == "theta_phi" else "duff_plane"

@@ -1,0 +1,207 @@
+"""Ray samplers: scene box, stratified samples, and an occupancy grid that skips empty space.
+
+Only the part of a ray inside the scene box (an axis-aligned box ``aabb (2, 3)`` = min, max
+corners in world space) is sampled; what lies outside is the background. Inside, each ray gets
+``num_samples`` stratified samples (one jittered point per equal bin); an
+:class:`OccupancyGrid` then drops the samples in cells known to be empty, so the network only
+runs where there is something. Samples are returned packed (:class:`RaySamples`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+__all__ = ["RaySamples", "ray_aabb", "normalize_positions", "sample_rays", "OccupancyGrid"]
+
+
+@dataclass
+class RaySamples:
+    """Packed samples of N rays.
+
+    Attributes:
+        positions: ``(M, 3)`` world positions.
+        normalized: ``(M, 3)`` positions in box coordinates, [−1, 1]³.
+        deltas: ``(M,)`` interval lengths (world units).
+        ray_indices: ``(M,)`` int64 ray of each sample, ascending; samples of a ray in order.
+        num_rays: N.
+    """
+
+    positions: torch.Tensor
+    normalized: torch.Tensor
+    deltas: torch.Tensor
+    ray_indices: torch.Tensor
+    num_rays: int
+
+    def __len__(self) -> int:
+        return int(self.deltas.shape[0])
+
+
+def ray_aabb(
+    origins: torch.Tensor, directions: torch.Tensor, aabb: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Slab intersection of rays with a box.
+
+    Args:
+        origins, directions: ``(N, 3)`` ray origins and (unit) directions.
+        aabb: ``(2, 3)`` box min and max corners.
+
+    Returns:
+        (t_near ``(N,)`` clamped at 0, t_far ``(N,)``, hit ``(N,)`` bool with t_far > t_near).
+    """
+    safe = torch.where(directions.abs() < 1e-12, torch.full_like(directions, 1e-12), directions)
+    inv = 1.0 / safe
+    t0 = (aabb[0] - origins) * inv
+    t1 = (aabb[1] - origins) * inv
+    t_near = torch.minimum(t0, t1).amax(-1).clamp_min(0.0)
+    t_far = torch.maximum(t0, t1).amin(-1)
+    return t_near, t_far, t_far > t_near
+
+
+def normalize_positions(positions: torch.Tensor, aabb: torch.Tensor) -> torch.Tensor:
+    """World positions ``(..., 3)`` → box coordinates in [−1, 1]³."""
+    return (positions - aabb[0]) * (2.0 / (aabb[1] - aabb[0])) - 1.0
+
+
+def sample_rays(
+    origins: torch.Tensor,
+    directions: torch.Tensor,
+    aabb: torch.Tensor,
+    num_samples: int,
+    grid: OccupancyGrid | None = None,
+    jitter: bool = True,
+    generator: torch.Generator | None = None,
+) -> RaySamples:
+    """Stratified samples inside the box, minus those in empty occupancy cells.
+
+    Args:
+        origins, directions: ``(N, 3)`` rays (unit directions).
+        aabb: ``(2, 3)`` scene box.
+        num_samples: stratified bins per ray across its chord through the box.
+        grid: occupancy grid to skip empty cells (None: keep every sample).
+        jitter: a uniform random point in each bin (training) or the bin centre (rendering).
+        generator: random generator for the jitter.
+
+    Returns:
+        Packed :class:`RaySamples`; δ of each sample is its bin length.
+    """
+    if num_samples < 1:
+        raise ValueError(f"num_samples: must be positive, got {num_samples}")
+    n = origins.shape[0]
+    t_near, t_far, hit = ray_aabb(origins, directions, aabb)
+    step = torch.where(hit, (t_far - t_near) / num_samples, torch.zeros_like(t_far))  # (N,)
+    bins = torch.arange(num_samples, device=origins.device, dtype=origins.dtype)
+    if jitter:
+        u = torch.rand(
+            (n, num_samples), generator=generator, device=origins.device, dtype=origins.dtype
+        )
+    else:
+        u = torch.full((n, num_samples), 0.5, device=origins.device, dtype=origins.dtype)
+    t = t_near[:, None] + (bins + u) * step[:, None]  # (N, S)
+    pos = origins[:, None, :] + t[..., None] * directions[:, None, :]  # (N, S, 3)
+    keep = hit[:, None].expand(n, num_samples)
+    if grid is not None:
+        keep = keep & grid.occupied_at(pos)
+    ray_idx, sample_idx = keep.nonzero(as_tuple=True)
+    positions = pos[ray_idx, sample_idx]
+    return RaySamples(
+        positions=positions,
+        normalized=normalize_positions(positions, aabb),
+        deltas=step[ray_idx],
+        ray_indices=ray_idx,
+        num_rays=n,
+    )
+
+
+class OccupancyGrid(nn.Module):
+    """A ``R³`` grid over the scene box marking cells whose density is worth sampling.
+
+    Each cell keeps a running density estimate d ← max(decay · d, σ(x)) at a random point x
+    of the cell, refreshed by :meth:`update`; a cell is occupied while
+    1 − exp(−d · step) > threshold, ``step`` the sampler's bin length (nerfacc's rule). All
+    cells start occupied. Buffers travel with ``state_dict``.
+
+    Args:
+        aabb: ``(2, 3)`` scene box.
+        resolution: R cells per axis.
+        threshold: opacity threshold of one sampling step.
+        decay: per-update decay of the running density.
+    """
+
+    def __init__(
+        self, aabb: torch.Tensor, resolution: int = 64, threshold: float = 0.01, decay: float = 0.95
+    ) -> None:
+        super().__init__()
+        if resolution < 1:
+            raise ValueError(f"resolution: must be positive, got {resolution}")
+        if not 0.0 < threshold < 1.0:
+            raise ValueError(f"threshold: must be in (0, 1), got {threshold}")
+        self.resolution = int(resolution)
+        self.threshold = float(threshold)
+        self.decay = float(decay)
+        self.register_buffer("aabb", torch.as_tensor(aabb, dtype=torch.float32).clone())
+        r = self.resolution
+        self.register_buffer("density", torch.full((r * r * r,), float("inf")))
+        self.register_buffer("occupied", torch.ones(r * r * r, dtype=torch.bool))
+
+    def cell_index(self, positions: torch.Tensor) -> torch.Tensor:
+        """Flat cell index ``(...)`` of world positions ``(..., 3)`` (clamped into the grid)."""
+        r = self.resolution
+        aabb = self.aabb.to(positions.dtype)
+        ijk = ((positions - aabb[0]) * (r / (aabb[1] - aabb[0]))).long().clamp_(0, r - 1)
+        return (ijk[..., 0] * r + ijk[..., 1]) * r + ijk[..., 2]
+
+    def occupied_at(self, positions: torch.Tensor) -> torch.Tensor:
+        """``(..., 3)`` world positions → ``(...)`` bool, True in occupied cells."""
+        return self.occupied[self.cell_index(positions)]
+
+    @property
+    def occupied_fraction(self) -> float:
+        return float(self.occupied.float().mean())
+
+    @torch.no_grad()
+    def update(
+        self,
+        density_fn: Callable[[torch.Tensor], torch.Tensor],
+        step_size: float,
+        generator: torch.Generator | None = None,
+        fraction: float = 1.0,
+        chunk: int = 65536,
+    ) -> None:
+        """Re-estimate the density of (a random ``fraction`` of) the cells.
+
+        Args:
+            density_fn: normalized box positions ``(M, 3)`` in [−1, 1]³ → densities ``(M,)``.
+            step_size: the sampler's typical bin length (world units).
+            generator: random generator (the same seed on every data-parallel rank keeps
+                the grids identical).
+            fraction: share of cells refreshed this time (all when 1).
+        """
+        r = self.resolution
+        device = self.density.device
+        n = r * r * r
+        if fraction >= 1.0:
+            cells = torch.arange(n, device=device)
+        else:
+            count = max(1, int(n * fraction))
+            cells = torch.randperm(n, generator=generator, device=device)[:count]
+        ijk = torch.stack((cells // (r * r), (cells // r) % r, cells % r), dim=-1).float()
+        u = torch.rand(ijk.shape, generator=generator, device=device)
+        normalized = (ijk + u) * (2.0 / r) - 1.0
+        sigma = torch.cat(
+            [density_fn(normalized[i : i + chunk]) for i in range(0, len(cells), chunk)]
+        )
+        old = self.density[cells]
+        old = torch.where(torch.isinf(old), torch.zeros_like(old), old)
+        self.density[cells] = torch.maximum(old * self.decay, sigma.float())
+        finite = torch.where(
+            torch.isinf(self.density), torch.zeros_like(self.density), self.density
+        )
+        opacity = 1.0 - torch.exp(-finite * step_size)
+        self.occupied.copy_((opacity > self.threshold) | torch.isinf(self.density))
+
+    def extra_repr(self) -> str:
+        return f"resolution={self.resolution}, threshold={self.threshold}, decay={self.decay}"

@@ -1,0 +1,72 @@
+"""Volume-rendering weights and compositing (emission–absorption), on packed samples.
+
+Packed layout (as nerfacc): M samples of N rays, ``ray_indices (M,)`` sorted ascending, the
+samples of one ray in order of increasing distance. For sample i of a ray with densities σ
+and interval lengths δ:
+
+    α_i = 1 − exp(−σ_i δ_i),   T_i = exp(−Σ_{j<i} σ_j δ_j),   w_i = T_i α_i,
+
+and the ray's remaining transmittance after its last sample is T_N = exp(−Σ_j σ_j δ_j) — the
+weight of whatever lies behind (the background). Σ_i w_i + T_N = 1 exactly.
+"""
+
+from __future__ import annotations
+
+import torch
+
+__all__ = ["render_weights", "render_weights_dense", "accumulate"]
+
+
+def render_weights(
+    sigmas: torch.Tensor, deltas: torch.Tensor, ray_indices: torch.Tensor, num_rays: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Weights of packed samples and the final transmittance of each ray.
+
+    Args:
+        sigmas: ``(M,)`` densities σ ≥ 0.
+        deltas: ``(M,)`` interval lengths δ (world units).
+        ray_indices: ``(M,)`` int64 ray of each sample, sorted ascending.
+        num_rays: N.
+
+    Returns:
+        (weights ``(M,)``, transmittance ``(N,)`` after the last sample; 1 for rays without
+        samples). The per-ray exclusive optical depth is a float64 segmented cumulative sum, so
+        the result does not lose precision over long packed batches.
+    """
+    if not sigmas.shape == deltas.shape == ray_indices.shape or sigmas.dim() != 1:
+        raise ValueError(
+            "sigmas, deltas, ray_indices: expected equal (M,) shapes, got "
+            f"{tuple(sigmas.shape)}, {tuple(deltas.shape)}, {tuple(ray_indices.shape)}"
+        )
+    tau = sigmas * deltas  # (M,) optical thickness of each interval
+    if tau.numel() == 0:
+        return tau, torch.ones(num_rays, dtype=sigmas.dtype, device=sigmas.device)
+    csum = torch.cumsum(tau.double(), 0)
+    exclusive = csum - tau.double()
+    counts = torch.bincount(ray_indices, minlength=num_rays)
+    starts = torch.cumsum(counts, 0) - counts  # first sample of each ray (or M)
+    first = exclusive[starts.clamp(max=tau.numel() - 1)]
+    depth_before = (exclusive - first[ray_indices]).to(sigmas.dtype)
+    trans = torch.exp(-depth_before)
+    weights = trans * (1.0 - torch.exp(-tau))
+    total = torch.zeros(num_rays, dtype=torch.float64, device=sigmas.device)
+    total.index_add_(0, ray_indices, tau.double())
+    return weights, torch.exp(-total).to(sigmas.dtype)
+
+
+def render_weights_dense(
+    sigmas: torch.Tensor, deltas: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The same for a dense ``(N, S)`` layout: (weights ``(N, S)``, transmittance ``(N,)``)."""
+    tau = sigmas * deltas
+    depth = torch.cumsum(tau, -1)
+    trans = torch.exp(-(depth - tau))
+    return trans * (1.0 - torch.exp(-tau)), torch.exp(-depth[..., -1])
+
+
+def accumulate(
+    values: torch.Tensor, weights: torch.Tensor, ray_indices: torch.Tensor, num_rays: int
+) -> torch.Tensor:
+    """Σ_i w_i v_i per ray: ``values (M, K)``, ``weights (M,)`` → ``(N, K)``."""
+    out = values.new_zeros((num_rays, values.shape[-1]))
+    return out.index_add(0, ray_indices, weights.unsqueeze(-1) * values)

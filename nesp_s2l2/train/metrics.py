@@ -1,0 +1,189 @@
+"""Held-out-view metrics, including the singular-band metrics of the seam demo.
+
+All metrics pool every pixel (and colour channel) of every evaluated view. With the peak
+value 1 (images are linear radiance of about unit scale):
+
+- ``s0_psnr`` = −10 log10 MSE(s0); ``s1_rmse``, ``s2_rmse``, ``s3_rmse``;
+- ``stokes_psnr`` = −10 log10 of the MSE over all four Stokes components (NeSpoF's joint PSNR).
+
+Singular-band metrics, for a singular set of directions (the head's frame field's, see
+:func:`nesp_s2l2.heads.singular_set`), on WORLD PROPAGATION directions z = −d:
+
+- ``duff_plane``: the world xy-plane, where the Duff frame flips (z_z changes sign; z_z ≥ 0
+  is the upper branch, as in the Duff formula). Band: |elevation of z| < band°.
+- ``poles``: ±ẑ, where the θφ frame is singular. Band: angle to ±ẑ < band°.
+- ``band_rmse`` / ``outside_rmse``: RMSE of (s1, s2) over the pixels in / outside the band.
+- Jump steps: for 4-neighbour pixel pairs, the step is |Δ(s1, s2)| (Euclidean norm of the
+  difference of (s1, s2), averaged over colour channels). A pair *straddles* the set when
+  z_z changes sign between the two pixels (duff_plane) or when the azimuth of z jumps by more
+  than 90° (poles). Its *away* pairs are the pairs one pixel further along the same image
+  axis, on both sides (excluding straddling ones).
+- ``jump_score`` J = mean step of straddling pairs ÷ mean step of away pairs (ground truth
+  ≈ 1: the field is continuous there).
+- ``jump_excess`` Jex = (mean straddling step − mean away step) ÷ the ground truth's (s1, s2)
+  RMS in the band, sqrt(mean(s1² + s2²)).
+  Sets that no pixel pair straddles give ``None`` (JSON null) for J and Jex.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+__all__ = ["psnr", "SINGULAR_SETS", "MetricAccumulator"]
+
+SINGULAR_SETS = ("duff_plane", "poles")
+
+
+def psnr(mse: float, peak: float = 1.0) -> float:
+    """10 log10(peak² / mse) (inf for mse = 0)."""
+    return float("inf") if mse <= 0 else 10.0 * math.log10(peak * peak / mse)
+
+
+def _pair_masks(straddle: torch.Tensor, dim: int) -> torch.Tensor:
+    """Away-pair mask: pairs adjacent (along ``dim``) to a straddling pair, not straddling."""
+    away = torch.zeros_like(straddle)
+    n = straddle.shape[dim]
+    if n > 1:
+        away.narrow(dim, 0, n - 1).logical_or_(straddle.narrow(dim, 1, n - 1))
+        away.narrow(dim, 1, n - 1).logical_or_(straddle.narrow(dim, 0, n - 1))
+    return away & ~straddle
+
+
+class _SetStats:
+    def __init__(self) -> None:
+        self.band_sq = 0.0
+        self.band_n = 0
+        self.out_sq = 0.0
+        self.out_n = 0
+        self.gt_band_sq = 0.0
+        self.seam_sum = 0.0
+        self.seam_n = 0
+        self.away_sum = 0.0
+        self.away_n = 0
+        self.gt_seam_sum = 0.0
+        self.gt_away_sum = 0.0
+
+
+class MetricAccumulator:
+    """Collect per-view predictions and ground truth; :meth:`result` gives the metrics.
+
+    Args:
+        band_degrees: half-width of the singular bands.
+    """
+
+    def __init__(self, band_degrees: float = 2.0) -> None:
+        self.band = math.radians(band_degrees)
+        self.sq = torch.zeros(4, dtype=torch.float64)
+        self.count = 0
+        self.sets = {name: _SetStats() for name in SINGULAR_SETS}
+
+    @torch.no_grad()
+    def add(self, pred: torch.Tensor, target: torch.Tensor, ray_directions: torch.Tensor) -> None:
+        """One view: ``pred``, ``target`` ``(H, W, C, 4)`` camera-frame Stokes;
+        ``ray_directions`` ``(H, W, 3)`` camera ray directions d (into the scene)."""
+        if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
+            raise ValueError(
+                f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
+                f"{tuple(target.shape)}"
+            )
+        pred = pred.detach().double().cpu()
+        target = target.detach().double().cpu()
+        z = -ray_directions.detach().double().cpu()  # propagation directions
+        err = pred - target
+        self.sq += (err**2).sum(dim=(0, 1, 2))
+        self.count += err.shape[0] * err.shape[1] * err.shape[2]
+        h, w, c, _ = pred.shape
+        err_lin = (err[..., 1:3] ** 2).sum(-1).mean(-1)  # (H, W) mean over channels
+        gt_lin = (target[..., 1:3] ** 2).sum(-1).mean(-1)
+        elevation = torch.asin(z[..., 2].clamp(-1, 1))
+        azimuth = torch.atan2(z[..., 1], z[..., 0])
+        for name, st in self.sets.items():
+            if name == "duff_plane":
+                band = elevation.abs() < self.band
+                upper = z[..., 2] >= 0
+            else:
+                band = (0.5 * math.pi - elevation.abs()) < self.band
+                upper = None
+            st.band_sq += float(err_lin[band].sum()) / 2 * c
+            st.band_n += int(band.sum()) * c
+            st.out_sq += float(err_lin[~band].sum()) / 2 * c
+            st.out_n += int((~band).sum()) * c
+            st.gt_band_sq += float(gt_lin[band].sum()) * c
+            for dim in (0, 1):
+                n = (h, w)[dim]
+                if n < 2:
+                    continue
+                a = [slice(None)] * 2
+                b = [slice(None)] * 2
+                a[dim] = slice(0, n - 1)
+                b[dim] = slice(1, n)
+                a, b = tuple(a), tuple(b)
+                if upper is not None:
+                    straddle = upper[a] != upper[b]
+                else:
+                    dphi = (azimuth[a] - azimuth[b]).abs()
+                    dphi = torch.minimum(dphi, 2 * math.pi - dphi)
+                    straddle = dphi > 0.5 * math.pi
+                away = _pair_masks(straddle, dim)
+                step = (pred[a][..., 1:3] - pred[b][..., 1:3]).norm(dim=-1).mean(-1)
+                gt_step = (target[a][..., 1:3] - target[b][..., 1:3]).norm(dim=-1).mean(-1)
+                st.seam_sum += float(step[straddle].sum())
+                st.seam_n += int(straddle.sum())
+                st.away_sum += float(step[away].sum())
+                st.away_n += int(away.sum())
+                st.gt_seam_sum += float(gt_step[straddle].sum())
+                st.gt_away_sum += float(gt_step[away].sum())
+
+    def set_metrics(self, name: str) -> dict:
+        """Band and jump metrics of one singular set (see the module docstring)."""
+        st = self.sets[name]
+        out: dict = {
+            "band_rmse": math.sqrt(st.band_sq / st.band_n) if st.band_n else None,
+            "outside_rmse": math.sqrt(st.out_sq / st.out_n) if st.out_n else None,
+            "band_pixels": st.band_n,
+            "jump_score": None,
+            "jump_excess": None,
+            "gt_jump_score": None,
+            "gt_jump_excess": None,
+            "straddling_pairs": st.seam_n,
+        }
+        if st.seam_n and st.away_n:
+            seam, away = st.seam_sum / st.seam_n, st.away_sum / st.away_n
+            gt_seam, gt_away = st.gt_seam_sum / st.seam_n, st.gt_away_sum / st.away_n
+            gt_rms = math.sqrt(st.gt_band_sq / st.band_n) if st.band_n else 0.0
+            out["jump_score"] = seam / away if away > 0 else None
+            out["gt_jump_score"] = gt_seam / gt_away if gt_away > 0 else None
+            if gt_rms > 0:
+                out["jump_excess"] = (seam - away) / gt_rms
+                out["gt_jump_excess"] = (gt_seam - gt_away) / gt_rms
+        return out
+
+    def result(self, singular: str = "duff_plane") -> dict:
+        """Metrics dict: the image metrics, the band metrics of ``singular`` at the top
+        level, and every set's under ``bands``."""
+        if not self.count:
+            raise ValueError("MetricAccumulator.result: no views were added")
+        mse = (self.sq / self.count).tolist()
+        out = {
+            "s0_psnr": psnr(mse[0]),
+            "s1_rmse": math.sqrt(mse[1]),
+            "s2_rmse": math.sqrt(mse[2]),
+            "s3_rmse": math.sqrt(mse[3]),
+            "stokes_psnr": psnr(sum(mse) / 4),
+            "singular_set": singular,
+        }
+        bands = {name: self.set_metrics(name) for name in SINGULAR_SETS}
+        top = bands[singular]
+        for key in (
+            "band_rmse",
+            "outside_rmse",
+            "jump_score",
+            "jump_excess",
+            "gt_jump_score",
+            "gt_jump_excess",
+        ):
+            out[key] = top[key]
+        out["bands"] = bands
+        return out

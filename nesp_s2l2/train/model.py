@@ -1,0 +1,131 @@
+"""The assembled polarimetric radiance field: sampler → field → compositing → head.
+
+Data flow for a batch of rays (``d`` camera ray directions, ``z = −d`` propagation):
+
+1. :func:`nesp_s2l2.render.sample_rays` — stratified samples in the scene box, minus empty
+   occupancy cells (packed);
+2. :class:`nesp_s2l2.fields.RadianceField` — density σ and raw head outputs per sample;
+3. ``head.linear`` — the compositable quantity (S2L2 values, or Stokes in the head's world
+   frame of z); composited with the volume weights, plus the background field's value at z
+   times the remaining transmittance;
+4. ``head.to_camera`` — Stokes in the rays' Mitsuba camera frames.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from nesp_s2l2.fields.heads import build_head
+from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
+from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
+from nesp_s2l2.render.volume import accumulate, render_weights
+from nesp_s2l2.train.config import ModelConfig, SamplerConfig
+
+__all__ = ["PolarRadianceModel", "padded_box"]
+
+
+def padded_box(scene_bbox: torch.Tensor, padding: float) -> torch.Tensor:
+    """``(2, 3)`` box grown by ``padding`` × its size on every side."""
+    box = torch.as_tensor(scene_bbox, dtype=torch.float32)
+    size = box[1] - box[0]
+    if bool((size <= 0).any()):
+        raise ValueError(f"scene_bbox: needs max > min on every axis, got {box.tolist()}")
+    return torch.stack((box[0] - padding * size, box[1] + padding * size))
+
+
+class PolarRadianceModel(nn.Module):
+    """Field + background + head + occupancy grid over one scene box.
+
+    Args:
+        model: :class:`ModelConfig` (head, sizes).
+        sampler: :class:`SamplerConfig`.
+        aabb: ``(2, 3)`` scene box used for sampling (already padded).
+        channels: colour channels C.
+    """
+
+    def __init__(
+        self, model: ModelConfig, sampler: SamplerConfig, aabb: torch.Tensor, channels: int
+    ) -> None:
+        super().__init__()
+        self.head = build_head(model.head, channels)
+        self.field = RadianceField(
+            self.head.num_outputs,
+            pos_frequencies=model.pos_frequencies,
+            dir_frequencies=model.dir_frequencies,
+            width=model.width,
+            depth=model.depth,
+            skip=model.skip,
+            view_width=model.view_width,
+            density_bias=model.density_bias,
+        )
+        self.background = (
+            BackgroundField(
+                self.head.num_outputs,
+                dir_frequencies=model.background_frequencies,
+                width=model.background_width,
+                depth=model.background_depth,
+            )
+            if model.background
+            else None
+        )
+        self.register_buffer("aabb", torch.as_tensor(aabb, dtype=torch.float32).clone())
+        self.num_samples = sampler.num_samples
+        self.grid = (
+            OccupancyGrid(
+                self.aabb, sampler.grid_resolution, sampler.grid_threshold, sampler.grid_decay
+            )
+            if sampler.occupancy
+            else None
+        )
+        self.channels = channels
+
+    @property
+    def step_size(self) -> float:
+        """Typical sampling step: the box diagonal ÷ samples per ray."""
+        return float(torch.linalg.vector_norm(self.aabb[1] - self.aabb[0])) / self.num_samples
+
+    def render_linear(
+        self,
+        origins: torch.Tensor,
+        directions: torch.Tensor,
+        jitter: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, dict]:
+        """Composited head quantity ``(N, K)`` of rays ``(N, 3)``, and render statistics
+        (``samples``: network evaluations, ``opacity`` ``(N,)``)."""
+        z = -directions
+        samples = sample_rays(
+            origins, directions, self.aabb, self.num_samples, self.grid, jitter, generator
+        )
+        ri = samples.ray_indices
+        n = origins.shape[0]
+        zs = z[ri]
+        sigma, raw = self.field(samples.normalized, zs)
+        lin = self.head.linear(raw, zs)
+        weights, trans = render_weights(sigma, samples.deltas, ri, n)
+        out = accumulate(lin, weights, ri, n)
+        if self.background is not None:
+            bg = self.head.linear(self.background(z), z)
+            out = out + trans.unsqueeze(-1) * bg
+        return out, {"samples": len(samples), "opacity": 1.0 - trans}
+
+    def forward(
+        self,
+        origins: torch.Tensor,
+        directions: torch.Tensor,
+        camera_frames: torch.Tensor,
+        jitter: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, dict]:
+        """Camera-frame Stokes ``(N, C, 4)`` of rays (origins, directions ``(N, 3)``,
+        Mitsuba camera frames ``(N, 3, 3)``), and render statistics."""
+        lin, stats = self.render_linear(origins, directions, jitter, generator)
+        stats["linear"] = lin
+        return self.head.to_camera(lin, -directions, camera_frames), stats
+
+    @torch.no_grad()
+    def update_grid(self, generator: torch.Generator | None = None, fraction: float = 1.0) -> None:
+        """Refresh the occupancy grid from the current density (no-op without a grid)."""
+        if self.grid is not None:
+            self.grid.update(self.field.density, self.step_size, generator, fraction)

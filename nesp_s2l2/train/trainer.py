@@ -1,0 +1,423 @@
+"""Training loop: random ray batches → MSE on camera-frame Stokes → Adam, with an
+exponential learning-rate schedule, occupancy-grid updates, periodic evaluation, atomic
+checkpoints, resume, and data-parallel training (torch.distributed; ``torchrun`` sets
+``WORLD_SIZE``/``RANK``; gloo on CPU, nccl on CUDA).
+
+Run folder layout::
+
+    <run_dir>/config.yaml            resolved config
+    <run_dir>/checkpoints/last.pt    model, optimizer, grid, step, RNG states, counters
+    <run_dir>/metrics.json           final held-out metrics + timing
+    <run_dir>/train_log.jsonl        one line per progress update / quick evaluation
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from nesp_s2l2.data.rays import split_rays
+from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.train.checkpoints import (
+    checkpoint_path,
+    load_checkpoint,
+    save_checkpoint,
+    write_json,
+)
+from nesp_s2l2.train.config import DataConfig, ExperimentConfig, config_to_dict, save_config
+from nesp_s2l2.train.evaluation import evaluate_views
+from nesp_s2l2.train.model import PolarRadianceModel, padded_box
+
+__all__ = [
+    "Trainer",
+    "resolve_device",
+    "prepare_dataset",
+    "build_model",
+    "bare_mlp_rate",
+    "loss_fell",
+]
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` → CUDA when available (the local rank's GPU under torchrun), else CPU."""
+    if name == "auto":
+        if torch.cuda.is_available():
+            return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+        return torch.device("cpu")
+    dev = torch.device(name)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"train.device = {name!r}, but CUDA is not available")
+    return dev
+
+
+def _datagen_command() -> list[str]:
+    exe = Path(sys.executable).with_name("nesp-datagen")
+    if exe.is_file():
+        return [str(exe)]
+    found = shutil.which("nesp-datagen")
+    if found:
+        return [found]
+    raise FileNotFoundError("nesp-datagen not found next to the Python executable nor on PATH")
+
+
+def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
+    """Load ``data.root``; when it is missing and ``data.generate`` names a dataset config,
+    create it first with ``nesp-datagen`` (a subprocess: this package never imports Mitsuba)."""
+    from nesp_s2l2.data import load_dataset  # the dataset reader (data issue)
+
+    root = Path(data.root)
+    has_data = root.is_dir() and any(root.glob("transforms*.json"))
+    if not has_data:
+        if data.generate is None:
+            raise FileNotFoundError(
+                f"data.root = {data.root!r}: no dataset there (no transforms*.json) and no "
+                "data.generate config to create it with nesp-datagen"
+            )
+        if rank == 0:
+            cmd = [*_datagen_command(), "--config", data.generate, "--out", str(root)]
+            print(f"[nesp-train] generating the dataset: {' '.join(cmd)}", flush=True)
+            subprocess.run(cmd, check=True)
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            torch.distributed.barrier()
+    return load_dataset(str(root))
+
+
+def build_model(config: ExperimentConfig, dataset_bbox: torch.Tensor, channels: int):
+    aabb = padded_box(dataset_bbox, config.sampler.box_padding)
+    return PolarRadianceModel(config.model, config.sampler, aabb, channels)
+
+
+@torch.no_grad()
+def _lr_at(config: ExperimentConfig, progress: float) -> float:
+    p = min(max(progress, 0.0), 1.0)
+    return config.train.lr * (config.train.lr_final / config.train.lr) ** p
+
+
+def bare_mlp_rate(
+    model: PolarRadianceModel,
+    samples_per_step: int,
+    seconds: float = 5.0,
+    device: torch.device | str = "cpu",
+) -> float:
+    """Samples/s of a bare copy of ``model.field`` trained in plain torch on random inputs.
+
+    Same module (encodings, trunk, skip, view branch), Adam, MSE to random targets, batches of
+    ``samples_per_step`` samples: the cost of the network alone, to compare the pipeline's
+    samples/s against (measured in the same process, so load from other jobs mostly cancels).
+    """
+    import copy
+
+    field = copy.deepcopy(model.field).to(device).train()
+    opt = torch.optim.Adam(field.parameters(), lr=1e-4)
+    n = max(1, int(samples_per_step))
+    g = torch.Generator(device="cpu").manual_seed(0)
+    x = (torch.rand(n, 3, generator=g) * 2 - 1).to(device)
+    d = torch.nn.functional.normalize(torch.randn(n, 3, generator=g), dim=-1).to(device)
+    target = torch.rand(n, field.num_outputs + 1, generator=g).to(device)
+    done, t0, steps = 0, None, 0
+    while True:
+        sigma, raw = field(x, d)
+        loss = ((torch.cat((sigma[:, None], raw), -1) - target) ** 2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        steps += 1
+        if steps == 3:  # warm-up steps are not timed
+            if device != "cpu" and torch.device(device).type == "cuda":
+                torch.cuda.synchronize()
+            t0 = time.perf_counter()
+        elif steps > 3:
+            done += n
+            if time.perf_counter() - t0 >= seconds:
+                break
+    if torch.device(device).type == "cuda":
+        torch.cuda.synchronize()
+    return done / (time.perf_counter() - t0)
+
+
+class Trainer:
+    """Fit a :class:`PolarRadianceModel` to a dataset and write a run folder.
+
+    Args:
+        config: the experiment.
+        run_dir: output folder.
+        dataset: an already loaded dataset (default: :func:`prepare_dataset` of ``config.data``).
+        resume: continue from ``<run_dir>/checkpoints/last.pt``.
+        progress: show a tqdm progress bar.
+    """
+
+    def __init__(
+        self,
+        config: ExperimentConfig,
+        run_dir: str | os.PathLike,
+        dataset: PolarDataset | None = None,
+        resume: bool = False,
+        progress: bool = True,
+    ) -> None:
+        self.config = config
+        self.run_dir = Path(run_dir)
+        self.world_size = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        self.device = resolve_device(config.train.device)
+        if config.train.threads:
+            torch.set_num_threads(config.train.threads)
+        self.distributed = self.world_size > 1
+        if self.distributed and not torch.distributed.is_initialized():
+            backend = "nccl" if self.device.type == "cuda" else "gloo"
+            if self.device.type == "cuda":
+                torch.cuda.set_device(self.device)
+            torch.distributed.init_process_group(backend=backend)
+        self.is_main = self.rank == 0
+        self.show_progress = progress and self.is_main
+        self.dataset = dataset if dataset is not None else prepare_dataset(config.data, self.rank)
+        self.channels = len(self.dataset.channels)
+        torch.manual_seed(config.train.seed)  # identical initial weights on every rank
+        self.model = build_model(config, self.dataset.scene_bbox, self.channels).to(self.device)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.train.lr, eps=1e-15)
+        self.ddp: nn.Module | None = None
+        if self.distributed:
+            self.ddp = nn.parallel.DistributedDataParallel(
+                self.model,
+                device_ids=[self.device.index] if self.device.type == "cuda" else None,
+                broadcast_buffers=False,  # the grid is updated identically on every rank
+            )
+        self.rays = split_rays(self.dataset, config.data.train_split).to(self.device)
+        if self.rays.stokes is None:
+            raise ValueError(f"split {config.data.train_split!r} has no images to train on")
+        self.weights = torch.tensor(config.train.loss_weights, device=self.device)
+        # Ray choice differs per rank; grid updates use the same seed everywhere.
+        self.ray_gen = torch.Generator(device=self.device).manual_seed(
+            config.train.seed * 1000 + self.rank + 1
+        )
+        self.grid_gen = torch.Generator(device=self.device).manual_seed(config.train.seed + 7)
+        self.step = 0
+        self.elapsed = 0.0  # training seconds so far (all sessions), evaluation excluded
+        self.samples = 0  # network evaluations (this rank) so far
+        self.rays_done = 0
+        self.losses: list[float] = []
+        if resume:
+            self._load(checkpoint_path(self.run_dir))
+        if self.is_main:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            save_config(config, self.run_dir / "config.yaml")
+
+    # ---------------------------------------------------------------- checkpoints
+    def _state(self) -> dict:
+        return {
+            "step": self.step,
+            "elapsed": self.elapsed,
+            "samples": self.samples,
+            "rays_done": self.rays_done,
+            "losses": self.losses,
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "ray_gen": self.ray_gen.get_state(),
+            "grid_gen": self.grid_gen.get_state(),
+            "config": config_to_dict(self.config),
+            "channels": self.channels,
+            "scene_bbox": torch.as_tensor(self.dataset.scene_bbox).cpu(),
+            "world_size": self.world_size,
+        }
+
+    def save(self) -> None:
+        if self.is_main:
+            save_checkpoint(checkpoint_path(self.run_dir), self._state())
+
+    def _load(self, path: Path) -> None:
+        state = load_checkpoint(path, map_location=self.device)
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.step = int(state["step"])
+        self.elapsed = float(state["elapsed"])
+        self.samples = int(state["samples"])
+        self.rays_done = int(state["rays_done"])
+        self.losses = list(state["losses"])
+        if self.world_size == int(state.get("world_size", 1)):
+            self.ray_gen.set_state(
+                state["ray_gen"].cpu() if self.device.type == "cpu" else state["ray_gen"]
+            )
+        self.grid_gen.set_state(state["grid_gen"])
+
+    # ---------------------------------------------------------------- training
+    def _log(self, record: dict) -> None:
+        if self.is_main:
+            with open(self.run_dir / "train_log.jsonl", "a") as fh:
+                fh.write(json.dumps(record) + "\n")
+
+    def progress(self) -> float:
+        """Share of the budget used: the further of steps and seconds."""
+        p = self.step / self.config.train.steps
+        if self.config.train.max_seconds:
+            p = max(p, self.elapsed / self.config.train.max_seconds)
+        return p
+
+    def train_step(self) -> float:
+        cfg = self.config
+        batch = max(1, cfg.train.batch_rays // self.world_size)
+        idx = torch.randint(len(self.rays), (batch,), generator=self.ray_gen, device=self.device)
+        rays = self.rays.index(idx)
+        net = self.ddp if self.ddp is not None else self.model
+        pred, stats = net(rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen)
+        loss = ((pred - rays.stokes) ** 2 * self.weights).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        for group in self.optimizer.param_groups:
+            group["lr"] = _lr_at(cfg, self.progress())
+        self.optimizer.step()
+        self.samples += stats["samples"]
+        self.rays_done += batch
+        return float(loss.detach())
+
+    def quick_eval(self) -> dict | None:
+        views = self.dataset.splits.get(self.config.data.eval_split) or []
+        if not views or not self.is_main:
+            return None
+        m = evaluate_views(
+            self.model,
+            views[:1],
+            self.config.eval.chunk,
+            self.config.eval.band_degrees,
+            self.device,
+        )
+        return {"step": self.step, "s0_psnr": m["s0_psnr"], "stokes_psnr": m["stokes_psnr"]}
+
+    def train(self) -> dict:
+        """Train until the budget is spent, then evaluate and write ``metrics.json``.
+
+        Ctrl-C saves the last checkpoint (atomically) and re-raises ``KeyboardInterrupt``.
+        """
+        cfg = self.config
+        bar = tqdm(
+            total=cfg.train.steps,
+            initial=self.step,
+            disable=not self.show_progress,
+            desc=f"train {cfg.model.head}",
+            unit="step",
+            dynamic_ncols=True,
+        )
+        window_t, window_rays, window_samples = time.perf_counter(), 0, 0
+        try:
+            while self.progress() < 1.0:
+                t0 = time.perf_counter()
+                s = cfg.sampler
+                if (
+                    self.model.grid is not None
+                    and self.step >= s.grid_warmup
+                    and self.step % s.grid_update_every == 0
+                ):
+                    self.model.update_grid(self.grid_gen, s.grid_update_fraction)
+                samples_before = self.samples
+                loss = self.train_step()
+                self.step += 1
+                self.elapsed += time.perf_counter() - t0
+                window_rays += cfg.train.batch_rays
+                window_samples += self.samples - samples_before
+                if self.step % cfg.train.log_every == 0 or self.step == 1:
+                    self.losses.append(loss)
+                    dt = max(time.perf_counter() - window_t, 1e-9)
+                    record = {
+                        "step": self.step,
+                        "loss": loss,
+                        "rays_per_s": window_rays / dt,
+                        "samples_per_ray": window_samples / max(window_rays / self.world_size, 1),
+                        "occupied": self.model.grid.occupied_fraction if self.model.grid else 1.0,
+                        "lr": self.optimizer.param_groups[0]["lr"],
+                        "elapsed": self.elapsed,
+                    }
+                    self._log(record)
+                    bar.set_postfix(
+                        loss=f"{loss:.2e}",
+                        rays_s=f"{record['rays_per_s']:.0f}",
+                        spr=f"{record['samples_per_ray']:.1f}",
+                        occ=f"{record['occupied']:.2f}",
+                    )
+                    window_t, window_rays, window_samples = time.perf_counter(), 0, 0
+                bar.update(1)
+                if cfg.train.checkpoint_every and self.step % cfg.train.checkpoint_every == 0:
+                    self.save()
+                if cfg.train.eval_every and self.step % cfg.train.eval_every == 0:
+                    q = self.quick_eval()
+                    if q is not None:
+                        self._log({"eval": q})
+                        bar.write(
+                            f"[step {self.step}] eval view 0: s0 PSNR {q['s0_psnr']:.2f} dB, "
+                            f"Stokes PSNR {q['stokes_psnr']:.2f} dB"
+                        )
+                    window_t = time.perf_counter()
+        except KeyboardInterrupt:
+            bar.close()
+            self.save()
+            if self.is_main:
+                print(
+                    f"\n[nesp-train] interrupted at step {self.step}; checkpoint saved to "
+                    f"{checkpoint_path(self.run_dir)} (continue with --resume)",
+                    flush=True,
+                )
+            raise
+        bar.close()
+        self.save()
+        return self.finish()
+
+    def finish(self) -> dict:
+        """Evaluate on the eval split, measure the bare-MLP rate, write ``metrics.json``."""
+        cfg = self.config
+        total_samples = self.samples * self.world_size
+        metrics: dict = {}
+        if self.is_main:
+            views = self.dataset.splits.get(cfg.data.eval_split) or []
+            if cfg.eval.max_views:
+                views = views[: cfg.eval.max_views]
+            if not views:
+                raise ValueError(f"data.eval_split = {cfg.data.eval_split!r}: no views to evaluate")
+            metrics = evaluate_views(
+                self.model, views, cfg.eval.chunk, cfg.eval.band_degrees, self.device
+            )
+            per_step = self.samples / max(self.step, 1)
+            metrics.update(
+                {
+                    "head": cfg.model.head,
+                    "name": cfg.name,
+                    "steps": self.step,
+                    "train_seconds": self.elapsed,
+                    "samples_per_second": total_samples / max(self.elapsed, 1e-9),
+                    "rays_per_second": self.rays_done * self.world_size / max(self.elapsed, 1e-9),
+                    "samples_per_ray": self.samples / max(self.rays_done, 1),
+                    "world_size": self.world_size,
+                    "eval_views": len(views),
+                    "eval_split": cfg.data.eval_split,
+                    "occupied_fraction": self.model.grid.occupied_fraction
+                    if self.model.grid is not None
+                    else 1.0,
+                    "flops_per_sample": self.model.field.flops_per_sample(),
+                    "parameters": sum(p.numel() for p in self.model.parameters()),
+                    "first_loss": self.losses[0] if self.losses else None,
+                    "final_loss": self.losses[-1] if self.losses else None,
+                    "device": str(self.device),
+                }
+            )
+            if cfg.train.bare_mlp_seconds > 0:
+                rate = bare_mlp_rate(
+                    self.model, int(per_step), cfg.train.bare_mlp_seconds, self.device
+                )
+                metrics["bare_mlp_samples_per_second"] = rate
+                # Per-process rates: the pipeline's per-rank rate against one bare process.
+                metrics["throughput_ratio"] = (self.samples / max(self.elapsed, 1e-9)) / rate
+            write_json(self.run_dir / "metrics.json", metrics)
+        if self.distributed:
+            torch.distributed.barrier()
+        return metrics
+
+
+def loss_fell(metrics: dict) -> bool:
+    """True when the last logged training loss is below the first one."""
+    return (metrics.get("final_loss") or math.inf) < (metrics.get("first_loss") or -math.inf)
