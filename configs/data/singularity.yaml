@@ -1,0 +1,56 @@
+name: singularity
+description: >-
+  Default seam demo: four spheres at camera height inside a horizontally polarizing dome,
+  cameras mostly at 0 deg elevation (64x64, 40 train / 2 val / 6 test views).
+# Designed from ../shared/SEAM_DEMO.md: the Duff frame jumps where the propagation direction
+# crosses the world xy-plane (d_z = 0). With the camera at the height of the sphere centres
+# and 0 deg elevation, that is one fixed image row (31|32 at 64x64) through smooth sphere
+# equators and a sky that is strongly (DoP ~ 1) polarized, so the jump is visible across
+# the whole width. Test azimuths avoid multiples of 90 deg (no jump there).
+render:
+  width: 64
+  height: 64
+  spp: 256
+  max_depth: 8
+  seed: 0
+  variant: auto
+  fov_deg: 40
+cameras:
+  target: [0, 0, 1]
+  up: [0, 0, 1]
+  radius: 4.0
+  groups:
+    - {split: train, placement: orbit, count: 24, elevation_deg: 0, azimuth_offset_deg: 7.5}
+    - {split: train, placement: orbit, count: 8, elevation_deg: 15, azimuth_offset_deg: 22.5}
+    - {split: train, placement: orbit, count: 8, elevation_deg: -8, azimuth_offset_deg: 0}
+    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0}
+    - {split: test, placement: orbit, azimuths_deg: [30, 135, 200, 250, 315], elevation_deg: 0}
+    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10}
+world_pose:
+  euler_xyz_deg: [0, 0, 0]
+materials:
+  red_plastic: {type: pplastic, diffuse_reflectance: [0.7, 0.12, 0.08], alpha: 0.06}
+  blue_plastic: {type: pplastic, diffuse_reflectance: [0.1, 0.2, 0.65], alpha: 0.15}
+  gold: {type: conductor, material: Au}
+  rough_copper: {type: roughconductor, material: Cu, alpha: 0.2}
+  floor: {type: diffuse, reflectance: [0.45, 0.45, 0.42]}
+  sky_polarizer: {type: polarizer, theta_deg: 0}
+  lamp: {type: diffuse, reflectance: 0.0}
+emitters:
+  - {type: constant, radiance: 1.5}
+objects:
+  - {name: red_ball, shape: sphere, center: [0.7, 0.7, 1.0], radius: 0.55, material: red_plastic}
+  - {name: gold_ball, shape: sphere, center: [-0.7, 0.7, 1.0], radius: 0.55, material: gold}
+  - {name: blue_ball, shape: sphere, center: [-0.7, -0.7, 1.0], radius: 0.55,
+     material: blue_plastic}
+  - {name: copper_ball, shape: sphere, center: [0.7, -0.7, 1.0], radius: 0.55,
+     material: rough_copper}
+  - {name: floor, shape: rectangle, center: [0, 0, 0], size: [5, 5], material: floor}
+  # The dome polarizes the light of the environment along its horizontal tangent e_phi
+  # (theta_deg 0), so the whole sky and every reflection of it carry strong polarization.
+  - {name: dome, shape: sphere, center: [0, 0, 0], radius: 40, material: sky_polarizer,
+     background: true}
+  - {name: lamp, shape: rectangle, center: [0, 0, 4.5], size: [1.5, 1.5],
+     euler_xyz_deg: [180, 0, 0], material: lamp, emitter: {radiance: 8.0}, background: true}
+# Content box for the radiance field (spheres + floor; the dome and lamp are background).
+scene_bbox: [[-2.5, -2.5, -0.05], [2.5, 2.5, 1.75]]

@@ -1,0 +1,119 @@
+"""``nesp-datagen``: render a synthetic polarized multi-view dataset with Mitsuba 3."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+from data_gen.config import ConfigError, load_config
+
+__all__ = ["main", "PRESET_DIR", "list_presets", "resolve_config"]
+
+PRESET_DIR = Path(__file__).resolve().parents[1] / "configs" / "data"
+
+
+def list_presets() -> dict[str, str]:
+    """Preset name → first line of its description (configs/data/*.yaml)."""
+    out: dict[str, str] = {}
+    for path in sorted(PRESET_DIR.glob("*.yaml")):
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+            desc = str(data.get("description", "")).strip().splitlines()
+        except (yaml.YAMLError, OSError, AttributeError):
+            desc = ["(unreadable)"]
+        out[path.stem] = desc[0] if desc else ""
+    return out
+
+
+def resolve_config(name_or_path: str) -> Path:
+    """A config path, or a preset name (``tiny`` → configs/data/tiny.yaml)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    preset = PRESET_DIR / f"{name_or_path}.yaml"
+    if preset.is_file():
+        return preset
+    raise ConfigError(
+        f"{name_or_path}: no such config file or preset (presets: {sorted(list_presets())})"
+    )
+
+
+def _parser() -> argparse.ArgumentParser:
+    presets = list_presets()
+    lines = "\n".join(f"  {name:<14} {desc}" for name, desc in presets.items()) or "  (none)"
+    parser = argparse.ArgumentParser(
+        prog="nesp-datagen",
+        description=(
+            "Render a polarized multi-view dataset (Mitsuba 3 stokes integrator): one EXR per "
+            "view with channels S0.R ... S3.B in the Mitsuba camera frame, PNG previews, and "
+            "a Blender-style transforms.json (OpenGL camera-to-world, stokes_frame, "
+            "scene_bbox, world pose, variant). Read it with nesp_s2l2.data.load_dataset."
+        ),
+        epilog=(
+            f"presets (configs/data/, pass the name or a path):\n{lines}\n\n"
+            "example: nesp-datagen --config tiny --out data/tiny"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--config", required=True, help="YAML config file or preset name")
+    parser.add_argument("--out", required=True, help="output folder (refused if not empty)")
+    parser.add_argument(
+        "--views", type=int, help="number of TRAIN views (spread over the train camera groups)"
+    )
+    parser.add_argument("--res", type=int, help="image width in pixels (height keeps aspect)")
+    parser.add_argument("--spp", type=int, help="samples per pixel")
+    parser.add_argument("--seed", type=int, help="base random seed (cameras and renders)")
+    parser.add_argument(
+        "--variant",
+        help="Mitsuba variant (default from the config, usually 'auto': "
+        "llvm_ad_spectral_polarized when a working libLLVM >= 17 is found, else "
+        "scalar_spectral_polarized)",
+    )
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    parser.add_argument(
+        "--resume", action="store_true", help="render only the views missing from --out"
+    )
+    parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        from data_gen.dataset import apply_overrides, generate
+
+        cfg = load_config(resolve_config(args.config))
+        cfg = apply_overrides(
+            cfg,
+            views=args.views,
+            res=args.res,
+            spp=args.spp,
+            seed=args.seed,
+            variant=args.variant,
+        )
+        result = generate(
+            cfg,
+            args.out,
+            overwrite=args.overwrite,
+            resume=args.resume,
+            previews=not args.no_previews,
+            progress=not args.quiet,
+        )
+    except (ConfigError, ValueError, RuntimeError, FileNotFoundError) as exc:
+        print(f"nesp-datagen: error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"{result.out}: {result.views_rendered}/{result.views_total} views rendered "
+        f"({result.width}x{result.height}, {result.spp} spp, {result.variant}) in "
+        f"{result.seconds_total:.1f} s; {result.seconds_per_view:.3f} s/view, "
+        f"{result.samples_per_second / 1e6:.2f} M samples/s"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

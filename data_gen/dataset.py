@@ -1,0 +1,308 @@
+"""Generate a dataset folder: cameras → renders → EXRs, previews and transforms.json.
+
+Output layout (``<out>/``)::
+
+    transforms.json          Blender-style cameras + metadata; each frame has its "split"
+    train/train_000.exr      one EXR per view: S0.R … S3.B (Mitsuba camera frame) + R, G, B
+    val/…, test/…
+    previews/<view>.png      s0 | DoP | AoLP | s1/s0 | s2/s0 (nesp_s2l2.viz.stokes_panel)
+    dataset_config.yaml      the resolved config
+    .nesp_datagen.json       manifest: settings fingerprint (for --resume)
+
+Every file is written to a temporary name and renamed, so an interrupted run leaves only
+complete views; ``resume=True`` re-renders just the missing ones (same settings required).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
+from data_gen.config import DatasetConfig
+from nesp_s2l2.io.exr import write_stokes_exr
+from nesp_s2l2.viz import save_stokes_panel
+
+__all__ = ["GenerationResult", "apply_overrides", "generate", "MANIFEST", "OUTPUT_ENTRIES"]
+
+MANIFEST = ".nesp_datagen.json"
+OUTPUT_ENTRIES = (
+    "transforms.json",
+    "dataset_config.yaml",
+    MANIFEST,
+    "previews",
+    "train",
+    "val",
+    "test",
+)
+
+
+@dataclass
+class GenerationResult:
+    out: Path
+    variant: str
+    views_total: int
+    views_rendered: int
+    seconds_total: float
+    seconds_per_view: float
+    samples_per_second: float
+    width: int
+    height: int
+    spp: int
+    scene_bbox: list[list[float]] = field(default_factory=list)
+
+
+def apply_overrides(
+    cfg: DatasetConfig,
+    *,
+    views: int | None = None,
+    res: int | None = None,
+    spp: int | None = None,
+    seed: int | None = None,
+    variant: str | None = None,
+) -> DatasetConfig:
+    """A copy of ``cfg`` with command-line overrides.
+
+    ``views`` is the number of TRAIN views, spread over the train camera groups in
+    proportion to their counts (at least one each; explicit azimuth lists are replaced by
+    even spacing from the group's offset). ``res`` sets the width; the height keeps the
+    config's aspect ratio.
+    """
+    cfg = copy.deepcopy(cfg)
+    if views is not None:
+        if views < 1:
+            raise ValueError(f"--views: need at least 1 train view, got {views}")
+        groups = [g for g in cfg.cameras.groups if g.split == "train"]
+        if not groups:
+            raise ValueError(f"{cfg.source}: --views given but the config has no train cameras")
+        if views < len(groups):
+            groups = groups[:views]
+            cfg.cameras.groups = [
+                g for g in cfg.cameras.groups if g.split != "train" or g in groups
+            ]
+        total = sum(g.count for g in groups)
+        counts = [max(1, math.floor(views * g.count / total)) for g in groups]
+        order = sorted(range(len(groups)), key=lambda i: -groups[i].count)
+        i = 0
+        while sum(counts) < views:
+            counts[order[i % len(order)]] += 1
+            i += 1
+        while sum(counts) > views:
+            j = max(range(len(counts)), key=lambda k: counts[k])
+            counts[j] -= 1
+        for g, n in zip(groups, counts, strict=True):
+            g.count, g.azimuths_deg = n, None
+    if res is not None:
+        if res < 1:
+            raise ValueError(f"--res: width must be positive, got {res}")
+        h = cfg.render.height or cfg.render.width
+        cfg.render.height = max(1, round(res * h / cfg.render.width))
+        cfg.render.width = res
+    if spp is not None:
+        if spp < 1:
+            raise ValueError(f"--spp: must be positive, got {spp}")
+        cfg.render.spp = spp
+    if seed is not None:
+        cfg.render.seed = seed
+    if variant is not None:
+        cfg.render.variant = variant
+    return cfg
+
+
+def _fingerprint(cfg: DatasetConfig) -> str:
+    data = cfg.to_dict()
+    data.pop("source", None)
+    data["render"].pop("variant", None)  # any variant renders the same images
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -> None:
+    if overwrite and resume:
+        raise ValueError("--overwrite and --resume exclude each other")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if resume:
+            manifest = out / MANIFEST
+            if not manifest.is_file():
+                raise ValueError(f"--resume: {out} has no {MANIFEST}; not a nesp-datagen folder")
+            old = json.loads(manifest.read_text()).get("fingerprint")
+            if old != _fingerprint(cfg):
+                raise ValueError(
+                    f"--resume: {out} was generated with different settings (config, views, "
+                    "resolution, spp or seed); use --overwrite to start again"
+                )
+        elif overwrite:
+            for name in OUTPUT_ENTRIES:
+                target = out / name
+                if target.is_dir():
+                    shutil.rmtree(target)
+                elif target.exists():
+                    target.unlink()
+        else:
+            raise ValueError(
+                f"--out: {out} is not empty; pass --overwrite to replace it or --resume to "
+                "finish an interrupted run"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _view_names(cameras: list[PlacedCamera]) -> list[str]:
+    counters: dict[str, int] = {}
+    names = []
+    for cam in cameras:
+        i = counters.get(cam.split, 0)
+        counters[cam.split] = i + 1
+        names.append(f"{cam.split}_{i:03d}")
+    return names
+
+
+def generate(
+    cfg: DatasetConfig,
+    out: str | os.PathLike,
+    *,
+    overwrite: bool = False,
+    resume: bool = False,
+    previews: bool = True,
+    progress: bool = True,
+) -> GenerationResult:
+    """Render every camera of ``cfg`` into ``out`` (see the module docstring for the layout).
+
+    The Mitsuba variant is chosen by :func:`data_gen.variant.choose_variant` from
+    ``cfg.render.variant`` before Mitsuba is first imported.
+    """
+    from data_gen.render import COLOURS, ViewRenderer
+    from data_gen.variant import choose_variant
+
+    out = Path(out)
+    _prepare_out(out, cfg, overwrite, resume)
+    width = int(cfg.render.width)
+    height = int(cfg.render.height or cfg.render.width)
+    spp = int(cfg.render.spp)
+    world_rotation = euler_xyz_matrix(cfg.world_pose.euler_xyz_deg)
+    cameras = place_cameras(cfg.cameras, world_rotation, seed=cfg.render.seed)
+    names = _view_names(cameras)
+    variant, llvm_path = choose_variant(cfg.render.variant)
+
+    fingerprint = _fingerprint(cfg)
+    _atomic_text(
+        out / MANIFEST,
+        json.dumps({"fingerprint": fingerprint, "generator": "nesp-datagen"}, indent=1),
+    )
+    _atomic_text(out / "dataset_config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    for split in {c.split for c in cameras}:
+        (out / split).mkdir(exist_ok=True)
+    if previews:
+        (out / "previews").mkdir(exist_ok=True)
+
+    todo = [
+        i
+        for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
+        if not (resume and (out / cam.split / f"{name}.exr").is_file())
+    ]
+    t_load = time.perf_counter()
+    renderer = ViewRenderer(cfg, width, height, spp, variant, world_rotation, cameras[0].c2w)
+    load_seconds = time.perf_counter() - t_load
+
+    render_seconds = 0.0
+    iterator: Any = todo
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(todo, desc=f"{cfg.name} [{variant}]", unit="view")
+    for i in iterator:
+        cam, name = cameras[i], names[i]
+        t0 = time.perf_counter()
+        stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
+        render_seconds += time.perf_counter() - t0
+        write_stokes_exr(
+            out / cam.split / f"{name}.exr",
+            stokes,
+            COLOURS,
+            extra={c: stokes[:, :, j, 0] for j, c in enumerate(COLOURS)},
+        )
+        if previews:
+            save_stokes_panel(
+                out / "previews" / f"{name}.png", stokes, upscale=max(1, 128 // height)
+            )
+
+    bbox = renderer.scene_bbox
+    fov_x = math.radians(cfg.render.fov_deg)
+    frames = [
+        {
+            "file_path": f"{cam.split}/{name}.exr",
+            "split": cam.split,
+            "transform_matrix": cam.c2w.tolist(),
+            "azimuth_deg": round(cam.azimuth_deg, 6),
+            "elevation_deg": round(cam.elevation_deg, 6),
+            "seed": cfg.render.seed * 100003 + i,
+        }
+        for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
+    ]
+    transforms = {
+        "camera_angle_x": fov_x,
+        "w": width,
+        "h": height,
+        "fl_x": 0.5 * width / math.tan(0.5 * fov_x),
+        "fl_y": 0.5 * width / math.tan(0.5 * fov_x),
+        "cx": 0.5 * width,
+        "cy": 0.5 * height,
+        "camera_convention": "opengl",
+        "stokes_frame": "mitsuba_camera",
+        "channels": list(COLOURS),
+        "scene": cfg.name,
+        "description": cfg.description,
+        "scene_bbox": np.asarray(bbox).tolist(),
+        "world_pose": {
+            "euler_xyz_deg": list(cfg.world_pose.euler_xyz_deg),
+            "rotation": world_rotation.tolist(),
+        },
+        "camera_target": (world_rotation @ np.asarray(cfg.cameras.target)).tolist(),
+        "world_up": (world_rotation @ np.asarray(cfg.cameras.up)).tolist(),
+        "mitsuba": {
+            "variant": variant,
+            "version": renderer.mitsuba_version,
+            "integrator": f"stokes(path, max_depth={cfg.render.max_depth})",
+            "rfilter": "box",
+            "libllvm": llvm_path,
+        },
+        "spp": spp,
+        "seed": cfg.render.seed,
+        "fingerprint": fingerprint,
+        "splits": {s: sum(c.split == s for c in cameras) for s in ("train", "val", "test")},
+        "frames": frames,
+    }
+    _atomic_text(out / "transforms.json", json.dumps(transforms, indent=1))
+    n = len(todo)
+    per_view = render_seconds / n if n else 0.0
+    result = GenerationResult(
+        out=out,
+        variant=variant,
+        views_total=len(cameras),
+        views_rendered=n,
+        seconds_total=render_seconds + load_seconds,
+        seconds_per_view=per_view,
+        samples_per_second=(width * height * spp / per_view) if per_view > 0 else 0.0,
+        width=width,
+        height=height,
+        spp=spp,
+        scene_bbox=np.asarray(bbox).tolist(),
+    )
+    return result
