@@ -117,7 +117,7 @@ def camera_frame(d: torch.Tensor, up: torch.Tensor, *, validate: bool = True) ->
     check_direction("d", d, validate)
     check_direction("up", up, validate)
     broadcast_batch({"d": (d, 1), "up": (up, 1)})
-    d = _normalize(d)
+    d, up = torch.broadcast_tensors(_normalize(d), up)  # linalg.cross needs equal ndim
     cross = torch.linalg.cross(d, up, dim=-1)
     if validate:
         norm = torch.linalg.vector_norm(cross.detach(), dim=-1)
