@@ -8,8 +8,12 @@ centres. Neighbours are looked up ON THE SPHERE, not in a 2-D layout:
   the same row on the opposite meridian (φ + π), i.e. across the pole.
 - cubemap: each face is padded by one ring of "virtual" pixels that are the adjacent faces'
   edge pixels (the true neighbours on the sphere, found by folding the extended face plane over
-  the cube edge). The three faces meeting at a cube corner leave the corner of the ring
-  empty; its weight is shared equally by the other three neighbours.
+  the cube edge). Those neighbours are not where the extended grid would put them, so a
+  sample between the edge rows of two faces is weighted in the plane that bisects the two
+  faces, where both edge rows project to one rectangular grid (mirror images), and a sample
+  near a cube corner, where three faces meet, gets barycentric weights on the three pixels
+  nearest the corner (projected onto the plane normal to the cube diagonal). Both reproduce
+  linear functions exactly, so the sampling stays second-order accurate across seams.
 
 Everything returns flat indices into the source grid (``grid_shape(fmt, res)`` flattened) so
 that the caller can gather any per-pixel quantity (Stokes, S2L2 parameters, directions).
@@ -27,6 +31,7 @@ from nesp_s2l2.envmap.grids import (
     CUBE_RIGHT,
     CUBE_UP,
     cube_face_of,
+    cubemap_directions,
     grid_shape,
 )
 
@@ -111,6 +116,8 @@ def bilinear_neighbours(
         (``grid_shape(fmt, res)`` flattened) and weights that sum to 1.
     """
     grid_shape(fmt, res)  # validates fmt and res
+    if fmt == "cubemap" and res < 2:
+        raise ValueError(f"res: sampling a cubemap needs faces of at least 2 pixels, got {res}")
     if fmt == "equirect":
         row, col = pixel_coordinates(fmt, res, dirs)
         width = 2 * res
@@ -127,26 +134,130 @@ def bilinear_neighbours(
             wts.append((fi if di else 1 - fi) * (fj if dj else 1 - fj))
         return torch.stack(idx, -1), torch.stack(wts, -1)
     face, row, col = pixel_coordinates(fmt, res, dirs)
-    row = row.clamp(-0.5, res - 0.5)
-    col = col.clamp(-0.5, res - 0.5)
-    i0 = torch.floor(row).long().clamp(-1, res - 1)
-    j0 = torch.floor(col).long().clamp(-1, res - 1)
-    fi, fj = row - i0, col - j0
+    d = dirs.to(torch.float64)
+    n = res
     table = cube_padded_index(res).to(dirs.device)
-    idx = torch.stack(
-        [table[face, i0 + di + 1, j0 + dj + 1] for di, dj in ((0, 0), (0, 1), (1, 0), (1, 1))],
-        -1,
-    )
-    wts = torch.stack(
-        [
-            (fi if di else 1 - fi) * (fj if dj else 1 - fj)
-            for di, dj in ((0, 0), (0, 1), (1, 0), (1, 1))
-        ],
-        -1,
-    )
-    corner = idx < 0  # at most one per sample: share its weight among the other three
-    if bool(corner.any()):
-        share = (wts * corner).sum(-1, keepdim=True) / 3
-        wts = torch.where(corner, torch.zeros_like(wts), wts + share * corner.any(-1, True))
-        idx = torch.where(corner, idx.clamp_min(0).max(-1, keepdim=True).values, idx)
+    idx = torch.zeros(d.shape[0], 4, dtype=torch.long, device=dirs.device)
+    wts = torch.zeros(d.shape[0], 4, dtype=torch.float64, device=dirs.device)
+    last = n - 1
+    inside_r = (row >= 0) & (row <= last)
+    inside_c = (col >= 0) & (col <= last)
+    todo = torch.ones_like(inside_r)
+
+    # Interior: the four pixels of one face, plain bilinear weights.
+    m = inside_r & inside_c
+    if bool(m.any()):
+        i0 = torch.floor(row[m]).long().clamp(0, max(last - 1, 0))
+        j0 = torch.floor(col[m]).long().clamp(0, max(last - 1, 0))
+        fi, fj = row[m] - i0, col[m] - j0
+        f = face[m]
+        idx[m] = torch.stack(
+            [table[f, i0 + a + 1, j0 + b + 1] for a, b in ((0, 0), (0, 1), (1, 0), (1, 1))], -1
+        )
+        wts[m] = torch.stack(((1 - fi) * (1 - fj), (1 - fi) * fj, fi * (1 - fj), fi * fj), -1)
+        todo &= ~m
+
+    # Seam bands: two pixels on this face, their two neighbours across the edge.
+    for vertical_edge in (True, False):
+        out = todo & (~inside_c if vertical_edge else ~inside_r)
+        if not bool(out.any()):
+            continue
+        coord = (col if vertical_edge else row)[out]
+        high = coord > last  # right (vertical edge) / bottom (horizontal edge)
+        f = face[out]
+        if vertical_edge:
+            other = torch.where(high, 1.0, -1.0)[:, None] * CUBE_RIGHT[f]
+            axis = CUBE_UP[f]
+        else:
+            other = torch.where(high, -1.0, 1.0)[:, None] * CUBE_UP[f]
+            axis = CUBE_RIGHT[f]
+        along, across = _band_coordinates(d[out], CUBE_FORWARD[f], other, axis, n)
+        if vertical_edge:  # rows count downwards, against `up`
+            along = last - along
+        ok = (along >= 0) & (along <= last)
+        sel = out.clone()
+        sel[out] = ok
+        if not bool(ok.any()):
+            continue
+        along, across, high, f = along[ok], across[ok], high[ok], f[ok]
+        k0 = torch.floor(along).long().clamp(0, max(last - 1, 0))
+        fk = along - k0
+        edge = torch.where(high, torch.full_like(k0, last), torch.zeros_like(k0))
+        ring = torch.where(high, torch.full_like(k0, n + 1), torch.zeros_like(k0))
+        if vertical_edge:
+            pix = [
+                table[f, k0 + 1, edge + 1],
+                table[f, k0 + 1, ring],
+                table[f, k0 + 2, edge + 1],
+                table[f, k0 + 2, ring],
+            ]
+        else:
+            pix = [
+                table[f, edge + 1, k0 + 1],
+                table[f, ring, k0 + 1],
+                table[f, edge + 1, k0 + 2],
+                table[f, ring, k0 + 2],
+            ]
+        idx[sel] = torch.stack(pix, -1)
+        wts[sel] = torch.stack(
+            ((1 - fk) * (1 - across), (1 - fk) * across, fk * (1 - across), fk * across), -1
+        )
+        todo &= ~sel
+
+    # Cube corners: the three pixels nearest the corner (one per face), barycentric weights.
+    if bool(todo.any()):
+        f = face[todo]
+        bottom = row[todo] > last / 2
+        right = col[todo] > last / 2
+        ic = torch.where(bottom, torch.full_like(f, last), torch.zeros_like(f))
+        jc = torch.where(right, torch.full_like(f, last), torch.zeros_like(f))
+        ir = torch.where(bottom, torch.full_like(f, n + 1), torch.zeros_like(f))
+        jr = torch.where(right, torch.full_like(f, n + 1), torch.zeros_like(f))
+        pix = torch.stack(
+            (table[f, ic + 1, jc + 1], table[f, ic + 1, jr], table[f, ir, jc + 1]), -1
+        )
+        src = cubemap_directions(res).reshape(-1, 3).to(d)
+        corner_dir = (
+            CUBE_FORWARD[f]
+            + torch.where(right, 1.0, -1.0)[:, None] * CUBE_RIGHT[f]
+            + torch.where(bottom, -1.0, 1.0)[:, None] * CUBE_UP[f]
+        )
+        lam = _barycentric(d[todo], src[pix], corner_dir)
+        idx[todo] = torch.cat((pix, pix[:, :1]), -1)
+        wts[todo] = torch.cat((lam, torch.zeros_like(lam[:, :1])), -1)
     return idx, wts
+
+
+def _band_coordinates(
+    d: torch.Tensor, fwd: torch.Tensor, other: torch.Tensor, axis: torch.Tensor, n: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Coordinates of directions near the edge between faces ``fwd`` and ``other``.
+
+    Projected centrally onto the plane that bisects the two faces, the edge pixel rows of
+    both faces are mirror images of each other: together one rectangular grid. Returns the
+    continuous pixel index along ``axis``, ``(t + 1)/2·n − ½`` with t the face-plane
+    coordinate that this face's edge pixels have there, and the fraction ``across`` ∈ [0, 1]
+    from this face's edge row to the other face's.
+    """
+    a_edge = 1 - 1 / n  # plane coordinate of the edge pixel centres
+    dm = (d * fwd).sum(-1) + (d * other).sum(-1)
+    t = (d * axis).sum(-1) / dm * (1 + a_edge)
+    x = ((d * other).sum(-1) - (d * fwd).sum(-1)) / dm
+    half = (1 - a_edge) / (1 + a_edge)
+    across = ((x + half) / (2 * half)).clamp(0, 1)
+    return (t + 1) / 2 * n - 0.5, across
+
+
+def _barycentric(d: torch.Tensor, pts: torch.Tensor, normal: torch.Tensor) -> torch.Tensor:
+    """Barycentric weights of ``d`` (M, 3) in the triangle ``pts`` (M, 3, 3), all projected
+    centrally onto the plane with ``normal`` (M, 3); clamped to a convex combination."""
+    k = normal / normal.norm(dim=-1, keepdim=True)
+    p = d / (d * k).sum(-1, keepdim=True)
+    q = pts / (pts * k[:, None]).sum(-1, keepdim=True)
+    e1, e2, h = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0], p - q[:, 0]
+    n = torch.linalg.cross(e1, e2, dim=-1)
+    nn = (n * n).sum(-1)
+    l1 = (torch.linalg.cross(h, e2, dim=-1) * n).sum(-1) / nn
+    l2 = (torch.linalg.cross(e1, h, dim=-1) * n).sum(-1) / nn
+    lam = torch.stack((1 - l1 - l2, l1, l2), -1).clamp_min(0)
+    return lam / lam.sum(-1, keepdim=True)
