@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Throughput of the S2L2 round trip (to_s2l2 + from_s2l2) against one rotate_stokes.
+
+Builds ``--rays`` random rays (Duff frames of random directions; the rotation goes to the θφ
+frame of the same direction) and times, interleaved over ``--repeats`` rounds so that load
+from other processes hits all variants alike, the best time of:
+
+- round trip ``from_s2l2(to_s2l2(s, F), F)`` with ``validate=False`` and ``validate=True``;
+- ``rotate_stokes(s, F, G)`` with ``validate=False`` and ``validate=True``.
+
+The ratio round trip / rotation is measured in the same run (goal: within 3×). Absolute
+timings on a shared CPU are not meaningful; the ratio is.
+
+    python scripts/bench_s2l2.py --rays 1000000 --dtype float32
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+
+from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.repro._output import write_text_atomic
+from nesp_s2l2.s2l2 import from_s2l2, to_s2l2
+
+GOAL_RATIO = 3.0
+
+
+def _timer(device: torch.device) -> Callable[[Callable[[], object]], float]:
+    def run(fn: Callable[[], object]) -> float:
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        start = time.perf_counter()
+        fn()
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        return time.perf_counter() - start
+
+    return run
+
+
+def benchmark(
+    num_rays: int, dtype: torch.dtype, device: torch.device, repeats: int, seed: int = 0
+) -> dict[str, float]:
+    """Best seconds per variant plus the two ratios (keys ``ratio``, ``ratio_validated``)."""
+    gen = torch.Generator().manual_seed(seed)
+    z = torch.randn(num_rays, 3, generator=gen, dtype=torch.float64)
+    stokes = torch.randn(num_rays, 4, generator=gen, dtype=torch.float64)
+    frame = duff_frame(z).to(device=device, dtype=dtype)
+    other = theta_phi_frame(z).to(device=device, dtype=dtype)
+    stokes = stokes.to(device=device, dtype=dtype)
+
+    variants: dict[str, Callable[[], object]] = {
+        "round_trip": lambda: from_s2l2(
+            to_s2l2(stokes, frame, validate=False), frame, validate=False
+        ),
+        "round_trip_validated": lambda: from_s2l2(to_s2l2(stokes, frame), frame),
+        "rotate": lambda: rotate_stokes(stokes, frame, other, validate=False),
+        "rotate_validated": lambda: rotate_stokes(stokes, frame, other),
+    }
+    timer = _timer(device)
+    for fn in variants.values():  # warm-up (allocator, kernels)
+        fn()
+    best = {name: float("inf") for name in variants}
+    with torch.no_grad():
+        for _ in range(repeats):
+            for name, fn in variants.items():
+                best[name] = min(best[name], timer(fn))
+    best["ratio"] = best["round_trip"] / best["rotate"]
+    best["ratio_validated"] = best["round_trip_validated"] / best["rotate_validated"]
+    return best
+
+
+def report(best: dict[str, float], num_rays: int, dtype: torch.dtype, device: str) -> str:
+    lines = [
+        f"S2L2 round trip vs rotate_stokes: {num_rays} rays, {str(dtype).replace('torch.', '')}, "
+        f"{device}, {torch.get_num_threads()} threads (best of the repeats)",
+        "",
+        "| operation | validate | ms | Mrays/s |",
+        "|---|---|---:|---:|",
+    ]
+    for name, label, val in (
+        ("round_trip", "to_s2l2 + from_s2l2", False),
+        ("round_trip_validated", "to_s2l2 + from_s2l2", True),
+        ("rotate", "rotate_stokes", False),
+        ("rotate_validated", "rotate_stokes", True),
+    ):
+        sec = best[name]
+        lines.append(f"| {label} | {val} | {1e3 * sec:.1f} | {num_rays / sec / 1e6:.1f} |")
+    verdict = "within" if best["ratio"] <= GOAL_RATIO else "OVER"
+    lines += [
+        "",
+        f"ratio round trip / rotation: {best['ratio']:.2f}× (validate=False, {verdict} the "
+        f"{GOAL_RATIO:g}× goal), {best['ratio_validated']:.2f}× (validate=True)",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--rays", type=int, default=1_000_000, help="rays (default: 10^6)")
+    parser.add_argument(
+        "--dtype", choices=("float32", "float64"), default="float32", help="(default: float32)"
+    )
+    parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    parser.add_argument("--repeats", type=int, default=7, help="timed rounds (default: 7)")
+    parser.add_argument("--out", type=Path, help="also write bench_s2l2.md/.json into this folder")
+    args = parser.parse_args(argv)
+    if args.rays < 1 or args.repeats < 1:
+        parser.error("--rays and --repeats must be positive")
+    dtype = getattr(torch, args.dtype)
+    best = benchmark(args.rays, dtype, torch.device(args.device), args.repeats)
+    text = report(best, args.rays, dtype, args.device)
+    print(text)
+    if args.out is not None:
+        write_text_atomic(args.out / "bench_s2l2.md", text)
+        payload = {"rays": args.rays, "dtype": args.dtype, "device": args.device, **best}
+        write_text_atomic(args.out / "bench_s2l2.json", json.dumps(payload, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
