@@ -1,0 +1,80 @@
+"""Config validation: every error names the key and the file."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from data_gen.cli import PRESET_DIR, list_presets
+from data_gen.config import ConfigError, load_config, parse_config
+
+
+def _write(tmp_path, data, name="scene.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data) if not isinstance(data, str) else data)
+    return path
+
+
+def test_presets_parse():
+    presets = list_presets()
+    assert {"tiny", "singularity"} <= set(presets)
+    for name in presets:
+        cfg = load_config(PRESET_DIR / f"{name}.yaml")
+        assert cfg.name == name and cfg.objects and cfg.cameras.groups
+
+
+@pytest.mark.parametrize(
+    ("mutate", "key"),
+    [
+        (lambda c: c.update(colour=1), "colour"),
+        (lambda c: c["render"].update(sp=3), "render.sp"),
+        (lambda c: c["materials"].update(foo={"type": "velvet"}), "materials.foo.type"),
+        (lambda c: c["materials"]["metal"].update(roughness=0.1), "materials.metal.roughness"),
+        (lambda c: c["emitters"].append({"type": "sun"}), "emitters[1].type"),
+        (lambda c: c["emitters"][0].update(radiance="bright"), "emitters[0].radiance"),
+        (lambda c: c["objects"][0].update(material="wood"), "objects[0].material"),
+        (lambda c: c["objects"][0].update(shape="cone"), "objects[0].shape"),
+        (lambda c: c["objects"][0].update(size=[1, 1, 1]), "objects[0].size"),
+        (lambda c: c["objects"][0].update(radius=-1.0), "objects[0].radius"),
+        (lambda c: c["cameras"]["groups"][0].update(split="dev"), "cameras.groups[0].split"),
+        (
+            lambda c: c["cameras"]["groups"][0].update(placement="spiral"),
+            "cameras.groups[0].placement",
+        ),
+        (lambda c: c["cameras"]["groups"][0].update(count=1.5), "cameras.groups[0].count"),
+        (lambda c: c["render"].update(variant="scalar_rgb"), "render.variant"),
+        (lambda c: c.update(scene_bbox=[[0, 0, 0], [-1, 1, 1]]), "scene_bbox"),
+        (lambda c: c.pop("objects"), "objects"),
+    ],
+)
+def test_errors_name_key_and_file(tmp_path, mutate, key, make_config):
+    data = make_config()
+    mutate(data)
+    path = _write(tmp_path, data)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    message = str(info.value)
+    assert str(path) in message and key in message, message
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    path = _write(tmp_path, "name: x\nobjects: [unclosed\n")
+    with pytest.raises(ConfigError, match="malformed YAML") as info:
+        load_config(path)
+    assert str(path) in str(info.value)
+    with pytest.raises(ConfigError, match="not found"):
+        load_config(tmp_path / "absent.yaml")
+
+
+def test_mesh_file_is_checked(tmp_path, make_config):
+    data = make_config(objects=[{"shape": "mesh", "filename": "bunny.obj"}])
+    with pytest.raises(ConfigError, match="not found"):
+        parse_config(data, "x.yaml", tmp_path)
+
+
+def test_defaults_and_types(make_config):
+    cfg = parse_config(make_config(), "x.yaml")
+    assert cfg.render.width == 8 and cfg.render.height == 6
+    assert cfg.objects[0].name == "sphere_0"
+    assert cfg.materials["metal"].params == {"material": "Al"}
+    assert cfg.to_dict()["cameras"]["groups"][0]["count"] == 2

@@ -1,0 +1,111 @@
+"""End to end: the tiny preset through the CLI, the output layout, resume and refusals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from data_gen.cli import main, resolve_config
+from data_gen.config import load_config, parse_config
+from data_gen.dataset import generate
+from nesp_s2l2.data import load_dataset, split_rays
+from nesp_s2l2.io.exr import read_exr_channels, stokes_channel_names
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """The tiny preset generated with the CLI defaults (variant auto)."""
+    out = tmp_path_factory.mktemp("tiny") / "ds"
+    assert main(["--config", "tiny", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_tiny_layout(tiny):
+    doc = json.loads((tiny / "transforms.json").read_text())
+    cfg = load_config(resolve_config("tiny"))
+    n_views = sum(g.count for g in cfg.cameras.groups)
+    assert len(doc["frames"]) == n_views == 9
+    assert doc["stokes_frame"] == "mitsuba_camera"
+    assert (doc["w"], doc["h"]) == (24, 24)
+    assert doc["mitsuba"]["variant"].endswith("_spectral_polarized")
+    assert doc["mitsuba"]["version"].startswith("3.")
+    assert np.asarray(doc["scene_bbox"]).shape == (2, 3)
+    assert doc["world_pose"]["rotation"] == np.eye(3).tolist()
+    for frame in doc["frames"]:
+        path = tiny / frame["file_path"]
+        assert not frame["file_path"].startswith("/") and path.is_file()
+        names = set(read_exr_channels(path))
+        assert set(stokes_channel_names()) <= names
+        assert (tiny / "previews" / f"{path.stem}.png").is_file()
+        assert np.asarray(frame["transform_matrix"]).shape == (4, 4)
+    assert not [p for p in tiny.rglob("*.tmp*")]
+
+
+def test_tiny_loads_into_rays(tiny):
+    ds = load_dataset(tiny)
+    assert {k: len(v) for k, v in ds.splits.items()} == {"train": 6, "val": 1, "test": 2}
+    assert ds.channels == ["R", "G", "B"]
+    bundle = split_rays(ds, "train")
+    assert bundle.stokes.shape == (6 * 24 * 24, 3, 4)
+    s = bundle.stokes.to(torch.float64)
+    # spectral -> sRGB can dip a hair below zero in saturated colours
+    assert bool(torch.isfinite(s).all()) and float(s[..., 0].min()) > -1e-3
+    # physically valid up to Monte-Carlo noise, and strongly polarized somewhere (the sky)
+    dop = torch.linalg.vector_norm(s[..., 1:], dim=-1) / s[..., 0].clamp_min(1e-9)
+    assert float(dop.quantile(0.99)) < 1.01 and float(dop.max()) > 0.9
+
+
+def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
+    cfg_dict = make_config(
+        cameras={
+            "target": [0, 0, 1],
+            "radius": 4.0,
+            "groups": [{"split": "train", "placement": "orbit", "count": 3}],
+        }
+    )
+    cfg = parse_config(cfg_dict, "resume.yaml")
+    out = tmp_path / "ds"
+    first = generate(cfg, out, progress=False)
+    assert first.views_rendered == 3
+    with pytest.raises(ValueError, match="not empty"):
+        generate(cfg, out, progress=False)
+    # an interrupted run: one view and transforms.json missing
+    kept = out / "train" / "train_000.exr"
+    stamp = kept.stat().st_mtime_ns
+    (out / "train" / "train_002.exr").unlink()
+    (out / "transforms.json").unlink()
+    again = generate(cfg, out, resume=True, progress=False)
+    assert again.views_rendered == 1 and kept.stat().st_mtime_ns == stamp
+    assert len(load_dataset(out).splits["train"]) == 3
+    # resuming with other settings is refused; --overwrite starts again
+    other = parse_config({**cfg_dict, "render": {**cfg_dict["render"], "spp": 3}}, "x.yaml")
+    with pytest.raises(ValueError, match="different settings"):
+        generate(other, out, resume=True, progress=False)
+    assert generate(other, out, overwrite=True, progress=False).views_rendered == 3
+    # the CLI reports the same refusals as errors (exit code 2)
+    code = main(["--config", "tiny", "--out", str(out), "--quiet"])
+    assert code == 2 and "not empty" in capsys.readouterr().err
+
+
+def test_cli_help_lists_presets(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    text = capsys.readouterr().out
+    assert "tiny" in text and "singularity" in text and "--resume" in text
+
+
+def test_cli_reports_config_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "name: bad\nobjects:\n  - {shape: sphere, material: velvet}\n"
+        "cameras: {groups: [{count: 1}]}\n"
+    )
+    assert main(["--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "objects[0].material" in err
+    assert main(["--config", "no_such_preset", "--out", str(tmp_path / "o")]) == 2
+    assert "presets" in capsys.readouterr().err
