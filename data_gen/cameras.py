@@ -106,13 +106,19 @@ def _group_directions(group: CameraGroup, rng: np.random.Generator) -> np.ndarra
     return _fibonacci(group.count, -lim, lim, phase)
 
 
+def _roll(angle_deg: float) -> np.ndarray:
+    """Camera-space rotation about z_cam (back axis): right turns towards up."""
+    a = math.radians(angle_deg)
+    m = np.eye(4)
+    m[:2, :2] = [[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]
+    return m
+
+
 def _up_basis(up: np.ndarray) -> np.ndarray:
     """A rotation whose third column is ``up`` (maps local z-up directions to the world)."""
     z = up / np.linalg.norm(up)
     x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
-    x /= np.linalg.norm(x)
-    if np.allclose(z, [0.0, 0.0, 1.0]):
-        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)  # (1, 0, 0) for up = +z
     y = np.cross(z, x)
     return np.stack((x, y, z), axis=-1)
 
@@ -138,7 +144,7 @@ def place_cameras(
         radius = group.radius if group.radius is not None else settings.radius
         for d_local in _group_directions(group, rng):
             eye = target + radius * (basis @ d_local)
-            c2w = pose @ look_at(eye, target, up)
+            c2w = pose @ look_at(eye, target, up) @ _roll(group.roll_deg)
             az = math.degrees(math.atan2(d_local[1], d_local[0]))
             el = math.degrees(math.asin(float(np.clip(d_local[2], -1.0, 1.0))))
             cameras.append(PlacedCamera(group.split, c2w, az, el))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 
 import yaml
@@ -43,17 +44,22 @@ def resolve_config(name_or_path: str) -> Path:
 
 def _parser() -> argparse.ArgumentParser:
     presets = list_presets()
-    lines = "\n".join(f"  {name:<14} {desc}" for name, desc in presets.items()) or "  (none)"
+    lines = "\n".join(
+        textwrap.fill(desc, 96, initial_indent=f"  {name:<13} ", subsequent_indent=" " * 16)
+        for name, desc in presets.items()
+    )
     parser = argparse.ArgumentParser(
         prog="nesp-datagen",
-        description=(
-            "Render a polarized multi-view dataset (Mitsuba 3 stokes integrator): one EXR per "
-            "view with channels S0.R ... S3.B in the Mitsuba camera frame, PNG previews, and "
-            "a Blender-style transforms.json (OpenGL camera-to-world, stokes_frame, "
-            "scene_bbox, world pose, variant). Read it with nesp_s2l2.data.load_dataset."
+        description=textwrap.fill(
+            "Render a polarized multi-view dataset with Mitsuba 3 (stokes integrator over "
+            "path): one EXR per view with channels S0.R ... S3.B in the Mitsuba camera frame, "
+            "PNG previews, and a Blender-style transforms.json (OpenGL camera-to-world, "
+            "stokes_frame, scene_bbox, world pose, variant). Read it with "
+            "nesp_s2l2.data.load_dataset.",
+            96,
         ),
         epilog=(
-            f"presets (configs/data/, pass the name or a path):\n{lines}\n\n"
+            f"presets (configs/data/; pass the name or a path):\n{lines or '  (none)'}\n\n"
             "example: nesp-datagen --config tiny --out data/tiny"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -72,6 +78,12 @@ def _parser() -> argparse.ArgumentParser:
         "llvm_ad_spectral_polarized when a working libLLVM >= 17 is found, else "
         "scalar_spectral_polarized)",
     )
+    parser.add_argument(
+        "--world-pose",
+        metavar="AX,AY,AZ",
+        help="rotate scene and cameras together: Euler angles in degrees about the world x, "
+        "then y, then z (the paper's Fig. 13 experiment); overrides the config's world_pose",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     parser.add_argument(
         "--resume", action="store_true", help="render only the views missing from --out"
@@ -87,6 +99,14 @@ def main(argv: list[str] | None = None) -> int:
         from data_gen.dataset import apply_overrides, generate
 
         cfg = load_config(resolve_config(args.config))
+        pose = None
+        if args.world_pose is not None:
+            try:
+                pose = [float(a) for a in args.world_pose.split(",")]
+            except ValueError as exc:
+                raise ValueError(
+                    f"--world-pose: expected AX,AY,AZ in degrees, got {args.world_pose!r}"
+                ) from exc
         cfg = apply_overrides(
             cfg,
             views=args.views,
@@ -94,6 +114,7 @@ def main(argv: list[str] | None = None) -> int:
             spp=args.spp,
             seed=args.seed,
             variant=args.variant,
+            world_pose=pose,
         )
         result = generate(
             cfg,

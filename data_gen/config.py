@@ -158,6 +158,9 @@ class CameraGroup:
             ``full_sphere`` (Fibonacci points on the whole sphere, poles excluded).
         count: number of cameras (ignored when ``azimuths_deg`` is given).
         radius: distance to the target (default ``CameraSettings.radius``).
+        roll_deg: rotation of each camera about its own viewing axis (right-handed about
+            the camera's back axis: positive turns its right vector towards its up vector,
+            so the content turns clockwise in the image); the paper's Fig. 14.
     """
 
     split: str = "train"
@@ -169,6 +172,7 @@ class CameraGroup:
     min_elevation_deg: float = 5.0
     max_elevation_deg: float = 80.0
     radius: float | None = None
+    roll_deg: float = 0.0
 
 
 @dataclass

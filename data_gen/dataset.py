@@ -71,13 +71,14 @@ def apply_overrides(
     spp: int | None = None,
     seed: int | None = None,
     variant: str | None = None,
+    world_pose: list[float] | None = None,
 ) -> DatasetConfig:
     """A copy of ``cfg`` with command-line overrides.
 
     ``views`` is the number of TRAIN views, spread over the train camera groups in
     proportion to their counts (at least one each; explicit azimuth lists are replaced by
     even spacing from the group's offset). ``res`` sets the width; the height keeps the
-    config's aspect ratio.
+    config's aspect ratio. ``world_pose`` replaces ``world_pose.euler_xyz_deg`` (degrees).
     """
     cfg = copy.deepcopy(cfg)
     if views is not None:
@@ -117,6 +118,10 @@ def apply_overrides(
         cfg.render.seed = seed
     if variant is not None:
         cfg.render.variant = variant
+    if world_pose is not None:
+        if len(world_pose) != 3:
+            raise ValueError(f"--world-pose: need 3 Euler angles in degrees, got {world_pose}")
+        cfg.world_pose.euler_xyz_deg = [float(a) for a in world_pose]
     return cfg
 
 

@@ -104,3 +104,13 @@ def test_view_override_keeps_proportions(make_config):
     with pytest.raises(ValueError, match="--views"):
         apply_overrides(cfg, views=0)
     assert math.isclose(apply_overrides(cfg, views=41).cameras.groups[0].count, 25)
+
+
+def test_roll_turns_right_towards_up(make_config):
+    plain = _groups(make_config, {"split": "train", "placement": "orbit", "count": 1})
+    rolled = _groups(
+        make_config, {"split": "train", "placement": "orbit", "count": 1, "roll_deg": 90.0}
+    )
+    a, b = place_cameras(plain.cameras)[0].c2w, place_cameras(rolled.cameras)[0].c2w
+    np.testing.assert_allclose(b[:3, 0], a[:3, 1], atol=1e-12)  # right -> old up
+    np.testing.assert_allclose(b[:3, 2:], a[:3, 2:], atol=1e-12)  # same axis and position
