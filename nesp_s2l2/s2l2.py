@@ -186,8 +186,17 @@ def s2l2_distance(
         ``(...)`` distances; invariant under any common rotation of both rays and under a
         change of frame about each ray's z. Gradient is finite (0) at zero distance.
     """
-    rs = to_s2l2(s, frame_s, validate=validate)
-    rt = to_s2l2(t, frame_t, validate=validate)
+    for name, stokes, frame_name, frame in (
+        ("s", s, "frame_s", frame_s),
+        ("t", t, "frame_t", frame_t),
+    ):
+        check_trailing(name, stokes, (4,), "(..., 4)")
+        check_frame(frame_name, frame, validate)
+        if validate:
+            check_finite(name, stokes)
+    broadcast_batch({"s": (s, 1), "frame_s": (frame_s, 2), "t": (t, 1), "frame_t": (frame_t, 2)})
+    rs = to_s2l2(s, frame_s, validate=False)
+    rt = to_s2l2(t, frame_t, validate=False)
     return safe_sqrt(((rs - rt) ** 2).sum(-1))
 
 
