@@ -109,3 +109,36 @@ def test_cli_reports_config_errors(tmp_path, capsys):
     assert str(bad) in err and "objects[0].material" in err
     assert main(["--config", "no_such_preset", "--out", str(tmp_path / "o")]) == 2
     assert "presets" in capsys.readouterr().err
+
+
+def _row_step(image: torch.Tensor, row: int) -> float:
+    """Mean |change of (s1, s2)| between image rows ``row`` and ``row + 1``."""
+    return float((image[row + 1, :, :, 1:3] - image[row, :, :, 1:3]).abs().mean())
+
+
+def test_tiny_has_the_duff_seam_at_the_horizon(tiny):
+    """The design goal of the seam presets: level test cameras see strong polarization across
+    the horizon, so the ground truth written in the Duff frame jumps at the image row where
+    d_z changes sign, while in the camera frame it is smooth there."""
+    from nesp_s2l2.data import view_rays
+    from nesp_s2l2.frames import duff_frame, rotate_stokes
+
+    ds = load_dataset(tiny)
+    for view in ds.splits["test"]:
+        rays = view_rays(view, torch.float64)
+        h, w = view.height, view.width
+        frames = rays.camera_frames
+        duff = duff_frame(frames[..., 2])
+        cam = rays.stokes.to(torch.float64)
+        in_duff = rotate_stokes(cam, frames[:, None], duff[:, None]).reshape(h, w, -1, 4)
+        cam = cam.reshape(h, w, -1, 4)
+        dz = rays.directions[:, 2].reshape(h, w)[:, w // 2]
+        (rows,) = torch.nonzero((dz[:-1] > 0) != (dz[1:] > 0), as_tuple=True)
+        assert rows.tolist() == [h // 2 - 1]  # level camera: the seam is the middle row pair
+        r = int(rows[0])
+
+        # how much more the Duff-frame image steps between rows q, q+1 than the camera one
+        excess = {q: _row_step(in_duff, q) - _row_step(cam, q) for q in range(r - 2, r + 3)}
+        assert excess[r] > 0.1
+        for q in (r - 2, r - 1, r + 1, r + 2):
+            assert abs(excess[q]) < 0.3 * excess[r], (q, excess)
