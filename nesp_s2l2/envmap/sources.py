@@ -19,6 +19,7 @@ def sky_map(
     sun_dir: tuple[float, float, float] = DEFAULT_SUN,
     dop_max: float = 0.8,
     colours: tuple[float, ...] = (0.6, 0.8, 1.0),
+    ground: tuple[float, ...] | None = None,
 ) -> torch.Tensor:
     """The analytic Rayleigh sky (:func:`nesp_s2l2.sky.rayleigh_sky`) sampled exactly.
 
@@ -27,6 +28,9 @@ def sky_map(
         sun_dir: direction towards the sun.
         dop_max: maximum degree of polarization.
         colours: per-channel intensity I₀ (one channel each; default a bluish RGB sky).
+        ground: per-channel s0 of an unpolarized ground below the horizon (viewing
+            directions with z < 0); ``None`` (default): sky over the whole sphere. The ground
+            makes the map discontinuous at the horizon (not band-limited), still exact.
 
     Returns:
         ``(*grid, C, 4)`` float64 Stokes parameters in the format's frames.
@@ -39,7 +43,15 @@ def sky_map(
         dirs, frames = grid(fmt, res)
     one = rayleigh_sky(dirs, frames, torch.tensor(sun_dir, dtype=torch.float64), dop_max)
     scale = torch.tensor(colours, dtype=torch.float64)
-    return one[..., None, :] * scale[:, None]
+    out = one[..., None, :] * scale[:, None]
+    if ground is not None:
+        if len(ground) != len(colours):
+            raise ValueError(f"ground: need {len(colours)} values like colours, got {ground}")
+        below = dirs[..., 2] < 0
+        floor = torch.zeros(len(ground), 4, dtype=torch.float64)
+        floor[:, 0] = torch.tensor(ground, dtype=torch.float64)
+        out = torch.where(below[..., None, None], floor, out)
+    return out
 
 
 def uniform_up_cube(res: int, s0=(4.0, 4.0, 5.0), s1=(-4.0, -4.0, -5.0)) -> torch.Tensor:
