@@ -47,10 +47,11 @@ def bench_one(config: str, variant: str, res: int, spp: int, views: int) -> dict
     t0 = time.perf_counter()
     renderer.render(cams[0].c2w, seed=0)
     first_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(views):
         renderer.render(cams[(i + 1) % len(cams)].c2w, seed=i + 1)
     per_view = (time.perf_counter() - t0) / views
+    cpu_per_view = (time.process_time() - c0) / views
     return {
         "config": config,
         "variant": name,
@@ -62,7 +63,10 @@ def bench_one(config: str, variant: str, res: int, spp: int, views: int) -> dict
         "load_s": load_s,
         "first_view_s": first_s,
         "seconds_per_view": per_view,
+        "cpu_seconds_per_view": cpu_per_view,
         "samples_per_second": width * height * spp / per_view,
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg()[0],
     }
 
 
@@ -85,8 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     rows = []
-    for variant in args.variants:
-        for res in args.res:
+    for res in args.res:  # variants back to back per resolution: similar machine load
+        for variant in args.variants:
             # one subprocess per setting: a fresh Mitsuba, no cross-variant state
             cmd = [
                 sys.executable,
@@ -116,17 +120,22 @@ def main(argv: list[str] | None = None) -> int:
             )
     scalar = {r["width"]: r for r in rows if r["variant"].startswith("scalar")}
     print(
-        "\n| variant | resolution | spp | s / view | M samples / s | first view (s) "
-        "| speed-up vs scalar |"
+        "\n| variant | resolution | spp | s / view | CPU s / view | M samples / s "
+        "| first view (s) | speed-up vs scalar (wall, CPU) |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         base = scalar.get(r["width"])
-        speed = f"{base['seconds_per_view'] / r['seconds_per_view']:.1f}x" if base else "-"
+        speed = (
+            f"{base['seconds_per_view'] / r['seconds_per_view']:.1f}x, "
+            f"{base['cpu_seconds_per_view'] / r['cpu_seconds_per_view']:.1f}x"
+            if base
+            else "-"
+        )
         print(
             f"| {r['variant']} | {r['width']}x{r['height']} | {r['spp']} "
-            f"| {r['seconds_per_view']:.3f} | {r['samples_per_second'] / 1e6:.2f} "
-            f"| {r['first_view_s']:.2f} | {speed} |"
+            f"| {r['seconds_per_view']:.3f} | {r['cpu_seconds_per_view']:.3f} "
+            f"| {r['samples_per_second'] / 1e6:.2f} | {r['first_view_s']:.2f} | {speed} |"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
