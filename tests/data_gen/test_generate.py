@@ -14,6 +14,8 @@ from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, split_rays
 from nesp_s2l2.io.exr import read_exr_channels, stokes_channel_names
 
+pytestmark = pytest.mark.mitsuba
+
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
@@ -142,3 +144,34 @@ def test_tiny_has_the_duff_seam_at_the_horizon(tiny):
         assert excess[r] > 0.1
         for q in (r - 2, r - 1, r + 1, r + 2):
             assert abs(excess[q]) < 0.3 * excess[r], (q, excess)
+
+
+def test_cli_world_pose_flag(tmp_path, capsys):
+    out = tmp_path / "posed"
+    assert (
+        main(
+            [
+                "--config",
+                "tiny",
+                "--out",
+                str(out),
+                "--world-pose",
+                "0,90,0",
+                "--views",
+                "1",
+                "--res",
+                "8",
+                "--spp",
+                "1",
+                "--quiet",
+                "--no-previews",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads((out / "transforms.json").read_text())
+    assert doc["world_pose"]["euler_xyz_deg"] == [0.0, 90.0, 0.0]
+    np.testing.assert_allclose(doc["world_up"], [1.0, 0.0, 0.0], atol=1e-12)  # Ry(90) z -> x
+    assert not (out / "previews").exists() and doc["splits"] == {"train": 1, "val": 1, "test": 2}
+    assert main(["--config", "tiny", "--out", str(tmp_path / "bad"), "--world-pose", "0,x"]) == 2
+    assert "--world-pose" in capsys.readouterr().err

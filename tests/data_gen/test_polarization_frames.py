@@ -23,6 +23,8 @@ from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, view_rays
 from nesp_s2l2.stokes import aolp, degree_of_polarization
 
+pytestmark = pytest.mark.mitsuba
+
 
 def _euler_xyz_deg(rot: np.ndarray) -> list[float]:
     """Angles (a, b, c) with rot = Rz(c) Ry(b) Rx(a)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import mitsuba as mi
 import numpy as np
+import pytest
 import torch
 
 from data_gen.cameras import euler_xyz_matrix
@@ -16,6 +17,8 @@ from data_gen.config import parse_config
 from data_gen.dataset import generate
 from data_gen.render import ViewRenderer
 from nesp_s2l2.data import load_dataset, view_rays
+
+pytestmark = pytest.mark.mitsuba
 
 
 def test_rays_match_sample_ray(tmp_path, make_config):

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from data_gen.cameras import euler_xyz_matrix, look_at
 from data_gen.config import parse_config
 from data_gen.render import ViewRenderer
+
+pytestmark = pytest.mark.mitsuba
 
 OBJ = """v 0 0 0
 v 1 0 0

@@ -8,6 +8,8 @@ import pytest
 
 from data_gen import variant
 
+pytestmark = pytest.mark.mitsuba
+
 
 @pytest.fixture(autouse=True)
 def private_cache(tmp_path, monkeypatch):
