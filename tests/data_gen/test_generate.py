@@ -175,3 +175,35 @@ def test_cli_world_pose_flag(tmp_path, capsys):
     assert not (out / "previews").exists() and doc["splits"] == {"train": 1, "val": 1, "test": 2}
     assert main(["--config", "tiny", "--out", str(tmp_path / "bad"), "--world-pose", "0,x"]) == 2
     assert "--world-pose" in capsys.readouterr().err
+
+
+def test_tiny_rewritten_in_nespof_layout_loads_the_same(tiny, tmp_path):
+    """Our tiny dataset re-saved in NeSpoF's layout (per-split JSONs, './<split>/r_<i>' paths
+    without extension, one folder per 'wavelength' with s0..s3 one-colour EXRs) loads into
+    the same rays and targets."""
+    from nesp_s2l2.io.exr import write_exr_channels
+
+    ours = load_dataset(tiny)
+    waves = {"R": "650", "G": "550", "B": "450"}
+    root = tmp_path / "nespof"
+    for split, views in ours.splits.items():
+        frames = []
+        for i, view in enumerate(views):
+            for c, colour in enumerate(ours.channels):
+                folder = root / waves[colour] / split
+                folder.mkdir(parents=True, exist_ok=True)
+                image = view.stokes[:, :, c].numpy()
+                write_exr_channels(
+                    folder / f"r_{i}.exr", {f"s{k}": image[:, :, k] for k in range(4)}
+                )
+            frames.append({"file_path": f"./{split}/r_{i}", "transform_matrix": view.c2w.tolist()})
+        doc = {"camera_angle_x": ours.meta["camera_angle_x"], "frames": frames}
+        (root / f"transforms_{split}.json").write_text(json.dumps(doc))
+    theirs = load_dataset(root, channels=["650", "550", "450"])
+    assert theirs.channels == ["650", "550", "450"]
+    for split in ("train", "val", "test"):
+        a, b = split_rays(ours, split), split_rays(theirs, split)
+        torch.testing.assert_close(a.directions, b.directions)
+        torch.testing.assert_close(a.camera_frames, b.camera_frames)
+        torch.testing.assert_close(a.origins, b.origins)
+        torch.testing.assert_close(a.stokes, b.stokes)
