@@ -370,7 +370,10 @@ def _typed_params(
         elif kind == "bool":
             out[key] = _convert(ctx, w, bool, value)
         elif kind == "path":
-            out[key] = str((base / _convert(ctx, w, str, value)).resolve())
+            path = (base / _convert(ctx, w, str, value)).resolve()
+            if not path.is_file():
+                raise ctx.error(w, f"file not found: {path}")
+            out[key] = str(path)
         else:
             out[key] = _convert(ctx, w, str, value)
     return out

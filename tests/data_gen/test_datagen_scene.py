@@ -147,3 +147,65 @@ def test_world_pose_moves_every_shape(tmp_path, make_config):
     )
     ring_centre = 0.5 * (boxes["ring"][0] + boxes["ring"][1])
     np.testing.assert_allclose(ring_centre, rot @ [0, 2, 0], atol=2e-2)
+
+
+# One valid value per parameter kind of data_gen.config.MATERIAL_PARAMS.
+_VALUES = {"color": [0.5, 0.4, 0.3], "float": 0.2, "ior": 1.5, "bool": True}
+_STRINGS = {"material": "Au", "distribution": "ggx", "ext_ior": 1.0}
+
+
+def test_every_material_parameter_is_a_mitsuba_parameter(tmp_path, make_config):
+    """The config schema and Mitsuba's plugins agree: every material with ALL its parameters
+    loads (Mitsuba rejects unknown plugin parameters)."""
+    import mitsuba as mi
+
+    from data_gen.config import MATERIAL_PARAMS
+    from data_gen.scene import _bsdf
+    from data_gen.variant import set_variant
+
+    set_variant("scalar_spectral_polarized")
+    for mtype, schema in MATERIAL_PARAMS.items():
+        params = {}
+        for key, kind in schema.items():
+            if key in ("eta", "k") and "material" in schema:
+                continue  # material names and eta/k are alternatives
+            params[key] = _STRINGS.get(key, _VALUES.get(kind))
+        if mtype == "polarizer":
+            params["transmittance"] = 0.9
+        cfg = parse_config(make_config(materials={"metal": {"type": mtype, **params}}), "m.yaml")
+        bsdf = mi.load_dict(_bsdf(cfg.materials["metal"]))
+        assert bsdf is not None, mtype
+    eta_k = parse_config(
+        make_config(materials={"metal": {"type": "conductor", "eta": 0.2, "k": [3.0, 2.5, 2.0]}}),
+        "m.yaml",
+    )
+    assert mi.load_dict(_bsdf(eta_k.materials["metal"])) is not None
+
+
+def test_envmap_and_directional_emitters(tmp_path, make_config):
+    from nesp_s2l2.io.exr import write_exr_channels
+
+    sky = np.ones((8, 16), np.float32)
+    write_exr_channels(tmp_path / "sky.exr", {"R": sky, "G": 0.5 * sky, "B": 0.25 * sky})
+    cfg = parse_config(
+        make_config(
+            emitters=[
+                {
+                    "type": "envmap",
+                    "filename": "sky.exr",
+                    "scale": 2.0,
+                    "euler_xyz_deg": [0, 0, 45],
+                },
+                {"type": "directional", "direction": [0, 0, -1], "irradiance": 1.0},
+            ]
+        ),
+        str(tmp_path / "env.yaml"),
+        tmp_path,
+    )
+    renderer = ViewRenderer(cfg, 4, 4, 2, "scalar_spectral_polarized", np.eye(3), TOP_VIEW)
+    image = renderer.render(TOP_VIEW, seed=1)
+    assert np.isfinite(image).all() and float(image[..., 0].mean()) > 0
+    with pytest.raises(ValueError, match=r"emitters\[0\]\.filename: file not found"):
+        parse_config(
+            make_config(emitters=[{"type": "envmap", "filename": "none.exr"}]), "env.yaml", tmp_path
+        )
