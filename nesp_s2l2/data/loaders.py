@@ -8,10 +8,10 @@ OpenGL ``transform_matrix`` = camera-to-world):
   (``train`` / ``val`` / ``test``), plus ``stokes_frame``, ``channels``, ``scene_bbox`` and
   generator metadata; EXRs with channels ``S0.R … S3.B``.
 - **per-split files** (NeSpoF's synthetic layout, and ours if written that way):
-  ``transforms_{train,val,test}.json``; EXRs with channels ``s0 … s3`` (one colour) or
-  ``S0.R … S3.B``. NeSpoF keeps one folder per wavelength (``<root>/550/train/r_0.exr``);
-  when ``file_path`` is not found under the root, numeric sub-folders are read as colour
-  channels named by the wavelength.
+  ``transforms_{train,val,test}.json``; EXRs with channels ``s0 … s3`` (one colour, channel
+  name ``"mono"``) or ``S0.R … S3.B``. NeSpoF keeps one folder per wavelength
+  (``<root>/550/train/r_0.exr``); when ``file_path`` is not found under the root, numeric
+  sub-folders are read as colour channels named by the wavelength.
 
 Stokes images must be in the Mitsuba camera frame (``stokes_frame: "mitsuba_camera"``, the
 default when a file does not say).
@@ -31,10 +31,11 @@ import torch
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.exr import read_stokes_exr_with_channels
 
-__all__ = ["load_dataset", "SPLITS", "STOKES_FRAME"]
+__all__ = ["load_dataset", "SPLITS", "STOKES_FRAME", "MONO"]
 
 SPLITS = ("train", "val", "test")
 STOKES_FRAME = "mitsuba_camera"
+MONO = "mono"  # channel name of one-colour files (s0..s3 without a colour suffix)
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -85,7 +86,9 @@ def _read_view_image(
 ) -> tuple[np.ndarray, list[str]]:
     parts = _image_paths(root, file_path)
     if parts[0][1] is None:
-        return read_stokes_exr_with_channels(parts[0][0], channels)
+        wanted = None if channels is None else ["" if c == MONO else c for c in channels]
+        image, colours = read_stokes_exr_with_channels(parts[0][0], wanted)
+        return image, [MONO if c == "" else c for c in colours]
     images, names = [], []
     for path, wave in parts:
         image, colours = read_stokes_exr_with_channels(path)

@@ -169,7 +169,7 @@ def test_nespof_layout_one_colour(tmp_path):
     ds = load_dataset(tmp_path)
     assert ds.meta["layout"] == "transforms_<split>.json"
     assert {k: len(v) for k, v in ds.splits.items()} == {"train": 2, "val": 1, "test": 1}
-    assert ds.channels == [""]
+    assert ds.channels == ["mono"]
     view = ds.splits["train"][1]
     assert view.stokes.shape == (4, 6, 1, 4) and view.name == "r_1"
     np.testing.assert_array_equal(view.stokes.numpy(), images[("train", 1, 0)])
@@ -179,6 +179,7 @@ def test_nespof_layout_one_colour(tmp_path):
     assert bool((hi > torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)).all())
     bundle = split_rays(ds, "train")
     assert bundle.stokes.shape == (2 * 4 * 6, 1, 4)
+    assert load_dataset(tmp_path, channels=["mono"]).channels == ["mono"]
 
 
 def test_nespof_layout_wavelength_folders(tmp_path):
