@@ -221,3 +221,16 @@ def test_loader_errors(tmp_path):
     (tmp_path / "transforms.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="3x3 pixels"):
         load_dataset(tmp_path)
+
+
+def test_loader_io_and_viz_import_without_mitsuba():
+    """The package side of datasets never imports Mitsuba (everything Mitsuba is data_gen/)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, nesp_s2l2.data, nesp_s2l2.io, nesp_s2l2.viz; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit', 'data_gen')]; "
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
