@@ -26,6 +26,7 @@ from nesp_s2l2.envmap.io import (
     cube_to_cross,
     load_polarsh,
     read_envmap,
+    save_polarsh,
     write_envmap,
 )
 from nesp_s2l2.envmap.resample import (
@@ -54,6 +55,7 @@ __all__ = [
     "rayleigh_sky",
     "read_envmap",
     "resample",
+    "save_polarsh",
     "sky_map",
     "write_envmap",
 ]

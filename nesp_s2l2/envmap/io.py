@@ -17,13 +17,19 @@ from typing import Any
 
 import numpy as np
 
-from nesp_s2l2.io.exr import read_exr_channels, read_stokes_exr, write_stokes_exr
+from nesp_s2l2.io.exr import (
+    read_exr_channels,
+    read_stokes_exr,
+    write_exr_channels,
+    write_stokes_exr,
+)
 
 __all__ = [
     "CROSS_CELLS",
     "cube_to_cross",
     "cross_to_cube",
     "load_polarsh",
+    "save_polarsh",
     "read_envmap",
     "write_envmap",
 ]
@@ -85,6 +91,23 @@ def load_polarsh(pattern: str | os.PathLike) -> np.ndarray:
         raise ValueError(f"{pattern}: the four components differ in size: {sorted(shapes)}")
     cross = np.stack(components, axis=-1)  # (3n, 4n, 3, 4)
     return cross_to_cube(cross).astype(np.float32)
+
+
+def save_polarsh(pattern: str | os.PathLike, cube: Any) -> None:
+    """Write a ``(6, n, n, 3, 4)`` cubemap PSH-style: one 3×4-cross RGB EXR per component.
+
+    ``pattern`` contains ``%d`` (0..3 for s0..s3); files are written atomically and read back
+    by :func:`load_polarsh` (and by the PSH code).
+    """
+    pattern = str(pattern)
+    if "%d" not in pattern:
+        raise ValueError(f"pattern: must contain %d (replaced by 0..3), got {pattern!r}")
+    arr = cube.detach().cpu().numpy() if hasattr(cube, "detach") else np.asarray(cube)
+    if arr.ndim != 5 or arr.shape[0] != 6 or arr.shape[3:] != (3, 4):
+        raise ValueError(f"cube: expected shape (6, n, n, 3, 4), got {arr.shape}")
+    cross = cube_to_cross(arr.astype(np.float32))
+    for k in range(4):
+        write_exr_channels(pattern % k, {c: cross[:, :, i, k] for i, c in enumerate("RGB")})
 
 
 def read_envmap(path: str | os.PathLike, fmt: str) -> np.ndarray:

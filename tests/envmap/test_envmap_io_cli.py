@@ -13,6 +13,7 @@ from nesp_s2l2.envmap import (
     load_polarsh,
     read_envmap,
     resample,
+    save_polarsh,
     sky_map,
     write_envmap,
 )
@@ -47,6 +48,8 @@ def test_load_polarsh_reads_psh_style_files(tmp_path: Path) -> None:
     assert not loaded[..., 3].any()
     with pytest.raises(ValueError, match="%d"):
         load_polarsh(tmp_path / "m_s0.exr")
+    save_polarsh(tmp_path / "w_s%d.exr", cube)
+    np.testing.assert_array_equal(load_polarsh(tmp_path / "w_s%d.exr"), cube)
     with pytest.raises(FileNotFoundError, match="s0"):
         load_polarsh(tmp_path / "nope_s%d.exr")
 
