@@ -89,8 +89,9 @@ def apply_overrides(
             raise ValueError(f"{cfg.source}: --views given but the config has no train cameras")
         if views < len(groups):
             groups = groups[:views]
+            keep = {id(g) for g in groups}  # identity: two groups may be equal dataclasses
             cfg.cameras.groups = [
-                g for g in cfg.cameras.groups if g.split != "train" or g in groups
+                g for g in cfg.cameras.groups if g.split != "train" or id(g) in keep
             ]
         total = sum(g.count for g in groups)
         counts = [max(1, math.floor(views * g.count / total)) for g in groups]

@@ -101,6 +101,8 @@ def test_view_override_keeps_proportions(make_config):
     assert (small.render.width, small.render.height, small.render.spp) == (32, 24, 3)
     assert small.render.seed == 5 and cfg.render.width == 8  # the original is untouched
     assert [g.count for g in apply_overrides(cfg, views=2).cameras.groups] == [1, 1, 2]
+    twins = _groups(make_config, *[{"split": "train", "placement": "orbit", "count": 4}] * 3)
+    assert [g.count for g in apply_overrides(twins, views=2).cameras.groups] == [1, 1]
     with pytest.raises(ValueError, match="--views"):
         apply_overrides(cfg, views=0)
     assert math.isclose(apply_overrides(cfg, views=41).cameras.groups[0].count, 25)
