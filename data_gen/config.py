@@ -492,6 +492,8 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
         _check_positive(ctx, f"render.{key}", getattr(r, key))
     if r.height is not None:
         _check_positive(ctx, "render.height", r.height)
+    if r.max_depth != -1 and r.max_depth < 1:
+        raise ctx.error("render.max_depth", f"must be >= 1 or -1 (unlimited), got {r.max_depth}")
     if not 0 < r.fov_deg < 180:
         raise ctx.error("render.fov_deg", f"must be in (0, 180), got {r.fov_deg}")
     if r.variant != "auto" and not r.variant.endswith("_polarized"):

@@ -43,6 +43,7 @@ def test_presets_parse():
         ),
         (lambda c: c["cameras"]["groups"][0].update(count=1.5), "cameras.groups[0].count"),
         (lambda c: c["render"].update(variant="scalar_rgb"), "render.variant"),
+        (lambda c: c["render"].update(max_depth=0), "render.max_depth"),
         (lambda c: c.update(scene_bbox=[[0, 0, 0], [-1, 1, 1]]), "scene_bbox"),
         (lambda c: c.pop("objects"), "objects"),
     ],
