@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import os
-import tempfile
+import uuid
 from pathlib import Path
 from typing import Any
 
 
 def _temp_in(path: Path) -> Path:
+    """A unique temporary name next to ``path`` (same file system, so ``os.replace`` is
+    atomic); created by the writer with the usual permissions (umask), unlike ``mkstemp``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
+    return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
