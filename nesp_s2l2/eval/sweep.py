@@ -1,0 +1,699 @@
+"""Speed-against-accuracy sweeps: a YAML spec → trained points → ``results.csv`` + chart.
+
+A sweep spec (``configs/sweeps/<name>.yaml``) names a base experiment config, the heads, the
+scenes and a grid of experiment-config values; every combination head × scene × grid point ×
+seed is one *point*, trained with :class:`nesp_s2l2.train.trainer.Trainer` on the base config
+plus the point's ``key.sub=value`` overrides (the same syntax as ``nesp-train``). Spec keys::
+
+    name: tiny                         # label of the sweep
+    base_config: configs/experiments/demo.yaml
+    heads: [s2l2, duff]                # polarimetric heads to compare
+    overrides: [train.bare_mlp_seconds=0]   # applied to every point (before the grid)
+    scenes:                            # scene name → where its data comes from
+      analytic: {source: analytic, size: 24}     # nesp_s2l2.train.synthetic, no renderer
+      singularity: {source: dataset, overrides: [data.root=data/singularity]}
+    grid:                              # cartesian product of experiment-config keys
+      model.width: [32, 64]
+      train.steps: [200]
+    points: []                         # extra grid points (mappings key → value)
+    seeds: [0]                         # train.seed values
+    flops_rays: 1024                   # rays of the counted training step
+    select_head: s2l2                  # head the default-model rule is applied to
+    select_tolerance_db: 0.2           # "within 0.2 dB s0 PSNR of the best"
+
+Unknown keys are errors naming the key and the file; every point's experiment config is
+built (and so validated) before anything is trained.
+
+Outputs in the sweep folder::
+
+    spec.yaml                 the spec as read
+    points/<id>/              run folder of each point (nesp-train layout) + point.json
+    results.csv               one row per finished point (columns: RESULT_COLUMNS)
+    pareto.png                s0 PSNR against training time and against counted training
+                              FLOPs, one curve (its Pareto front) per head, the overall
+                              front marked, the selected default starred; one row per scene
+    selection.json, summary.md   the rule, the selected point per scene and head
+
+Resumable: a point whose ``point.json`` exists is not re-run; a point interrupted during
+training continues from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import time
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+
+from nesp_s2l2.eval.flops import count_step_flops
+from nesp_s2l2.eval.pareto import pareto_front, select_within
+from nesp_s2l2.fields.heads import HEAD_NAMES
+
+__all__ = [
+    "SceneSpec",
+    "SweepSpec",
+    "SweepPoint",
+    "RESULT_COLUMNS",
+    "load_sweep_spec",
+    "parse_sweep_spec",
+    "expand_points",
+    "run_sweep",
+    "read_results",
+    "write_results_csv",
+    "select_defaults",
+    "plot_pareto",
+]
+
+SCENE_SOURCES = ("dataset", "analytic")
+
+
+@dataclass
+class SceneSpec:
+    source: str = "dataset"  # dataset: config.data (generated if missing); analytic: synthetic
+    overrides: list[str] = field(default_factory=list)  # experiment overrides for this scene
+    size: int = 32  # analytic scene: image size (pixels) of its views
+
+
+@dataclass
+class SweepSpec:
+    name: str = "sweep"
+    base_config: str = "configs/experiments/demo.yaml"
+    heads: list[str] = field(default_factory=lambda: ["s2l2", "duff"])
+    overrides: list[str] = field(default_factory=list)
+    scenes: dict[str, SceneSpec] = field(default_factory=lambda: {"default": SceneSpec()})
+    grid: dict[str, list[Any]] = field(default_factory=dict)
+    points: list[dict[str, Any]] = field(default_factory=list)
+    seeds: list[int] = field(default_factory=lambda: [0])
+    flops_rays: int = 1024
+    select_head: str = "s2l2"
+    select_tolerance_db: float = 0.2
+    source: str = "<dict>"  # where the spec was read from (not a YAML key)
+
+
+# Columns of results.csv, in order. Config values first, then measurements.
+RESULT_COLUMNS = [
+    "point_id",
+    "scene",
+    "head",
+    "seed",
+    "width",
+    "depth",
+    "pos_frequencies",
+    "dir_frequencies",
+    "view_width",
+    "num_samples",
+    "batch_rays",
+    "steps",
+    "max_seconds",
+    "steps_done",
+    "train_seconds",
+    "flops_per_ray",
+    "forward_flops_per_ray",
+    "flops_per_sample",
+    "samples_per_ray",
+    "train_flops",
+    "samples_per_second",
+    "rays_per_second",
+    "parameters",
+    "s0_psnr",
+    "stokes_psnr",
+    "s1_rmse",
+    "s2_rmse",
+    "s3_rmse",
+    "band_rmse",
+    "outside_rmse",
+    "jump_score",
+    "jump_excess",
+    "gt_jump_score",
+    "overrides",
+]
+
+_SPEC_KEYS = {f.name for f in dataclasses.fields(SweepSpec)} - {"source"}
+
+
+def _fail(source: str, msg: str) -> ValueError:
+    return ValueError(f"{source}: {msg}")
+
+
+def _check_keys(source: str, where: str, values: dict, known: set[str]) -> None:
+    for key in values:
+        if key not in known:
+            raise _fail(
+                source,
+                f"unknown key {where + str(key)!r} (known keys under "
+                f"{where.rstrip('.') or 'the top level'}: {', '.join(sorted(known))})",
+            )
+
+
+def _list_of(source: str, key: str, value: Any, item: type) -> list:
+    if not isinstance(value, list):
+        raise _fail(source, f"{key}: expected a list, got {value!r}")
+    for i, v in enumerate(value):
+        ok = isinstance(v, item) and not (item is int and isinstance(v, bool))
+        if item is float:
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+        if not ok:
+            raise _fail(source, f"{key}[{i}]: expected {item.__name__}, got {v!r}")
+    return list(value)
+
+
+def parse_sweep_spec(values: Any, source: str = "<dict>") -> SweepSpec:
+    """Validate a spec mapping into a :class:`SweepSpec` (errors name the key and source)."""
+    if not isinstance(values, dict):
+        raise _fail(source, f"expected a mapping at the top level, got {type(values).__name__}")
+    _check_keys(source, "", values, _SPEC_KEYS)
+    spec = SweepSpec(source=source)
+    if "name" in values:
+        if not isinstance(values["name"], str) or not values["name"]:
+            raise _fail(source, f"name: expected a non-empty string, got {values['name']!r}")
+        spec.name = values["name"]
+    if "base_config" in values:
+        if not isinstance(values["base_config"], str):
+            raise _fail(source, f"base_config: expected a path, got {values['base_config']!r}")
+        spec.base_config = values["base_config"]
+    if "heads" in values:
+        spec.heads = _list_of(source, "heads", values["heads"], str)
+    if not spec.heads:
+        raise _fail(source, "heads: at least one head is needed")
+    for i, h in enumerate(spec.heads):
+        if h not in HEAD_NAMES:
+            raise _fail(source, f"heads[{i}] = {h!r}: expected one of {', '.join(HEAD_NAMES)}")
+    if len(set(spec.heads)) != len(spec.heads):
+        raise _fail(source, f"heads: duplicates in {spec.heads}")
+    if "overrides" in values:
+        spec.overrides = _list_of(source, "overrides", values["overrides"], str)
+    if "scenes" in values:
+        scenes = values["scenes"]
+        if not isinstance(scenes, dict) or not scenes:
+            raise _fail(source, f"scenes: expected a non-empty mapping, got {scenes!r}")
+        known = {f.name for f in dataclasses.fields(SceneSpec)}
+        spec.scenes = {}
+        for name, sv in scenes.items():
+            sv = {} if sv is None else sv
+            if not isinstance(sv, dict):
+                raise _fail(source, f"scenes.{name}: expected a mapping, got {sv!r}")
+            _check_keys(source, f"scenes.{name}.", sv, known)
+            scene = SceneSpec()
+            if "source" in sv:
+                if sv["source"] not in SCENE_SOURCES:
+                    raise _fail(
+                        source,
+                        f"scenes.{name}.source = {sv['source']!r}: expected one of "
+                        f"{', '.join(SCENE_SOURCES)}",
+                    )
+                scene.source = sv["source"]
+            if "overrides" in sv:
+                scene.overrides = _list_of(source, f"scenes.{name}.overrides", sv["overrides"], str)
+            if "size" in sv:
+                if (
+                    not isinstance(sv["size"], int)
+                    or isinstance(sv["size"], bool)
+                    or sv["size"] < 4
+                ):
+                    raise _fail(source, f"scenes.{name}.size: expected an int >= 4")
+                scene.size = sv["size"]
+            spec.scenes[str(name)] = scene
+    if "grid" in values:
+        grid = values["grid"] or {}
+        if not isinstance(grid, dict):
+            raise _fail(source, f"grid: expected a mapping key → list of values, got {grid!r}")
+        for key, vals in grid.items():
+            if not isinstance(vals, list) or not vals:
+                raise _fail(source, f"grid.{key}: expected a non-empty list, got {vals!r}")
+            if key in ("model.head", "train.seed"):
+                raise _fail(source, f"grid.{key}: use the 'heads' / 'seeds' keys instead")
+        spec.grid = {str(k): list(v) for k, v in grid.items()}
+    if "points" in values:
+        pts = values["points"] or []
+        if not isinstance(pts, list) or not all(isinstance(p, dict) for p in pts):
+            raise _fail(source, f"points: expected a list of mappings, got {pts!r}")
+        spec.points = [dict(p) for p in pts]
+    if "seeds" in values:
+        spec.seeds = _list_of(source, "seeds", values["seeds"], int)
+        if not spec.seeds:
+            raise _fail(source, "seeds: at least one seed is needed")
+    if "flops_rays" in values:
+        v = values["flops_rays"]
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            raise _fail(source, f"flops_rays: expected a positive int, got {v!r}")
+        spec.flops_rays = v
+    if "select_head" in values:
+        spec.select_head = values["select_head"]
+    if spec.select_head not in spec.heads:
+        raise _fail(source, f"select_head = {spec.select_head!r}: not among heads {spec.heads}")
+    if "select_tolerance_db" in values:
+        v = values["select_tolerance_db"]
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
+            raise _fail(source, f"select_tolerance_db: expected a number >= 0, got {v!r}")
+        spec.select_tolerance_db = float(v)
+    return spec
+
+
+def load_sweep_spec(path: str | os.PathLike) -> SweepSpec:
+    """Read and validate a sweep spec YAML."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"sweep spec not found: {path}")
+    with open(path) as fh:
+        values = yaml.safe_load(fh)
+    return parse_sweep_spec(values if values is not None else {}, str(path))
+
+
+@dataclass
+class SweepPoint:
+    """One trained configuration: ``scene``, ``head``, ``seed`` and grid ``values``."""
+
+    scene: str
+    head: str
+    seed: int
+    values: dict[str, Any]
+    overrides: list[str]  # every override, in order: spec, scene, grid values, head, seed
+    base_config: str = ""
+
+    @property
+    def point_id(self) -> str:
+        """``<scene>-<head>-s<seed>-<hash>``; the hash covers the base config path and every
+        override (edit the base config file itself and the old points still count)."""
+        key = json.dumps({"base": self.base_config, "overrides": self.overrides}, sort_keys=True)
+        digest = hashlib.sha1(key.encode()).hexdigest()[:8]
+        return f"{self.scene}-{self.head}-s{self.seed}-{digest}"
+
+
+def _override(key: str, value: Any) -> str:
+    return f"{key}={json.dumps(value)}"  # JSON is YAML: nesp-train's override parser reads it
+
+
+def expand_points(spec: SweepSpec) -> list[SweepPoint]:
+    """Every head × scene × (grid product + extra points) × seed, scene-major then head."""
+    keys = list(spec.grid)
+    combos = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*spec.grid.values())]
+    if not spec.grid and not spec.points:
+        combos = [{}]
+    combos += [dict(p) for p in spec.points]
+    unique: list[dict] = []
+    for c in combos:
+        if c not in unique:
+            unique.append(c)
+    points = []
+    for scene_name, scene in spec.scenes.items():
+        for head in spec.heads:
+            for values in unique:
+                for seed in spec.seeds:
+                    ov = list(spec.overrides) + list(scene.overrides)
+                    ov += [_override(k, v) for k, v in values.items()]
+                    ov += [_override("model.head", head), _override("train.seed", seed)]
+                    points.append(SweepPoint(scene_name, head, seed, values, ov, spec.base_config))
+    return points
+
+
+def _point_config(spec: SweepSpec, point: SweepPoint):
+    from nesp_s2l2.train.config import load_config
+
+    try:
+        return load_config(spec.base_config, point.overrides)
+    except ValueError as exc:
+        raise ValueError(f"{spec.source}: point {point.point_id}: {exc}") from exc
+
+
+def _load_scene(spec: SweepSpec, name: str, config) -> Any:
+    scene = spec.scenes[name]
+    if scene.source == "analytic":
+        from nesp_s2l2.train.synthetic import analytic_scene
+
+        return analytic_scene(size=scene.size)
+    from nesp_s2l2.train.trainer import prepare_dataset
+
+    return prepare_dataset(config.data)
+
+
+def _write_json_atomic(path: Path, data: Any) -> None:
+    from nesp_s2l2.train.checkpoints import write_json
+
+    write_json(path, data)
+
+
+def _row(point: SweepPoint, config, metrics: dict, flops: dict) -> dict:
+    m, t = config.model, config.train
+    secs = float(metrics.get("train_seconds") or 0.0)
+    total_samples = float(metrics.get("samples_per_second") or 0.0) * secs
+    return {
+        "point_id": point.point_id,
+        "scene": point.scene,
+        "head": point.head,
+        "seed": point.seed,
+        "width": m.width,
+        "depth": m.depth,
+        "pos_frequencies": m.pos_frequencies,
+        "dir_frequencies": m.dir_frequencies,
+        "view_width": m.view_width,
+        "num_samples": config.sampler.num_samples,
+        "batch_rays": t.batch_rays,
+        "steps": t.steps,
+        "max_seconds": t.max_seconds,
+        "steps_done": metrics.get("steps"),
+        "train_seconds": secs,
+        "flops_per_ray": flops["flops_per_ray"],
+        "forward_flops_per_ray": flops["forward_flops_per_ray"],
+        "flops_per_sample": flops["flops_per_sample"],
+        "samples_per_ray": flops["samples_per_ray"],
+        # Training FLOPs: counted FLOPs per network sample × samples evaluated in training.
+        "train_flops": flops["flops_per_sample"] * total_samples,
+        "samples_per_second": metrics.get("samples_per_second"),
+        "rays_per_second": metrics.get("rays_per_second"),
+        "parameters": metrics.get("parameters"),
+        "s0_psnr": metrics.get("s0_psnr"),
+        "stokes_psnr": metrics.get("stokes_psnr"),
+        "s1_rmse": metrics.get("s1_rmse"),
+        "s2_rmse": metrics.get("s2_rmse"),
+        "s3_rmse": metrics.get("s3_rmse"),
+        "band_rmse": metrics.get("band_rmse"),
+        "outside_rmse": metrics.get("outside_rmse"),
+        "jump_score": metrics.get("jump_score"),
+        "jump_excess": metrics.get("jump_excess"),
+        "gt_jump_score": metrics.get("gt_jump_score"),
+        "overrides": " ".join(f"{k}={v}" for k, v in sorted(point.values.items())),
+    }
+
+
+def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> dict:
+    """Train one point (resuming an interrupted run), count its FLOPs, write point.json."""
+    from nesp_s2l2.data.rays import split_rays
+    from nesp_s2l2.train.checkpoints import checkpoint_path
+    from nesp_s2l2.train.trainer import Trainer
+
+    config = _point_config(spec, point)
+    run_dir = out / "points" / point.point_id
+    if dataset is None:
+        dataset = _load_scene(spec, point.scene, config)
+    resume = checkpoint_path(run_dir).is_file()
+    trainer = Trainer(config, run_dir, dataset=dataset, resume=resume, progress=False)
+    metrics = trainer.train() if trainer.progress() < 1.0 else trainer.finish()
+    rays = split_rays(dataset, config.data.train_split)
+    g = torch.Generator().manual_seed(12345)
+    idx = torch.randperm(len(rays), generator=g)[: spec.flops_rays]
+    flops = count_step_flops(trainer.model, rays.index(idx))
+    row = _row(point, config, metrics, flops)
+    _write_json_atomic(run_dir / "point.json", row)
+    return row
+
+
+def read_results(out: str | os.PathLike, points: list[SweepPoint] | None = None) -> list[dict]:
+    """Rows (point.json contents) of the finished points under ``out/points`` (only those of
+    ``points`` when given, in that order)."""
+    root = Path(out) / "points"
+    if points is not None:
+        paths = [root / p.point_id / "point.json" for p in points]
+    else:
+        paths = sorted(root.glob("*/point.json"))
+    rows = []
+    for p in paths:
+        if p.is_file():
+            with open(p) as fh:
+                rows.append(json.load(fh))
+    return rows
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_results_csv(rows: list[dict], path: str | os.PathLike) -> Path:
+    """``results.csv`` with :data:`RESULT_COLUMNS` (missing values empty), atomically."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in RESULT_COLUMNS})
+    path = Path(path)
+    _atomic_text(path, buf.getvalue())
+    return path
+
+
+def _num(v: Any) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return f
+
+
+def select_defaults(
+    rows: list[dict], tolerance_db: float = 0.2, cost: str = "flops_per_ray"
+) -> dict[str, dict[str, dict]]:
+    """Per scene and head: the cheapest point (by ``cost``) within ``tolerance_db`` of the
+    best s0 PSNR (:func:`nesp_s2l2.eval.pareto.select_within`), with the best point and the
+    front. Returns ``{scene: {head: {"selected", "best", "front": [point ids]}}}``."""
+    out: dict[str, dict[str, dict]] = {}
+    for scene in sorted({r["scene"] for r in rows}):
+        out[scene] = {}
+        for head in sorted({r["head"] for r in rows if r["scene"] == scene}):
+            sub = [r for r in rows if r["scene"] == scene and r["head"] == head]
+            c = [_num(r.get(cost)) for r in sub]
+            a = [_num(r.get("s0_psnr")) for r in sub]
+            front = pareto_front(c, a)
+            sel = select_within(c, a, tolerance_db)
+            if sel is None:
+                continue
+            best = max(front, key=lambda i: a[i])
+            out[scene][head] = {
+                "selected": sub[sel],
+                "best": sub[best],
+                "front": [sub[i]["point_id"] for i in front],
+                "cost_key": cost,
+                "tolerance_db": tolerance_db,
+            }
+    return out
+
+
+_HEAD_STYLE = {
+    "s2l2": ("tab:blue", "o"),
+    "duff": ("tab:red", "s"),
+    "duff_linear": ("tab:orange", "^"),
+    "theta_phi": ("tab:green", "D"),
+}
+
+
+def plot_pareto(rows: list[dict], path: str | os.PathLike, selection: dict | None = None):
+    """``pareto.png``: per scene, s0 PSNR against training seconds and against counted
+    training FLOPs (log); each head's points and its own front (a line), the overall front
+    (black dashed, ringed points), the selected default (star)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2.repro._output import save_figure_atomic
+
+    scenes = sorted({r["scene"] for r in rows}) or ["(none)"]
+    axes_spec = [
+        ("train_seconds", "training time (s, this CPU)", False),
+        ("train_flops", "training FLOPs (counted)", True),
+    ]
+    fig, axes = plt.subplots(len(scenes), 2, figsize=(11, 3.8 * len(scenes)), squeeze=False)
+    for si, scene in enumerate(scenes):
+        srows = [r for r in rows if r["scene"] == scene]
+        for ai, (xkey, xlabel, logx) in enumerate(axes_spec):
+            ax = axes[si][ai]
+            for head in [h for h in _HEAD_STYLE if any(r["head"] == h for r in srows)]:
+                color, marker = _HEAD_STYLE[head]
+                hr = [r for r in srows if r["head"] == head]
+                x = [_num(r.get(xkey)) for r in hr]
+                y = [_num(r.get("s0_psnr")) for r in hr]
+                ax.scatter(x, y, color=color, marker=marker, alpha=0.45, s=28)
+                f = pareto_front(x, y)
+                ax.plot(
+                    [x[i] for i in f],
+                    [y[i] for i in f],
+                    color=color,
+                    marker=marker,
+                    lw=1.6,
+                    ms=5,
+                    label=f"{head} (front of {len(hr)})",
+                )
+            x = [_num(r.get(xkey)) for r in srows]
+            y = [_num(r.get("s0_psnr")) for r in srows]
+            f = pareto_front(x, y)
+            if f:
+                ax.plot([x[i] for i in f], [y[i] for i in f], "k--", lw=1, label="overall front")
+                ax.scatter(
+                    [x[i] for i in f],
+                    [y[i] for i in f],
+                    facecolors="none",
+                    edgecolors="k",
+                    s=110,
+                    lw=1.2,
+                )
+            if selection and scene in selection:
+                for head, sel in selection[scene].items():
+                    if head not in _HEAD_STYLE:
+                        continue
+                    r = sel["selected"]
+                    ax.scatter(
+                        [_num(r.get(xkey))],
+                        [_num(r.get("s0_psnr"))],
+                        marker="*",
+                        s=260,
+                        color=_HEAD_STYLE[head][0],
+                        edgecolors="k",
+                        zorder=5,
+                        label=f"default {head} (≤{sel['tolerance_db']:g} dB of best)",
+                    )
+            if logx:
+                ax.set_xscale("log")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel("s0 PSNR (dB, held-out views)")
+            ax.set_title(f"{scene}: accuracy vs {xlabel.split(' (')[0]}")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=90)
+    plt.close(fig)
+    return Path(path)
+
+
+def _fmt(v: Any, nd: int = 3) -> str:
+    if v is None or v == "":
+        return "–"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "–"
+        if abs(v) >= 1e5:
+            return f"{v:.3g}"
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def summary_markdown(spec: SweepSpec, rows: list[dict], selection: dict) -> str:
+    """A markdown report: the rule, the selected defaults, and the table of points."""
+    lines = [f"# Sweep `{spec.name}` ({len(rows)} points)", ""]
+    lines.append(
+        f"Rule: per scene and head, the default is the configuration with the fewest counted "
+        f"FLOPs per ray whose held-out s0 PSNR is within {spec.select_tolerance_db:g} dB of "
+        f"the best point of that head (it is always on the head's Pareto front). "
+        f"Shipped head: `{spec.select_head}`."
+    )
+    lines.append("")
+    lines.append(
+        "| scene | head | selected (FLOPs/ray, s0 PSNR) | config | best s0 PSNR | best config |"
+    )
+    lines.append("|---|---|---|---|---|---|")
+    for scene, heads in selection.items():
+        for head, sel in heads.items():
+            s, b = sel["selected"], sel["best"]
+            lines.append(
+                f"| {scene} | {head} | {_num(s['flops_per_ray']):.3g}, "
+                f"{_num(s['s0_psnr']):.2f} dB | {s['overrides']} | {_num(b['s0_psnr']):.2f} dB | "
+                f"{b['overrides']} |"
+            )
+    lines.append("")
+    cols = [
+        "scene",
+        "head",
+        "overrides",
+        "train_seconds",
+        "flops_per_ray",
+        "samples_per_second",
+        "s0_psnr",
+        "s1_rmse",
+        "s2_rmse",
+        "band_rmse",
+        "jump_score",
+        "jump_excess",
+    ]
+    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("|" + "---|" * len(cols))
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r.get(c)) for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | os.PathLike,
+    progress: bool = True,
+    max_points: int | None = None,
+) -> list[dict]:
+    """Train every unfinished point of ``spec`` into ``out``; write results.csv, pareto.png,
+    selection.json, summary.md (also when nothing was left to train). Returns the rows."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    points = expand_points(spec)
+    configs = {p.point_id: _point_config(spec, p) for p in points}  # validate all first
+    spec_dict = {k: v for k, v in dataclasses.asdict(spec).items() if k != "source"}
+    _atomic_text(out / "spec.yaml", yaml.safe_dump(spec_dict, sort_keys=False))
+    todo = [p for p in points if not (out / "points" / p.point_id / "point.json").is_file()]
+    if max_points is not None:
+        todo = todo[:max_points]
+    datasets: dict[str, Any] = {}
+    bar = tqdm(todo, desc=f"sweep {spec.name}", unit="point", disable=not progress)
+    done_before = len(points) - len([p for p in points if p in todo])
+    if progress and done_before:
+        bar.write(f"[sweep] {done_before} of {len(points)} points already finished, skipped")
+    for point in bar:
+        bar.set_postfix_str(point.point_id)
+        config = configs[point.point_id]
+        scene = spec.scenes[point.scene]
+        key = point.scene if scene.source == "analytic" else f"{point.scene}:{config.data.root}"
+        if key not in datasets:
+            datasets[key] = _load_scene(spec, point.scene, config)
+        t0 = time.perf_counter()
+        row = run_point(spec, point, out, datasets[key])
+        if progress:
+            bar.write(
+                f"[sweep] {point.point_id}: s0 PSNR {_num(row['s0_psnr']):.2f} dB, "
+                f"{_num(row['flops_per_ray']):.3g} FLOPs/ray, {row['train_seconds']:.1f} s "
+                f"train ({time.perf_counter() - t0:.1f} s total)"
+            )
+        finish_sweep(spec, out, points)
+    return finish_sweep(spec, out, points)
+
+
+def finish_sweep(spec: SweepSpec, out: Path, points: list[SweepPoint]) -> list[dict]:
+    """Collect finished points into results.csv, selection.json, summary.md, pareto.png."""
+    rows = read_results(out, points)
+    write_results_csv(rows, out / "results.csv")
+    selection = select_defaults(rows, spec.select_tolerance_db)
+    _write_json_atomic(out / "selection.json", selection)
+    _atomic_text(out / "summary.md", summary_markdown(spec, rows, selection))
+    if rows:
+        plot_pareto(rows, out / "pareto.png", selection)
+    return rows
+
+
+# typing helper for tools reading the CSV back
+def parse_csv_rows(path: str | os.PathLike) -> list[dict[str, typing.Any]]:
+    """results.csv rows with numbers converted back to float (empty → None)."""
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            conv: dict[str, Any] = {}
+            for k, v in r.items():
+                if v == "":
+                    conv[k] = None
+                    continue
+                try:
+                    conv[k] = float(v) if k not in ("point_id", "scene", "head", "overrides") else v
+                except ValueError:
+                    conv[k] = v
+            rows.append(conv)
+    return rows
+
+
+__all__ += ["run_point", "finish_sweep", "summary_markdown", "parse_csv_rows"]
