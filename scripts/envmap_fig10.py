@@ -8,20 +8,23 @@ ground, discontinuous at the horizon like a real environment map.
 
     python scripts/envmap_fig10.py [--res 128] [--orders 4,8,16,24,32,48]
 
-Writes results/envmap/fig10.{json,md} and docs/figures/envmap_fig10.png. Timings on a shared
-2-core CPU: compare ratios within the run, not absolute seconds.
+Writes results/envmap/fig10.{json,md} and docs/figures/envmap_fig10.png. Timing: torch on one
+thread, the best of a few runs of each method, as wall time and as process CPU time (less
+sensitive to other jobs on a shared CPU); compare ratios within one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import torch  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from envmap_common import markdown_table, rmse, save_figure, timed, write_results  # noqa: E402
@@ -37,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--orders", default="4,8,16,24,32,48")
     args = parser.parse_args(argv)
     orders = [int(v) for v in args.orders.split(",")]
+    torch.set_num_threads(1)
     res = args.res
     methods = [("frame", {}, "θφ frame"), ("s2l2", {}, "S2L2"), ("s2l2_renorm", {}, "S2L2 renorm.")]
     methods += [("psh", {"order": L}, f"PSH L={L}") for L in orders]
@@ -48,22 +52,29 @@ def main(argv: list[str] | None = None) -> int:
         exact_pol = polarizer_intensity(exact)
         results = {}
         for method, kw, label in methods:
-            repeat = 1 if method == "psh" and kw["order"] > 16 else 2
+            repeat = 1 if method == "psh" and kw["order"] > 16 else 3
+            cpu0 = time.process_time()
             out, sec = timed(
                 lambda m=method, k=kw, s=src: resample(s, "cubemap", "equirect", res, m, **k),
                 repeat,
             )
+            cpu = (time.process_time() - cpu0) / repeat
             out = out.numpy()
             results[label] = {
                 "seconds": sec,
+                "cpu_seconds": cpu,
                 "polarizer_rmse": rmse(polarizer_intensity(out), exact_pol),
                 "s12_rmse": rmse(out[..., 1:3], exact[..., 1:3]),
             }
             r = results[label]
-            rows.append([sky_name, label, f"{sec:.2f}", r["polarizer_rmse"], r["s12_rmse"]])
+            rows.append(
+                [sky_name, label, f"{sec:.2f}", f"{cpu:.2f}", r["polarizer_rmse"], r["s12_rmse"]]
+            )
             print(sky_name, label, f"{sec:.2f} s", f"{r['polarizer_rmse']:.3g}", flush=True)
         payload["skies"][sky_name] = results
-    table = markdown_table(["sky", "method", "time (s)", "polarizer RMSE", "(s1,s2) RMSE"], rows)
+    table = markdown_table(
+        ["sky", "method", "wall (s)", "CPU (s)", "polarizer RMSE", "(s1,s2) RMSE"], rows
+    )
     write_results(
         "fig10",
         payload,
@@ -72,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for ax, (sky_name, results) in zip(axes, payload["skies"].items(), strict=True):
-        psh = [(v["seconds"], v["polarizer_rmse"], k) for k, v in results.items() if "PSH" in k]
+        psh = [(v["cpu_seconds"], v["polarizer_rmse"], k) for k, v in results.items() if "PSH" in k]
         ax.plot([p[0] for p in psh], [p[1] for p in psh], "o-", color="tab:purple", label="PSH")
         for t, e, k in psh:
             ax.annotate(k.split()[1], (t, e), textcoords="offset points", xytext=(4, 4), fontsize=7)
@@ -82,10 +93,10 @@ def main(argv: list[str] | None = None) -> int:
             ("θφ frame", "s", "tab:red"),
         ):
             v = results[label]
-            ax.plot(v["seconds"], v["polarizer_rmse"], marker, color=colour, ms=10, label=label)
+            ax.plot(v["cpu_seconds"], v["polarizer_rmse"], marker, color=colour, ms=10, label=label)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("time (s)")
+        ax.set_xlabel("CPU time, 1 thread (s)")
         ax.set_ylabel("polarizer-intensity RMSE")
         ax.set_title(sky_name, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)

@@ -72,10 +72,14 @@ def main(argv: list[str] | None = None) -> int:
                 err["seam_views_s12_rmse"] = rmse(
                     np.stack([v[..., 1:3] for v in seam]), np.stack([v[..., 1:3] for v in views])
                 )
+                err["per_view_s12_rmse"] = [
+                    rmse(a[..., 1:3], b[..., 1:3]) for a, b in zip(seam, views, strict=True)
+                ]
                 row.append(err["seam_views_s12_rmse"])
+                row.append(", ".join(f"{v:.3g}" for v in err["per_view_s12_rmse"]))
                 shown[label] = (back, seam)
             else:
-                row.append("")
+                row += ["", ""]
             payload[f"{sname} / {label}"] = err
             rows.append(row)
             print(*row, flush=True)
@@ -86,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
             "s0 RMSE",
             "s1 RMSE",
             "s2 RMSE",
-            "Mitsuba seam views (s1,s2) RMSE vs render",
+            "Mitsuba views (s1,s2) RMSE vs render",
+            "per view: vertical seam, up/side seam, corner, zenith",
         ],
         rows,
     )
@@ -101,10 +106,10 @@ def main(argv: list[str] | None = None) -> int:
     s0 = np.maximum(up[..., 0].mean(-1), 1e-6)
     signed_image(axes[0, 0], up[..., 1].mean(-1) / s0, 1, "original up face s1/s0")
     signed_image(axes[0, 1], up[..., 2].mean(-1) / s0, 1, "original up face s2/s0")
-    v0 = views[1]
+    v0 = views[3]
     s0v = np.maximum(v0[..., 0].mean(-1), 1e-6)
-    signed_image(axes[1, 0], v0[..., 1].mean(-1) / s0v, 1, "Mitsuba seam view s1/s0")
-    signed_image(axes[1, 1], v0[..., 2].mean(-1) / s0v, 1, "Mitsuba seam view s2/s0")
+    signed_image(axes[1, 0], v0[..., 1].mean(-1) / s0v, 1, "Mitsuba zenith view s1/s0")
+    signed_image(axes[1, 1], v0[..., 2].mean(-1) / s0v, 1, "Mitsuba zenith view s2/s0")
     for c, label in enumerate(labels):
         back, seam = shown[label]
         for k in (1, 2):

@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             if sname.startswith("Sponza"):
                 equirects[label] = eq
     table1 = markdown_table(
-        ["source", "method", "top-row |(s1,s2)| mean (R,G,B)", "min", "turns"], rows
+        ["source", "method", "top-row ‖(s1,s2)‖ mean (R,G,B)", "min", "turns"], rows
     )
 
     # Fig. 9(c): polarizer intensity against the exact sky.

@@ -35,11 +35,13 @@ from nesp_s2l2.envmap.grids import CUBE_FORWARD, CUBE_UP
 REPO = Path(__file__).resolve().parents[1]
 CENTRE = (0.0, 0.0, 1.4)
 
-#: Views straddling cube seams (vertical, up/side, a corner) for the independent check.
+#: Views for the independent check: across a vertical seam, across the up/side seam, a cube
+#: corner below the horizon, and one looking at the zenith (the θφ frame field's pole).
 SEAM_VIEWS = (
     PerspectiveCamera(forward=(1.0, 1.0, 0.15), up=(0.0, 0.0, 1.0), fov_deg=60.0),
     PerspectiveCamera(forward=(-1.0, 0.25, 1.0), up=(0.0, 0.0, 1.0), fov_deg=60.0),
     PerspectiveCamera(forward=(1.0, -1.0, -0.8), up=(0.0, 0.0, 1.0), fov_deg=60.0),
+    PerspectiveCamera(forward=(0.2, 0.1, 1.0), up=(0.0, 1.0, 0.0), fov_deg=60.0),
 )
 
 
@@ -97,7 +99,7 @@ def load_or_render(folder: Path, res: int, spp: int) -> tuple[np.ndarray, list, 
     """Cached cube and seam views (rendered on first use)."""
     folder.mkdir(parents=True, exist_ok=True)
     cube_path = folder / f"cube_{res}_spp{spp}.exr"
-    views_path = folder / f"views_{res}_spp{spp}.npz"
+    views_path = folder / f"views{len(SEAM_VIEWS)}_{res}_spp{spp}.npz"
     cams = [PerspectiveCamera(c.forward, c.up, c.fov_deg, res, res) for c in SEAM_VIEWS]
     if not cube_path.is_file():
         start = time.perf_counter()
