@@ -107,7 +107,7 @@ class PolarHead(nn.Module):
     def to_camera(
         self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
     ) -> torch.Tensor:
-        """Stokes ``(..., C, 4)`` in ``camera_frames`` ``(..., 3, 3)`` from ``linear`` ``(..., K)``."""
+        """Stokes ``(..., C, 4)`` in ``camera_frames`` ``(..., 3, 3)`` from ``(..., K)``."""
         raise NotImplementedError
 
     def forward(

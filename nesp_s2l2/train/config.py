@@ -51,7 +51,7 @@ class ModelConfig:
     depth: int = 4  # trunk hidden layers
     skip: int | None = 2  # trunk layer that sees the encoded position again (None: no skip)
     view_width: int = 64  # hidden width of the view-dependent branch
-    density_bias: float = -1.0  # added to the raw density before softplus
+    density_bias: float = -3.0  # added to the raw density before softplus (start nearly empty)
     background: bool = True  # direction-only field for light from outside the box
     background_width: int = 64
     background_depth: int = 2
@@ -61,6 +61,7 @@ class ModelConfig:
 @dataclass
 class SamplerConfig:
     num_samples: int = 96  # stratified bins per ray across the scene box
+    warmup_samples: int = 32  # bins per ray until the first occupancy update
     box_padding: float = 0.05  # the dataset's scene box grown by this share of its size
     occupancy: bool = True  # skip samples in empty cells of an occupancy grid
     grid_resolution: int = 48  # occupancy cells per axis

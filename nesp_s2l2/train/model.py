@@ -71,6 +71,8 @@ class PolarRadianceModel(nn.Module):
         )
         self.register_buffer("aabb", torch.as_tensor(aabb, dtype=torch.float32).clone())
         self.num_samples = sampler.num_samples
+        self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
+        self.warming_up = False  # True: coarse sampling until the grid has been estimated
         self.grid = (
             OccupancyGrid(
                 self.aabb, sampler.grid_resolution, sampler.grid_threshold, sampler.grid_decay
@@ -95,9 +97,8 @@ class PolarRadianceModel(nn.Module):
         """Composited head quantity ``(N, K)`` of rays ``(N, 3)``, and render statistics
         (``samples``: network evaluations, ``opacity`` ``(N,)``)."""
         z = -directions
-        samples = sample_rays(
-            origins, directions, self.aabb, self.num_samples, self.grid, jitter, generator
-        )
+        count = self.warmup_samples if self.warming_up else self.num_samples
+        samples = sample_rays(origins, directions, self.aabb, count, self.grid, jitter, generator)
         ri = samples.ray_indices
         n = origins.shape[0]
         zs = z[ri]

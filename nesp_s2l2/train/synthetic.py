@@ -51,7 +51,7 @@ def analytic_stokes(
     radius: float = 0.5,
     sun_dir=(0.3, 0.5, 0.6),
 ) -> torch.Tensor:
-    """Ground-truth ``(N, 3, 4)`` camera-frame Stokes of rays ``(N, 3)`` with frames ``(N, 3, 3)``."""
+    """Ground truth ``(N, 3, 4)``: camera-frame Stokes of rays ``(N, 3)``, frames ``(N, 3, 3)``."""
     o = origins.double()
     d = directions.double()
     f = frames.double()

@@ -310,10 +310,12 @@ class Trainer:
             while self.progress() < 1.0:
                 t0 = time.perf_counter()
                 s = cfg.sampler
+                grid = self.model.grid
+                self.model.warming_up = grid is not None and self.step < s.grid_warmup
                 if (
-                    self.model.grid is not None
+                    grid is not None
                     and self.step >= s.grid_warmup
-                    and self.step % s.grid_update_every == 0
+                    and (self.step - s.grid_warmup) % s.grid_update_every == 0
                 ):
                     self.model.update_grid(self.grid_gen, s.grid_update_fraction)
                 samples_before = self.samples
@@ -365,6 +367,7 @@ class Trainer:
                 )
             raise
         bar.close()
+        self.model.warming_up = False
         self.save()
         return self.finish()
 
@@ -421,3 +424,28 @@ class Trainer:
 def loss_fell(metrics: dict) -> bool:
     """True when the last logged training loss is below the first one."""
     return (metrics.get("final_loss") or math.inf) < (metrics.get("first_loss") or -math.inf)
+
+
+def load_run(
+    run_dir: str | os.PathLike, device: str | None = None, dataset: PolarDataset | None = None
+) -> tuple[ExperimentConfig, PolarRadianceModel, PolarDataset]:
+    """(config, trained model in eval mode, dataset) of a run folder written by :class:`Trainer`.
+
+    Args:
+        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
+        dataset: an already loaded dataset (default: ``config.data``).
+    """
+    from nesp_s2l2.train.config import load_config
+
+    run_dir = Path(run_dir)
+    config = load_config(run_dir / "config.yaml")
+    dev = resolve_device(device or config.train.device)
+    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
+    if dataset is None:
+        dataset = prepare_dataset(config.data)
+    model = build_model(config, state["scene_bbox"], int(state["channels"])).to(dev)
+    model.load_state_dict(state["model"])
+    return config, model.eval(), dataset
+
+
+__all__ += ["load_run"]

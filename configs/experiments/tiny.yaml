@@ -1,0 +1,35 @@
+# Test experiment: trains in well under a minute on a CPU. Generates its dataset with
+# nesp-datagen (configs/data/tiny.yaml: 24x24, 6 train / 2 test views) when data/tiny is missing.
+name: tiny
+data:
+  root: data/tiny
+  generate: configs/data/tiny.yaml
+model:
+  head: s2l2
+  pos_frequencies: 4
+  dir_frequencies: 2
+  width: 32
+  depth: 2
+  skip: 1
+  view_width: 32
+  background: true
+  background_width: 32
+  background_depth: 1
+sampler:
+  num_samples: 32
+  warmup_samples: 16
+  occupancy: true
+  grid_resolution: 16
+  grid_update_every: 8
+  grid_warmup: 16
+train:
+  steps: 60
+  batch_rays: 512
+  lr: 5.0e-3
+  lr_final: 1.0e-3
+  eval_every: 30
+  checkpoint_every: 20
+  log_every: 10
+  bare_mlp_seconds: 0.5
+eval:
+  chunk: 4096

@@ -1,0 +1,99 @@
+"""``nesp-train``: fit a polarimetric radiance field and write a run folder.
+
+Examples::
+
+    nesp-train --config configs/experiments/tiny.yaml --out runs/tiny
+    nesp-train --config configs/experiments/demo.yaml --out runs/demo_duff model.head=duff
+    nesp-train --out runs/demo_duff --resume            # continue after Ctrl-C
+    torchrun --nproc_per_node=2 --no-python nesp-train --config ... --out ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from nesp_s2l2.train.config import load_config
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="nesp-train",
+        description=(
+            "Train a polarimetric radiance field (heads: s2l2, duff, duff_linear, theta_phi) on "
+            "a Stokes dataset. Writes <out>/config.yaml (resolved config), "
+            "<out>/checkpoints/last.pt, <out>/train_log.jsonl and <out>/metrics.json "
+            "(held-out metrics incl. the singular-band jump metrics, timing, world_size). "
+            "Ctrl-C saves the last checkpoint; continue with --resume."
+        ),
+        epilog=(
+            "Overrides: key.sub=value pairs after the options, values parsed as YAML, e.g. "
+            "model.head=duff train.steps=500 train.max_seconds=60 sampler.num_samples=64. "
+            "Unknown keys are errors. Data-parallel: run under torchrun (gloo on CPU)."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument(
+        "--config", help="experiment YAML (default with --resume: <out>/config.yaml)"
+    )
+    parser.add_argument("--out", required=True, help="run folder to write")
+    parser.add_argument(
+        "--resume", action="store_true", help="continue from <out>/checkpoints/last.pt"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    config_path = args.config
+    if config_path is None:
+        if not args.resume:
+            print("nesp-train: error: --config is required (unless --resume)", file=sys.stderr)
+            return 2
+        config_path = str(Path(args.out) / "config.yaml")
+    try:
+        config = load_config(config_path, args.overrides)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"nesp-train: error: {exc}", file=sys.stderr)
+        return 2
+    from nesp_s2l2.train.trainer import Trainer
+
+    try:
+        trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
+        metrics = trainer.train()
+    except KeyboardInterrupt:
+        return 130
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"nesp-train: error: {exc}", file=sys.stderr)
+        return 2
+    if metrics:
+        keys = (
+            "head",
+            "s0_psnr",
+            "stokes_psnr",
+            "s1_rmse",
+            "s2_rmse",
+            "band_rmse",
+            "outside_rmse",
+            "jump_score",
+            "jump_excess",
+            "train_seconds",
+            "samples_per_second",
+            "throughput_ratio",
+        )
+        summary = ", ".join(
+            f"{k}={metrics[k]:.4g}"
+            if isinstance(metrics.get(k), float)
+            else f"{k}={metrics.get(k)}"
+            for k in keys
+            if k in metrics
+        )
+        print(f"[nesp-train] {args.out}/metrics.json: {summary}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

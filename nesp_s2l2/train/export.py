@@ -1,0 +1,165 @@
+"""Write renders of a trained run: per-view EXR (Mitsuba channel names), PNGs, orbit GIF.
+
+Per view ``<name>``:
+
+- ``<name>.exr`` — camera-frame Stokes, channels ``S0.R … S3.B`` (as Mitsuba's ``stokes``
+  integrator); with ``s2l2_channels`` also ``S2L2_00.R … S2L2_11.B``: the composited S2L2
+  values for the ``s2l2`` head, ``to_s2l2`` of the rendered camera-frame Stokes otherwise;
+- ``<name>_s0.png``, ``_dop.png``, ``_aolp.png``, ``_s1.png``, ``_s2.png`` (s1/s2 over s0,
+  diverging colormap);
+- ``<name>_panel.png`` — prediction (top) over ground truth (bottom), s0 | DoP | AoLP | s1 | s2.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from nesp_s2l2 import viz
+from nesp_s2l2.data.types import PolarDataset, View
+from nesp_s2l2.io.exr import write_stokes_exr
+from nesp_s2l2.s2l2 import to_s2l2
+from nesp_s2l2.train.checkpoints import write_json
+from nesp_s2l2.train.evaluation import evaluate_views, render_view
+from nesp_s2l2.train.model import PolarRadianceModel
+
+__all__ = ["write_view", "render_split", "orbit_views", "render_orbit"]
+
+
+def write_view(
+    out_dir: Path,
+    view: View,
+    rendered: dict,
+    channels: list[str],
+    head: str,
+    s2l2_channels: bool = False,
+    upscale: int = 4,
+) -> None:
+    """EXR + PNGs of one rendered view (see the module docstring)."""
+    stokes = rendered["stokes"]
+    extra = None
+    if s2l2_channels:
+        if head == "s2l2":
+            r = rendered["linear"].unflatten(-1, (len(channels), 12))
+        else:
+            r = to_s2l2(stokes, rendered["frames"].unsqueeze(-3), validate=False)
+        extra = {
+            f"S2L2_{k:02d}.{c}": r[:, :, ci, k].numpy()
+            for ci, c in enumerate(channels)
+            for k in range(12)
+        }
+    write_stokes_exr(out_dir / f"{view.name}.exr", stokes.numpy(), channels, extra=extra)
+    arr = stokes.numpy()
+    images = {
+        "s0": viz.s0_image(arr),
+        "dop": viz.dop_image(arr),
+        "aolp": viz.aolp_image(arr),
+        "s1": viz.component_image(arr, 1),
+        "s2": viz.component_image(arr, 2),
+    }
+    for key, im in images.items():
+        viz.save_png(out_dir / f"{view.name}_{key}.png", im.repeat(upscale, 0).repeat(upscale, 1))
+    panel = viz.stokes_panel(arr, upscale=upscale)
+    if view.stokes is not None:
+        gt = viz.stokes_panel(np.asarray(view.stokes, dtype=np.float32), upscale=upscale)
+        panel = np.concatenate((panel, np.full((4, panel.shape[1], 3), 255, np.uint8), gt), 0)
+    viz.save_png(out_dir / f"{view.name}_panel.png", panel)
+
+
+def render_split(
+    model: PolarRadianceModel,
+    dataset: PolarDataset,
+    split: str,
+    out_dir: str | Path,
+    chunk: int = 16384,
+    band_degrees: float = 2.0,
+    s2l2_channels: bool = False,
+    device: torch.device | str = "cpu",
+) -> dict:
+    """Render every view of ``split``; write files and ``metrics.json`` (when the views have
+    images). Returns the metrics (empty without ground truth)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    views = dataset.splits.get(split)
+    if not views:
+        raise ValueError(
+            f"split: {split!r} has no views in {dataset.root} (has {sorted(dataset.splits)})"
+        )
+    head = model.head.name
+
+    def write(view: View, rendered: dict) -> None:
+        write_view(out_dir, view, rendered, dataset.channels, head, s2l2_channels)
+
+    if all(v.stokes is not None for v in views):
+        metrics = evaluate_views(model, views, chunk, band_degrees, device, on_view=write)
+        metrics.update({"head": head, "split": split, "views": len(views)})
+        write_json(out_dir / "metrics.json", metrics)
+        return metrics
+    for view in views:
+        write(view, render_view(model, view, chunk, device))
+    return {}
+
+
+def _closest_point_to_axes(views: list[View]) -> torch.Tensor:
+    a = torch.zeros(3, 3, dtype=torch.float64)
+    b = torch.zeros(3, dtype=torch.float64)
+    for v in views:
+        c2w = torch.as_tensor(v.c2w, dtype=torch.float64)
+        f = -c2w[:3, 2]
+        p = torch.eye(3, dtype=torch.float64) - torch.outer(f, f)
+        a += p
+        b += p @ c2w[:3, 3]
+    return torch.linalg.lstsq(a, b).solution
+
+
+def orbit_views(reference: list[View], count: int, up=(0.0, 0.0, 1.0)) -> list[View]:
+    """``count`` cameras on a horizontal circle around the point the ``reference`` cameras
+    look at, at their mean distance and height, same image size and field of view."""
+    from nesp_s2l2.train.synthetic import look_at
+
+    if count < 1:
+        raise ValueError(f"orbit: need at least 1 view, got {count}")
+    target = _closest_point_to_axes(reference)
+    pos = torch.stack([torch.as_tensor(v.c2w, dtype=torch.float64)[:3, 3] for v in reference])
+    rel = pos - target
+    radius = float(torch.linalg.vector_norm(rel[:, :2], dim=-1).mean())
+    height = float(rel[:, 2].mean())
+    ref = reference[0]
+    views = []
+    for i in range(count):
+        az = 2 * math.pi * i / count + math.radians(10.0)
+        p = target + torch.tensor(
+            [radius * math.cos(az), radius * math.sin(az), height], dtype=torch.float64
+        )
+        views.append(
+            View(f"orbit_{i:03d}", look_at(p, target, up).float(), ref.width, ref.height, ref.fov_x)
+        )
+    return views
+
+
+def render_orbit(
+    model: PolarRadianceModel,
+    dataset: PolarDataset,
+    count: int,
+    out_dir: str | Path,
+    chunk: int = 16384,
+    device: torch.device | str = "cpu",
+    reference_split: str = "test",
+    fps: float = 10.0,
+) -> Path:
+    """Render an orbit of ``count`` views; per-frame EXR/PNGs and ``orbit.gif`` (panels
+    s0 | DoP | AoLP | s1 | s2). Returns the GIF path."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ref = dataset.splits.get(reference_split) or next(iter(dataset.splits.values()))
+    frames = []
+    for view in orbit_views(ref, count):
+        rendered = render_view(model, view, chunk, device)
+        write_view(out_dir, view, rendered, dataset.channels, model.head.name)
+        frames.append(viz.stokes_panel(rendered["stokes"].numpy(), upscale=3))
+    gif = out_dir / "orbit.gif"
+    viz.write_gif(gif, frames, fps=fps)
+    return gif

@@ -1,0 +1,126 @@
+"""Polarimetric heads: shapes, physical validity, frame bookkeeping, and fiberwise linearity
+of compositing (S2L2 space vs Stokes space)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.heads import HEAD_NAMES, build_head
+from nesp_s2l2.s2l2 import from_s2l2, to_s2l2
+
+G = torch.Generator().manual_seed(0)
+
+
+def _dirs(n: int) -> torch.Tensor:
+    return torch.nn.functional.normalize(
+        torch.randn(n, 3, generator=G, dtype=torch.float64), dim=-1
+    )
+
+
+def _camera_frames(z: torch.Tensor) -> torch.Tensor:
+    """Mitsuba camera frames for propagation z (ray d = −z) with random up vectors."""
+    up = torch.nn.functional.normalize(torch.randn(z.shape, generator=G, dtype=z.dtype), dim=-1)
+    return camera_frame(-z, up)
+
+
+@pytest.mark.parametrize("name", HEAD_NAMES)
+def test_shapes_and_num_outputs(name):
+    head = build_head(name, channels=3)
+    per = 12 if name == "s2l2" else 4
+    assert head.num_outputs == per * 3
+    z = _dirs(7)
+    raw = torch.randn(7, head.num_outputs, generator=G, dtype=torch.float64)
+    lin = head.linear(raw, z)
+    assert lin.shape == (7, head.num_outputs)
+    out = head.to_camera(lin, z, _camera_frames(z))
+    assert out.shape == (7, 3, 4)
+    with pytest.raises(ValueError, match="expects"):
+        head.linear(raw[:, :5], z)
+
+
+def test_unknown_head_name_is_an_error():
+    with pytest.raises(ValueError, match="unknown name 'duf'"):
+        build_head("duf")
+
+
+@pytest.mark.parametrize("name", HEAD_NAMES)
+def test_outputs_are_physically_valid_before_and_after_compositing(name):
+    head = build_head(name, channels=2)
+    n, s = 200, 6
+    z = _dirs(n)
+    raw = 5 * torch.randn(n, s, head.num_outputs, generator=G, dtype=torch.float64)
+    lin = head.linear(raw, z[:, None].expand(n, s, 3))
+    w = torch.rand(n, s, 1, generator=G, dtype=torch.float64)
+    for quantity in (lin[:, 0], (w * lin).sum(1)):
+        stokes = head.to_camera(quantity, z, _camera_frames(z))
+        s0 = stokes[..., 0]
+        pol = stokes[..., 1:].norm(dim=-1)
+        assert bool((s0 >= 0).all())
+        assert bool((pol <= s0 * (1 + 1e-9) + 1e-12).all())
+
+
+@pytest.mark.parametrize(
+    "name,field",
+    [("duff", duff_frame), ("duff_linear", duff_frame), ("theta_phi", theta_phi_frame)],
+)
+def test_world_frame_heads_rotated_back_equal_their_prediction(name, field):
+    head = build_head(name, channels=3)
+    z = _dirs(100)
+    raw = torch.randn(100, head.num_outputs, generator=G, dtype=torch.float64)
+    predicted = head.linear(raw, z).unflatten(-1, (3, 4))  # Stokes in the world frame field
+    cam = _camera_frames(z)
+    out = head.to_camera(head.linear(raw, z), z, cam)
+    back = rotate_stokes(out, cam[:, None], field(z)[:, None])
+    torch.testing.assert_close(back, predicted)
+    # s0 and the polarized magnitude do not depend on the frame.
+    torch.testing.assert_close(out[..., 0], predicted[..., 0])
+    torch.testing.assert_close(out[..., 1:].norm(dim=-1), predicted[..., 1:].norm(dim=-1))
+
+
+def test_duff_angle_head_decodes_dop_chi_psi():
+    head = build_head("duff", channels=1)
+    # raw: softplus^-1(2) for s0, 0 → DoP 1/2, χ 0, ψ π/2 → s1 = −s0·DoP, s2 = 0.
+    raw = torch.tensor([[float(torch.log(torch.expm1(torch.tensor(2.0)))), 0.0, 0.0, 0.0]])
+    s = head.linear(raw, torch.tensor([[0.0, 0.6, 0.8]]))
+    torch.testing.assert_close(s, torch.tensor([[2.0, -1.0, 0.0, 0.0]]), atol=1e-6, rtol=0)
+
+
+def test_s2l2_head_is_frame_free():
+    # The same composited S2L2 vector read in two camera frames of one ray gives the same
+    # physical Stokes vector: the two outputs are related by the Stokes rotation rule.
+    head = build_head("s2l2", channels=3)
+    z = _dirs(50)
+    lin = head.linear(torch.randn(50, 36, generator=G, dtype=torch.float64))
+    f1, f2 = _camera_frames(z), _camera_frames(z)
+    a = head.to_camera(lin, z, f1)
+    b = head.to_camera(lin, z, f2)
+    torch.testing.assert_close(rotate_stokes(a, f1[:, None], f2[:, None]), b)
+
+
+def test_compositing_in_s2l2_space_equals_compositing_stokes():
+    # Fiberwise linearity: for samples of one ray (one direction), Σ w_i S2L2(s_i) read back
+    # with S2L2Inv equals Σ w_i s_i, in any frame of that direction.
+    n, s = 64, 9
+    z = _dirs(n)
+    frames = _camera_frames(z)
+    s0 = torch.rand(n, s, generator=G, dtype=torch.float64) + 0.1
+    pol = torch.randn(n, s, 3, generator=G, dtype=torch.float64)
+    pol = pol / pol.norm(dim=-1, keepdim=True) * s0[..., None] * torch.rand(n, s, 1, generator=G)
+    stokes = torch.cat((s0[..., None], pol), -1)  # (n, s, 4) valid Stokes in `frames`
+    w = torch.rand(n, s, generator=G, dtype=torch.float64)
+    r = to_s2l2(stokes, frames[:, None])
+    via_s2l2 = from_s2l2((w[..., None] * r).sum(1), frames)
+    direct = (w[..., None] * stokes).sum(1)
+    torch.testing.assert_close(via_s2l2, direct)
+    # The head path: composite head.linear outputs, then to_camera == composite to_camera.
+    head = build_head("s2l2", channels=1)
+    raw = torch.randn(n, s, 12, generator=G, dtype=torch.float64)
+    lin = head.linear(raw)
+    composite_then_read = head.to_camera((w[..., None] * lin).sum(1), z, frames)
+    read_then_composite = (
+        w[..., None, None]
+        * head.to_camera(lin, z[:, None].expand(n, s, 3), frames[:, None].expand(n, s, 3, 3))
+    ).sum(1)
+    torch.testing.assert_close(composite_then_read, read_then_composite)

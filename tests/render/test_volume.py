@@ -1,0 +1,119 @@
+"""Volume rendering: weights and transmittance against hand-computed values and a dense
+reference; ray/box intersection; stratified + occupancy-grid sampling."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from nesp_s2l2.render import (
+    OccupancyGrid,
+    accumulate,
+    ray_aabb,
+    render_weights,
+    render_weights_dense,
+    sample_rays,
+)
+
+
+def test_weights_match_hand_computed_values():
+    # Ray 0: σ = (1, 2), δ = (0.5, 0.25) → τ = (0.5, 0.5). Ray 1: no samples. Ray 2: σδ = 3.
+    sigmas = torch.tensor([1.0, 2.0, 6.0], dtype=torch.float64)
+    deltas = torch.tensor([0.5, 0.25, 0.5], dtype=torch.float64)
+    rays = torch.tensor([0, 0, 2])
+    w, t = render_weights(sigmas, deltas, rays, 3)
+    a = 1 - math.exp(-0.5)
+    assert w.tolist() == pytest.approx([a, math.exp(-0.5) * a, 1 - math.exp(-3.0)], abs=1e-12)
+    assert t.tolist() == pytest.approx([math.exp(-1.0), 1.0, math.exp(-3.0)], abs=1e-12)
+    # Σ w + T = 1 per ray (energy bookkeeping of emission-absorption).
+    total = torch.zeros(3, dtype=torch.float64).index_add_(0, rays, w) + t
+    assert total.tolist() == pytest.approx([1.0, 1.0, 1.0], abs=1e-12)
+
+
+def test_packed_equals_dense_on_random_rays():
+    g = torch.Generator().manual_seed(0)
+    n, s = 50, 40
+    sig = torch.rand(n, s, generator=g, dtype=torch.float64) * 5
+    dl = torch.rand(n, s, generator=g, dtype=torch.float64) * 0.1
+    keep = torch.rand(n, s, generator=g) < 0.6
+    keep[3] = False  # a ray with no samples
+    dense_sig = torch.where(keep, sig, torch.zeros_like(sig))
+    w_dense, t_dense = render_weights_dense(dense_sig, dl)
+    r, c = keep.nonzero(as_tuple=True)
+    w, t = render_weights(sig[r, c], dl[r, c], r, n)
+    torch.testing.assert_close(w, w_dense[r, c])
+    torch.testing.assert_close(t, t_dense)
+    assert t[3] == 1.0
+    values = torch.randn(len(r), 5, generator=g, dtype=torch.float64)
+    dense_vals = torch.zeros(n, s, 5, dtype=torch.float64)
+    dense_vals[r, c] = values
+    torch.testing.assert_close(
+        accumulate(values, w, r, n), (w_dense[..., None] * dense_vals).sum(1)
+    )
+
+
+def test_float32_packed_weights_keep_precision_over_long_batches():
+    # 20 000 opaque-ish rays: a float32 cumulative sum over the whole batch would lose the
+    # per-ray optical depth; the float64 segmented sum must not.
+    g = torch.Generator().manual_seed(1)
+    n, s = 20000, 8
+    sig = torch.rand(n, s, generator=g) * 50
+    dl = torch.full((n, s), 0.05)
+    r = torch.arange(n).repeat_interleave(s)
+    w, t = render_weights(sig.flatten(), dl.flatten(), r, n)
+    w_ref, t_ref = render_weights_dense(sig.double(), dl.double())
+    assert float((w.double() - w_ref.flatten()).abs().max()) < 1e-5
+    assert float((t.double() - t_ref).abs().max()) < 1e-5
+
+
+def test_ray_aabb_hits_and_misses():
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    o = torch.tensor([[-3.0, 0.0, 0.0], [-3.0, 2.0, 0.0], [0.0, 0.0, 0.0]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    near, far, hit = ray_aabb(o, d, box)
+    assert hit.tolist() == [True, False, True]
+    assert near[0] == pytest.approx(2.0) and far[0] == pytest.approx(4.0)
+    assert near[2] == pytest.approx(0.0) and far[2] == pytest.approx(1.0)  # origin inside
+
+
+def test_stratified_samples_cover_the_chord_inside_the_box():
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    o = torch.tensor([[-3.0, 0.2, 0.1], [-3.0, 2.0, 0.0]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    s = sample_rays(o, d, box, 16, jitter=True, generator=torch.Generator().manual_seed(0))
+    assert s.ray_indices.tolist() == [0] * 16  # the missing ray has no samples
+    assert bool((s.positions[:, 0] > -1).all() and (s.positions[:, 0] < 1).all())
+    assert float(s.deltas.sum()) == pytest.approx(2.0)  # bins tile the chord
+    assert bool((s.normalized.abs() <= 1).all())
+    # One sample per bin: sorted along the ray, one in each of the 16 bins.
+    bins = ((s.positions[:, 0] + 1) / 2 * 16).floor()
+    assert bins.tolist() == [float(i) for i in range(16)]
+
+
+def test_occupancy_grid_skips_empty_space_and_keeps_the_object():
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    grid = OccupancyGrid(box, resolution=16, threshold=0.01)
+    assert grid.occupied_fraction == 1.0  # optimistic start
+
+    def ball(x):  # normalized coordinates == world here; dense ball of radius 0.3
+        return 100.0 * (x.norm(dim=-1) < 0.3).float()
+
+    for _ in range(4):  # random points per cell: a few updates find every cell of the ball
+        grid.update(ball, step_size=2.0 / 64, generator=torch.Generator().manual_seed(_))
+    assert 0.0 < grid.occupied_fraction < 0.05
+    o = torch.tensor([[-3.0, 0.0, 0.0], [-3.0, 0.8, 0.0]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    s = sample_rays(o, d, box, 64, grid=grid, jitter=False)
+    assert set(s.ray_indices.tolist()) == {0}  # the ray that misses the ball is skipped
+    assert bool((s.positions.norm(dim=-1) < 0.3 + 2 * math.sqrt(3) / 16).all())
+    assert len(s) >= 0.3 * 2 / (2 / 64)  # every sample inside the ball is kept
+    # Decay: when the object disappears the cells empty out again.
+    for _ in range(200):
+        grid.update(lambda x: torch.zeros(x.shape[0]), step_size=2.0 / 64)
+    assert grid.occupied_fraction == 0.0
+    state = grid.state_dict()
+    other = OccupancyGrid(box, resolution=16)
+    other.load_state_dict(state)
+    assert other.occupied_fraction == 0.0

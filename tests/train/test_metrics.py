@@ -1,0 +1,55 @@
+"""Singular-band metrics on images with a known seam."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from nesp_s2l2.data.rays import pixel_directions
+from nesp_s2l2.frames import camera_frame
+from nesp_s2l2.sky import rayleigh_sky
+from nesp_s2l2.train.metrics import MetricAccumulator, psnr
+from nesp_s2l2.train.synthetic import look_at
+
+
+def _horizon_view(size=32, azimuth_deg=30.0):
+    az = math.radians(azimuth_deg)
+    pos = torch.tensor([4 * math.cos(az), 4 * math.sin(az), 0.0])
+    c2w = look_at(pos, torch.zeros(3))
+    d = pixel_directions(c2w, size, size, math.radians(40))
+    frames = camera_frame(d, c2w[:3, 1].expand_as(d))
+    sun = torch.tensor([0.3, -0.4, 0.6], dtype=torch.float64)
+    gt = rayleigh_sky(d, frames, sun)[:, :, None, :]  # (H, W, 1, 4), smooth everywhere
+    return d, frames, gt
+
+
+def test_psnr():
+    assert psnr(1e-2) == pytest.approx(20.0)
+    assert psnr(0.0) == math.inf
+
+
+def test_ground_truth_has_no_jump_and_a_duff_seam_is_detected():
+    d, frames, gt = _horizon_view()
+    acc = MetricAccumulator(2.0)
+    acc.add(gt.clone(), gt, d)
+    m = acc.result("duff_plane")
+    assert m["s0_psnr"] == math.inf and m["band_rmse"] == 0.0
+    assert m["jump_score"] == pytest.approx(m["gt_jump_score"])
+    assert 0.8 < m["gt_jump_score"] < 1.25  # a smooth field: the seam pair is ordinary
+    assert m["jump_excess"] == pytest.approx(m["gt_jump_excess"]) and abs(m["jump_excess"]) < 0.05
+    assert m["bands"]["poles"]["jump_score"] is None  # horizontal view: no pole in sight
+
+    # A sign flip of (s1, s2) below the plane: what the Duff frame does to a field that is
+    # continuous in the network at propagation azimuth 45° (in general: a rotation by −4ψ).
+    z = -d
+    pred = gt.clone()
+    below = z[..., 2] < 0
+    pred[below, :, 1:3] *= -1
+    acc = MetricAccumulator(2.0)
+    acc.add(pred, gt, d)
+    m = acc.result("duff_plane")
+    assert m["jump_score"] > 3.0
+    assert m["jump_excess"] > 0.5
+    assert m["band_rmse"] > 0 and m["outside_rmse"] > 0
