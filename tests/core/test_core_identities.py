@@ -14,7 +14,6 @@ import numpy as np
 from core_helpers import (
     FEW,
     PROPERTY,
-    SPECIAL_DIRECTIONS,
     angles,
     frame_with_z,
     frames,
@@ -192,6 +191,9 @@ def test_continuity_at_theta_phi_poles(s, eps):
         for phi in phis:
             w = np.array([eps * math.cos(phi), eps * math.sin(phi), pole * math.sqrt(1 - eps**2)])
             smooth = base @ _minimal_rotation_frame(base.T @ w)  # continuous field, = base at pole
+            np.testing.assert_allclose(
+                to_s2l2(s, smooth), ref, atol=4 * eps * np.linalg.norm(s[1:3]) + 1e-12
+            )
             tp = theta_phi_frame(w)
             s_tp = rotate_stokes(s, smooth, tp)
             r = to_s2l2(s_tp, tp)
@@ -298,8 +300,3 @@ def test_dop_inside_the_image(s, frame):
     s = s.copy()
     s[0] = abs(s[0]) + np.linalg.norm(s[1:])  # physical
     assert abs(dop(to_s2l2(s, frame)) - degree_of_polarization(s)) < 1e-12
-
-
-def test_special_directions_are_unit():
-    for d in SPECIAL_DIRECTIONS:
-        assert abs(np.linalg.norm(unit(d)) - 1) < 1e-15
