@@ -41,7 +41,8 @@ def _wigner_d_column(order: int, k: int, beta: torch.Tensor) -> torch.Tensor:
           − sqrt(((l−1)²−m²)((l−1)²−k²))/((l−1)(2l−1)) d^{l−2}].
     """
     n = beta.shape[0]
-    out = torch.zeros(n, num_coefficients(order), dtype=beta.dtype, device=beta.device)
+    # Filled row by row (one (l, m) at a time), so store it (lm, N) and return the transpose.
+    out = torch.zeros(num_coefficients(order), n, dtype=beta.dtype, device=beta.device)
     cos_b = torch.cos(beta)
     c_half, s_half = torch.cos(beta / 2), torch.sin(beta / 2)
     for m in range(-order, order + 1):
@@ -69,7 +70,7 @@ def _wigner_d_column(order: int, k: int, beta: torch.Tensor) -> torch.Tensor:
             terms = terms + sign * math.exp(log_c) * c_half**power_c * s_half**power_s
         prev2 = torch.zeros_like(beta)
         prev1 = terms
-        out[:, l0 * l0 + l0 + m] = prev1
+        out[l0 * l0 + l0 + m] = prev1
         for ell in range(l0 + 1, order + 1):
             a = ell * (2 * ell - 1) / math.sqrt((ell * ell - m * m) * (ell * ell - k * k))
             mk = m * k / (ell * (ell - 1)) if m * k else 0.0
@@ -80,9 +81,9 @@ def _wigner_d_column(order: int, k: int, beta: torch.Tensor) -> torch.Tensor:
                 else 0.0
             )
             cur = a * ((cos_b - mk) * prev1 - b * prev2)
-            out[:, ell * ell + ell + m] = cur
+            out[ell * ell + ell + m] = cur
             prev2, prev1 = prev1, cur
-    return out
+    return out.T
 
 
 def spin_weighted_harmonics(
@@ -105,17 +106,25 @@ def spin_weighted_harmonics(
     phi = torch.atan2(z[:, 1], z[:, 0])
     # θφ frame at the pole uses φ = 0 (nesp_s2l2.frames); match it so F_θφ is consistent.
     phi = torch.where((z[:, 0] ** 2 + z[:, 1] ** 2) > 0, phi, torch.zeros_like(phi))
-    d = _wigner_d_column(order, -spin, theta)
+    d = _wigner_d_column(order, -spin, theta).T  # (lm, N): rows are contiguous
     ell = torch.tensor([l for l in range(order + 1) for _ in range(2 * l + 1)], dtype=torch.float64)
     m = torch.tensor([mm for l in range(order + 1) for mm in range(-l, l + 1)], dtype=torch.float64)
     norm = (-1.0) ** spin * torch.sqrt((2 * ell + 1) / (4 * math.pi))
-    amp = norm * d  # Y at the θφ frame = amp · e^{i m φ}
-    ang = m[None, :] * phi[:, None]
+    amp = norm[:, None] * d  # Y at the θφ frame = amp · e^{i m φ}, (lm, N)
+    # Phases for the 2L+1 distinct m only, then spread over (l, m).
+    ms = torch.arange(-order, order + 1, dtype=torch.float64)
+    ang = ms[:, None] * phi[None, :]
     if spin:
         # F = F_θφ·Rz(ψ): Y(F) = Y(F_θφ) · e^{−isψ} = Y(F_θφ) · (p + iq)^s, p + iq = e^{−iψ}.
         p, q = spin_phase(frames, theta_phi_frame(z, validate=False))
-        ang = ang + spin * torch.atan2(q, p)[:, None]
-    return amp * torch.cos(ang), amp * torch.sin(ang)
+        ang = ang + spin * torch.atan2(q, p)[None, :]
+    row = (m + order).long()
+    return (amp * torch.cos(ang)[row]).T, (amp * torch.sin(ang)[row]).T
+
+
+def _chunk(chunk: int, order: int) -> int:
+    """Points per block so that one (N, (L+1)²) float64 array stays under 64 MiB."""
+    return max(64, min(chunk, (1 << 23) // num_coefficients(order)))
 
 
 def project(
@@ -140,6 +149,7 @@ def project(
     stokes = stokes.to(torch.float64)
     nc = stokes.shape[1]
     coef = torch.zeros(nc, 3, num_coefficients(order), 2, dtype=torch.float64)
+    chunk = _chunk(chunk, order)
     for start in range(0, stokes.shape[0], chunk):
         s = stokes[start : start + chunk]
         f = frames[start : start + chunk]
@@ -160,6 +170,7 @@ def evaluate(coef: torch.Tensor, frames: torch.Tensor, chunk: int = 8192) -> tor
     """Stokes vectors in ``frames`` ``(N, 3, 3)`` from PSH coefficients: ``(N, C, 4)``."""
     order = math.isqrt(coef.shape[2]) - 1
     out = []
+    chunk = _chunk(chunk, order)
     for start in range(0, frames.shape[0], chunk):
         f = frames[start : start + chunk]
         y0r, y0i = spin_weighted_harmonics(0, order, f)
