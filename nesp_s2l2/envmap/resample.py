@@ -71,7 +71,12 @@ def _field_frames(field: Format, z: torch.Tensor) -> torch.Tensor:
     """Frames of a frame field (format name, field name or camera) at propagation dirs z."""
     if isinstance(field, PerspectiveCamera):
         _, _, up = field.basis()
-        return camera_frame(-z, up.to(z).expand_as(z), validate=False)
+        up = up.to(z).expand_as(z)
+        # The camera field is undefined along ±up (never inside the view): use θφ there.
+        along_up = torch.linalg.vector_norm(torch.linalg.cross(z, up, dim=-1), dim=-1) < 1e-9
+        safe = torch.where(along_up[:, None], torch.ones_like(z) / 3**0.5, -z)
+        frames = camera_frame(safe, up, validate=False)
+        return torch.where(along_up[:, None, None], grids.frame_field("theta_phi", z), frames)
     return grids.frame_field(field, z)
 
 

@@ -149,6 +149,10 @@ def test_perspective_destination_against_exact_sky() -> None:
     out = resample(src, "equirect", cam, None, "s2l2_renorm")
     assert out.shape == (16, 24, 3, 4)
     assert float((out - sky_map(cam)).abs().max()) < 2e-3
+    # The conventional method in the camera's field: finite even though an odd cube has a
+    # pixel exactly along the camera's up vector (where that field is undefined).
+    frame = resample(sky_map("cubemap", 5), "cubemap", cam, None, "frame")
+    assert bool(torch.isfinite(frame).all())
 
 
 def test_psh_method_and_numpy_round_trip() -> None:
