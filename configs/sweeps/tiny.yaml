@@ -11,6 +11,7 @@ overrides:
   - train.checkpoint_every=0
   - train.eval_every=0
   - train.bare_mlp_seconds=0
+  - train.threads=1
   - sampler.num_samples=24
   - sampler.grid_resolution=24
   - sampler.grid_warmup=16

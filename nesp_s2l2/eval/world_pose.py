@@ -1,0 +1,315 @@
+"""World-pose experiments (paper Fig. 13): the same scene under K world rotations.
+
+Two parts:
+
+- direction-only (:mod:`nesp_s2l2.eval.direction_only`): many poses (e.g. 50), seconds per
+  head; plus the same fit at the identity pose over several initialization seeds, which is
+  the noise level the pose spread is compared with;
+- full training: a dataset config rendered by ``nesp-datagen`` under ≥ 3 world poses (its
+  ``world_pose.euler_xyz_deg``, which rotates scene and cameras together), each head trained
+  by :class:`nesp_s2l2.train.trainer.Trainer` on each pose's dataset.
+
+Both report, per head, mean ± std over poses of the metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+
+from nesp_s2l2.eval.direction_only import (
+    EVAL_SETS,
+    DirectionOnlyConfig,
+    fit_direction_only,
+    random_rotations,
+)
+from nesp_s2l2.fields.heads import singular_set
+
+__all__ = [
+    "mean_std",
+    "run_direction_only_poses",
+    "direction_only_table",
+    "plot_direction_only",
+    "write_pose_dataset_config",
+    "generate_pose_dataset",
+    "train_on_pose",
+    "field_pose_table",
+    "plot_field_poses",
+]
+
+
+def mean_std(values: list[float] | torch.Tensor) -> tuple[float, float]:
+    """(mean, sample std) of finite values ((nan, nan) if none; std 0 for one value)."""
+    v = [float(x) for x in torch.as_tensor(values, dtype=torch.float64).flatten().tolist()]
+    v = [x for x in v if math.isfinite(x)]
+    if not v:
+        return math.nan, math.nan
+    m = sum(v) / len(v)
+    s = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
+    return m, s
+
+
+def _own_set(head: str) -> str:
+    """The evaluation set at the head's singular set (S2L2: the Duff plane, for comparison)."""
+    return "poles" if singular_set(head) == "poles" else "duff_plane"
+
+
+def run_direction_only_poses(
+    heads: list[str],
+    poses: int = 50,
+    seeds: int = 8,
+    config: DirectionOnlyConfig | None = None,
+    pose_seed: int = 0,
+    progress: bool = True,
+) -> dict:
+    """Per head: metrics over ``poses`` world poses (identical initial networks) and over
+    ``seeds`` initializations at the identity pose. Returns a JSON-able dict
+    ``{"config", "rotations", "heads": {head: {"poses": {metric: [..]}, "seeds": {...}}}}``."""
+    from tqdm import tqdm
+
+    cfg = config or DirectionOnlyConfig()
+    rot = random_rotations(poses, pose_seed)
+    eye = torch.eye(3, dtype=torch.float64).expand(seeds, 3, 3)
+    out: dict[str, Any] = {
+        "config": {k: (str(v) if isinstance(v, torch.dtype) else v) for k, v in vars(cfg).items()},
+        "rotations": rot.tolist(),
+        "heads": {},
+    }
+    for head in tqdm(heads, desc="direction-only", unit="head", disable=not progress):
+        by_pose = fit_direction_only(head, rot, None, cfg)
+        by_seed = fit_direction_only(head, eye, list(range(seeds)), cfg) if seeds > 1 else None
+        entry = {"poses": {k: v.tolist() for k, v in by_pose.items() if k != "losses"}}
+        if by_seed is not None:
+            entry["seeds"] = {k: v.tolist() for k, v in by_seed.items() if k != "losses"}
+        out["heads"][head] = entry
+    return out
+
+
+def direction_only_table(result: dict) -> str:
+    """Markdown: per head, mean ± std over poses of the (s1, s2) RMSE on the whole sphere,
+    in the Duff-plane band and at the poles, and the std over seeds at the identity pose."""
+    lines = [
+        "| head | sphere RMSE (poses) | Duff-plane band RMSE (poses) | pole-cap RMSE (poses) "
+        "| s0 RMSE (poses) | own-set RMSE std: poses / seeds |",
+        "|---|---|---|---|---|---|",
+    ]
+    for head, entry in result["heads"].items():
+        cells = []
+        for key in [f"{s}_rmse" for s in EVAL_SETS] + ["s0_rmse"]:
+            m, s = mean_std(entry["poses"][key])
+            cells.append(f"{m:.4f} ± {s:.4f}")
+        own = f"{_own_set(head)}_rmse"
+        _, sp = mean_std(entry["poses"][own])
+        ratio = "–"
+        if "seeds" in entry:
+            _, ss = mean_std(entry["seeds"][own])
+            ratio = f"{sp:.4f} / {ss:.4f} = {sp / ss:.1f}×" if ss > 0 else f"{sp:.4f} / 0"
+        lines.append(f"| {head} | " + " | ".join(cells) + f" | {ratio} |")
+    n = len(next(iter(result["heads"].values()))["poses"]["sphere_rmse"])
+    lines.append("")
+    lines.append(
+        f"{n} world poses (pose 0 = identity, the rest uniform random rotations); mean ± "
+        "sample std over poses. RMSE of the (s1, s2) errors. 'own set': the Duff-plane band "
+        "for s2l2/duff/duff_linear, the pole caps for theta_phi; its std over poses divided "
+        "by its std over initialization seeds at the identity pose (the noise level)."
+    )
+    return "\n".join(lines) + "\n"
+
+
+_COLORS = {
+    "s2l2": "tab:blue",
+    "duff": "tab:red",
+    "duff_linear": "tab:orange",
+    "theta_phi": "tab:green",
+}
+
+
+def plot_direction_only(result: dict, path: str | os.PathLike) -> Path:
+    """Band RMSE per pose (own singular set, and the whole sphere), one line per head,
+    with each head's seed spread at the identity pose as a shaded band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2.repro._output import save_figure_atomic
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    for ax, which in zip(axes, ("own", "sphere"), strict=True):
+        for head, entry in result["heads"].items():
+            key = f"{_own_set(head)}_rmse" if which == "own" else "sphere_rmse"
+            y = entry["poses"][key]
+            c = _COLORS.get(head, None)
+            ax.plot(range(len(y)), y, "-o", ms=3, lw=1, color=c, label=head)
+            if "seeds" in entry:
+                m, s = mean_std(entry["seeds"][key])
+                ax.axhspan(m - s, m + s, color=c, alpha=0.12)
+        ax.set_yscale("log")
+        ax.set_xlabel("world pose")
+        ax.set_ylabel("(s1, s2) RMSE")
+        ax.set_title(
+            "in the head's singular band (±2°)" if which == "own" else "over the whole sphere"
+        )
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle(
+        "Direction-only fit of a Rayleigh sky under world rotations "
+        "(shaded: ±1 std over seeds at pose 0)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=90)
+    plt.close(fig)
+    return Path(path)
+
+
+# ------------------------------------------------------------------ full training
+def write_pose_dataset_config(
+    base_config: str | os.PathLike, euler_xyz_deg: list[float], path: str | os.PathLike
+) -> Path:
+    """Copy a ``nesp-datagen`` YAML with ``world_pose.euler_xyz_deg`` replaced (atomically).
+
+    Relative file paths inside the config (meshes, env maps) are resolved by nesp-datagen
+    against the new file's folder; the shipped presets use none.
+    """
+    base_config = Path(base_config)
+    with open(base_config) as fh:
+        values = yaml.safe_load(fh) or {}
+    if not isinstance(values, dict):
+        raise ValueError(f"{base_config}: expected a mapping at the top level")
+    if len(euler_xyz_deg) != 3:
+        raise ValueError(f"euler_xyz_deg: expected 3 angles, got {euler_xyz_deg}")
+    values["world_pose"] = {"euler_xyz_deg": [float(a) for a in euler_xyz_deg]}
+    values["name"] = f"{values.get('name', base_config.stem)}_pose"
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(
+        f"# {base_config} under world pose {list(euler_xyz_deg)} (written by world_pose)\n"
+        + yaml.safe_dump(values, sort_keys=False)
+    )
+    os.replace(tmp, path)
+    return path
+
+
+def _datagen() -> list[str]:
+    exe = Path(sys.executable).with_name("nesp-datagen")
+    if exe.is_file():
+        return [str(exe)]
+    found = shutil.which("nesp-datagen")
+    if found:
+        return [found]
+    raise FileNotFoundError("nesp-datagen not found next to the Python executable nor on PATH")
+
+
+def generate_pose_dataset(
+    config_path: str | os.PathLike, out_dir: str | os.PathLike, extra_args: list[str] = ()
+) -> Path:
+    """Render the dataset with ``nesp-datagen`` unless ``out_dir`` already holds one
+    (``--resume`` finishes a partly rendered one)."""
+    out_dir = Path(out_dir)
+    if (out_dir / "transforms.json").is_file() or any(out_dir.glob("transforms_*.json")):
+        return out_dir
+    cmd = [*_datagen(), "--config", str(config_path), "--out", str(out_dir), "--quiet", *extra_args]
+    if out_dir.exists() and any(out_dir.iterdir()):
+        cmd.append("--resume")
+    subprocess.run(cmd, check=True)
+    return out_dir
+
+
+def train_on_pose(
+    experiment: str | os.PathLike,
+    data_root: str | os.PathLike,
+    head: str,
+    run_dir: str | os.PathLike,
+    overrides: list[str] = (),
+    progress: bool = False,
+) -> dict:
+    """Train ``head`` on one pose's dataset (``experiment`` + overrides; resumes an
+    interrupted run; returns the existing metrics.json when the run is finished)."""
+    from nesp_s2l2.train.checkpoints import checkpoint_path
+    from nesp_s2l2.train.config import load_config
+    from nesp_s2l2.train.trainer import Trainer
+
+    run_dir = Path(run_dir)
+    if (run_dir / "metrics.json").is_file():
+        return json.loads((run_dir / "metrics.json").read_text())
+    ov = [
+        *overrides,
+        f"data.root={json.dumps(str(data_root))}",
+        "data.generate=null",
+        f"model.head={head}",
+    ]
+    config = load_config(experiment, ov)
+    trainer = Trainer(config, run_dir, resume=checkpoint_path(run_dir).is_file(), progress=progress)
+    return trainer.train() if trainer.progress() < 1.0 else trainer.finish()
+
+
+FIELD_METRICS = (
+    "s0_psnr",
+    "s1_rmse",
+    "s2_rmse",
+    "band_rmse",
+    "outside_rmse",
+    "jump_score",
+    "jump_excess",
+)
+
+
+def field_pose_table(results: dict[str, list[dict]]) -> str:
+    """Markdown: per head, mean ± std over poses of the held-out metrics."""
+    lines = [
+        "| head | poses | " + " | ".join(FIELD_METRICS) + " |",
+        "|---|---|" + "---|" * len(FIELD_METRICS),
+    ]
+    for head, runs in results.items():
+        cells = []
+        for key in FIELD_METRICS:
+            vals = [r.get(key) for r in runs if isinstance(r.get(key), (int, float))]
+            m, s = mean_std(vals) if vals else (math.nan, math.nan)
+            cells.append(f"{m:.4g} ± {s:.2g}")
+        lines.append(f"| {head} | {len(runs)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_field_poses(
+    results: dict[str, list[dict]], poses: list[list[float]], path: str | os.PathLike
+) -> Path:
+    """Band RMSE and s0 PSNR per pose, one line per head (full training)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2.repro._output import save_figure_atomic
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    labels = [",".join(f"{a:g}" for a in p) for p in poses]
+    for ax, key, title in zip(
+        axes,
+        ("band_rmse", "jump_excess", "s0_psnr"),
+        ("(s1, s2) RMSE in the ±2° singular band", "excess jump Jex", "s0 PSNR (dB)"),
+        strict=True,
+    ):
+        for head, runs in results.items():
+            y = [r.get(key) if isinstance(r.get(key), (int, float)) else math.nan for r in runs]
+            ax.plot(range(len(y)), y, "-o", color=_COLORS.get(head), label=head)
+        ax.set_xticks(range(len(labels)))
+        ax.set_xticklabels(labels, rotation=20, fontsize=7)
+        ax.set_xlabel("world pose (euler xyz, degrees)")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=90)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,120 @@
+"""Sweep specs (validation, expansion) and a micro sweep that resumes."""
+
+from __future__ import annotations
+
+import csv
+import os
+
+import pytest
+import yaml
+
+from nesp_s2l2.eval.sweep import (
+    RESULT_COLUMNS,
+    expand_points,
+    load_sweep_spec,
+    parse_sweep_spec,
+    run_sweep,
+)
+
+REQUIRED = [
+    "head",
+    "width",
+    "depth",
+    "train_seconds",
+    "flops_per_ray",
+    "s0_psnr",
+    "jump_score",
+    "jump_excess",
+]
+
+
+def _write(tmp_path, values) -> str:
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(values))
+    return str(path)
+
+
+def test_unknown_keys_name_the_key_and_the_file(tmp_path):
+    path = _write(tmp_path, {"name": "x", "grdi": {}})
+    with pytest.raises(ValueError, match=r"spec\.yaml.*'grdi'"):
+        load_sweep_spec(path)
+    path = _write(tmp_path, {"scenes": {"a": {"source": "analytic", "sise": 3}}})
+    with pytest.raises(ValueError, match=r"scenes\.a\.sise"):
+        load_sweep_spec(path)
+    with pytest.raises(ValueError, match="heads"):
+        parse_sweep_spec({"heads": ["s2l2", "nope"]}, "t")
+    with pytest.raises(ValueError, match="select_head"):
+        parse_sweep_spec({"heads": ["duff"]}, "t")
+
+
+def test_shipped_specs_validate_every_point():
+    from nesp_s2l2.eval.sweep import _point_config
+
+    for name in os.listdir("configs/sweeps"):
+        if name.endswith(".yaml"):
+            spec = load_sweep_spec(os.path.join("configs/sweeps", name))
+            points = expand_points(spec)
+            assert len({p.point_id for p in points}) == len(points)
+            for p in points:
+                _point_config(spec, p)  # raises on a bad override
+
+
+def test_expansion_is_the_cartesian_product_plus_extra_points():
+    spec = parse_sweep_spec(
+        {
+            "heads": ["s2l2", "duff"],
+            "grid": {"model.width": [8, 16], "train.steps": [3, 6, 9]},
+            "points": [{"model.width": 32}, {"model.width": 8, "train.steps": 3}],
+            "seeds": [0, 1],
+        },
+        "t",
+    )
+    points = expand_points(spec)
+    # 2 heads x (6 grid + 1 new extra; the other extra duplicates the grid) x 2 seeds
+    assert len(points) == 2 * 7 * 2
+    assert len({p.point_id for p in points}) == len(points)
+    p = points[0]
+    assert p.overrides[-2:] == ['model.head="s2l2"', "train.seed=0"]
+
+
+def test_micro_sweep_writes_results_and_skips_finished_points(tmp_path):
+    values = {
+        "name": "micro",
+        "heads": ["s2l2", "duff"],
+        "overrides": [
+            "train.max_seconds=null",
+            "train.batch_rays=32",
+            "train.steps=3",
+            "train.checkpoint_every=0",
+            "train.bare_mlp_seconds=0",
+            "train.threads=1",
+            "sampler.num_samples=8",
+            "sampler.occupancy=false",
+            "model.skip=null",
+            "model.depth=1",
+            "model.view_width=8",
+            "model.background_width=8",
+            "eval.max_views=1",
+        ],
+        "scenes": {"analytic": {"source": "analytic", "size": 6}},
+        "grid": {"model.width": [8]},
+        "flops_rays": 16,
+    }
+    spec = parse_sweep_spec(values, "micro")
+    out = tmp_path / "sweep"
+    rows = run_sweep(spec, out, progress=False)
+    assert len(rows) == 2
+    with open(out / "results.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        assert reader.fieldnames == RESULT_COLUMNS
+        table = list(reader)
+    assert {r["head"] for r in table} == {"s2l2", "duff"}
+    for r in table:
+        for key in REQUIRED:
+            assert key in r
+        assert float(r["flops_per_ray"]) > 0 and float(r["train_seconds"]) > 0
+    assert (out / "pareto.png").stat().st_size > 1000
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("points/*/point.json")}
+    rows2 = run_sweep(spec, out, progress=False)
+    assert [r["point_id"] for r in rows2] == [r["point_id"] for r in rows]
+    assert {p: p.stat().st_mtime_ns for p in out.glob("points/*/point.json")} == stamps
