@@ -17,16 +17,19 @@ model:
   background_width: 64
   background_depth: 2
 sampler:
-  num_samples: 128
+  num_samples: 96          # stratified bins across the box (step ≈ 0.06 world units)
+  warmup_samples: 32       # coarse bins until the first occupancy update
   box_padding: 0.02
   occupancy: true
   grid_resolution: 64
+  grid_decay: 0.7          # forget early transient densities quickly (short budgets)
   grid_update_every: 16
-  grid_warmup: 64
+  grid_warmup: 32
+  early_stop_eps: 1.0e-4   # skip samples behind opaque surfaces (density-only pass)
 train:
-  steps: 3000
-  max_seconds: 240
-  batch_rays: 4096
+  steps: 4000
+  max_seconds: 240         # the budget per head; the lr schedule follows the time
+  batch_rays: 2048
   lr: 5.0e-3
   lr_final: 5.0e-4
   eval_every: 0

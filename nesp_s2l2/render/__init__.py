@@ -6,7 +6,12 @@
 """
 
 from nesp_s2l2.render.samplers import OccupancyGrid, RaySamples, ray_aabb, sample_rays
-from nesp_s2l2.render.volume import accumulate, render_weights, render_weights_dense
+from nesp_s2l2.render.volume import (
+    accumulate,
+    render_weights,
+    render_weights_dense,
+    transmittance_before,
+)
 
 __all__ = [
     "OccupancyGrid",
@@ -15,5 +20,6 @@ __all__ = [
     "sample_rays",
     "render_weights",
     "render_weights_dense",
+    "transmittance_before",
     "accumulate",
 ]

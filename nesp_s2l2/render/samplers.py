@@ -39,6 +39,16 @@ class RaySamples:
     def __len__(self) -> int:
         return int(self.deltas.shape[0])
 
+    def subset(self, keep: torch.Tensor) -> RaySamples:
+        """The samples where ``keep`` ``(M,)`` is True (order preserved)."""
+        return RaySamples(
+            self.positions[keep],
+            self.normalized[keep],
+            self.deltas[keep],
+            self.ray_indices[keep],
+            self.num_rays,
+        )
+
 
 def ray_aabb(
     origins: torch.Tensor, directions: torch.Tensor, aabb: torch.Tensor

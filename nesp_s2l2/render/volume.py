@@ -14,7 +14,25 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["render_weights", "render_weights_dense", "accumulate"]
+__all__ = ["render_weights", "render_weights_dense", "transmittance_before", "accumulate"]
+
+
+def _check_packed(sigmas, deltas, ray_indices) -> None:
+    if not sigmas.shape == deltas.shape == ray_indices.shape or sigmas.dim() != 1:
+        raise ValueError(
+            "sigmas, deltas, ray_indices: expected equal (M,) shapes, got "
+            f"{tuple(sigmas.shape)}, {tuple(deltas.shape)}, {tuple(ray_indices.shape)}"
+        )
+
+
+def _depth_before(tau: torch.Tensor, ray_indices: torch.Tensor, num_rays: int) -> torch.Tensor:
+    """Σ_{j<i} τ_j within each ray, as a float64 segmented exclusive cumulative sum ``(M,)``."""
+    csum = torch.cumsum(tau.double(), 0)
+    exclusive = csum - tau.double()
+    counts = torch.bincount(ray_indices, minlength=num_rays)
+    starts = torch.cumsum(counts, 0) - counts  # first sample of each ray (or M)
+    first = exclusive[starts.clamp(max=tau.numel() - 1)]
+    return exclusive - first[ray_indices]
 
 
 def render_weights(
@@ -33,25 +51,27 @@ def render_weights(
         samples). The per-ray exclusive optical depth is a float64 segmented cumulative sum, so
         the result does not lose precision over long packed batches.
     """
-    if not sigmas.shape == deltas.shape == ray_indices.shape or sigmas.dim() != 1:
-        raise ValueError(
-            "sigmas, deltas, ray_indices: expected equal (M,) shapes, got "
-            f"{tuple(sigmas.shape)}, {tuple(deltas.shape)}, {tuple(ray_indices.shape)}"
-        )
+    _check_packed(sigmas, deltas, ray_indices)
     tau = sigmas * deltas  # (M,) optical thickness of each interval
     if tau.numel() == 0:
         return tau, torch.ones(num_rays, dtype=sigmas.dtype, device=sigmas.device)
-    csum = torch.cumsum(tau.double(), 0)
-    exclusive = csum - tau.double()
-    counts = torch.bincount(ray_indices, minlength=num_rays)
-    starts = torch.cumsum(counts, 0) - counts  # first sample of each ray (or M)
-    first = exclusive[starts.clamp(max=tau.numel() - 1)]
-    depth_before = (exclusive - first[ray_indices]).to(sigmas.dtype)
-    trans = torch.exp(-depth_before)
+    trans = torch.exp(-_depth_before(tau, ray_indices, num_rays).to(sigmas.dtype))
     weights = trans * (1.0 - torch.exp(-tau))
     total = torch.zeros(num_rays, dtype=torch.float64, device=sigmas.device)
     total.index_add_(0, ray_indices, tau.double())
     return weights, torch.exp(-total).to(sigmas.dtype)
+
+
+def transmittance_before(
+    sigmas: torch.Tensor, deltas: torch.Tensor, ray_indices: torch.Tensor, num_rays: int
+) -> torch.Tensor:
+    """T_i = exp(−Σ_{j<i} σ_j δ_j) of packed samples ``(M,)``: the light that reaches sample i
+    (layout as :func:`render_weights`)."""
+    _check_packed(sigmas, deltas, ray_indices)
+    if sigmas.numel() == 0:
+        return sigmas
+    tau = sigmas * deltas
+    return torch.exp(-_depth_before(tau, ray_indices, num_rays).to(sigmas.dtype))
 
 
 def render_weights_dense(

@@ -19,7 +19,7 @@ from torch import nn
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
-from nesp_s2l2.render.volume import accumulate, render_weights
+from nesp_s2l2.render.volume import accumulate, render_weights, transmittance_before
 from nesp_s2l2.train.config import ModelConfig, SamplerConfig
 
 __all__ = ["PolarRadianceModel", "padded_box"]
@@ -73,6 +73,8 @@ class PolarRadianceModel(nn.Module):
         self.num_samples = sampler.num_samples
         self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
+        self.early_stop_eps = sampler.early_stop_eps
+        self.alpha_threshold = sampler.alpha_threshold
         self.grid = (
             OccupancyGrid(
                 self.aabb, sampler.grid_resolution, sampler.grid_threshold, sampler.grid_decay
@@ -99,8 +101,10 @@ class PolarRadianceModel(nn.Module):
         z = -directions
         count = self.warmup_samples if self.warming_up else self.num_samples
         samples = sample_rays(origins, directions, self.aabb, count, self.grid, jitter, generator)
-        ri = samples.ray_indices
         n = origins.shape[0]
+        if self.grid is not None and not self.warming_up and len(samples):
+            samples = self._skip_invisible(samples, n)
+        ri = samples.ray_indices
         zs = z[ri]
         sigma, raw = self.field(samples.normalized, zs)
         lin = self.head.linear(raw, zs)
@@ -124,6 +128,22 @@ class PolarRadianceModel(nn.Module):
         lin, stats = self.render_linear(origins, directions, jitter, generator)
         stats["linear"] = lin
         return self.head.to_camera(lin, -directions, camera_frames), stats
+
+    @torch.no_grad()
+    def _skip_invisible(self, samples, num_rays: int):
+        """nerfacc-style pruning with a density-only pass without gradients: drop samples
+        that the light barely reaches (T < early_stop_eps) or that are nearly transparent
+        (α < alpha_threshold)."""
+        if self.early_stop_eps <= 0 and self.alpha_threshold <= 0:
+            return samples
+        sigma = self.field.density(samples.normalized)
+        keep = torch.ones_like(sigma, dtype=torch.bool)
+        if self.early_stop_eps > 0:
+            trans = transmittance_before(sigma, samples.deltas, samples.ray_indices, num_rays)
+            keep &= trans > self.early_stop_eps
+        if self.alpha_threshold > 0:
+            keep &= (1.0 - torch.exp(-sigma * samples.deltas)) > self.alpha_threshold
+        return samples.subset(keep)
 
     @torch.no_grad()
     def update_grid(self, generator: torch.Generator | None = None, fraction: float = 1.0) -> None:

@@ -186,11 +186,15 @@ class Trainer:
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.train.lr, eps=1e-15)
         self.ddp: nn.Module | None = None
         if self.distributed:
-            self.ddp = nn.parallel.DistributedDataParallel(
-                self.model,
-                device_ids=[self.device.index] if self.device.type == "cuda" else None,
-                broadcast_buffers=False,  # the grid is updated identically on every rank
-            )
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            try:  # the grid buffers are updated identically on every rank: no per-step sync
+                self.ddp = nn.parallel.DistributedDataParallel(
+                    self.model, device_ids=ids, forward_sync_buffers=False
+                )
+            except TypeError:  # older torch
+                self.ddp = nn.parallel.DistributedDataParallel(
+                    self.model, device_ids=ids, broadcast_buffers=False
+                )
         self.rays = split_rays(self.dataset, config.data.train_split).to(self.device)
         if self.rays.stokes is None:
             raise ValueError(f"split {config.data.train_split!r} has no images to train on")

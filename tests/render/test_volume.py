@@ -15,6 +15,7 @@ from nesp_s2l2.render import (
     render_weights,
     render_weights_dense,
     sample_rays,
+    transmittance_before,
 )
 
 
@@ -117,3 +118,12 @@ def test_occupancy_grid_skips_empty_space_and_keeps_the_object():
     other = OccupancyGrid(box, resolution=16)
     other.load_state_dict(state)
     assert other.occupied_fraction == 0.0
+
+
+def test_transmittance_before_each_sample():
+    sigmas = torch.tensor([1.0, 2.0, 0.0, 6.0], dtype=torch.float64)
+    deltas = torch.tensor([0.5, 0.25, 1.0, 0.5], dtype=torch.float64)
+    rays = torch.tensor([0, 0, 0, 2])
+    t = transmittance_before(sigmas, deltas, rays, 3)
+    e = math.exp
+    assert t.tolist() == pytest.approx([1.0, e(-0.5), e(-1.0), 1.0], abs=1e-12)

@@ -1,0 +1,258 @@
+"""The radiance-field seam demo: dataset → train heads → render → side-by-side table + figure.
+
+``run_rf_demo`` (and ``main``, the CLI of ``scripts/demo_rf.py``):
+
+1. loads the default dataset (``configs/data/singularity.yaml``), generating it with
+   ``nesp-datagen`` (a subprocess) when it is missing;
+2. trains each head with the demo experiment (``configs/experiments/demo.yaml``) into
+   ``<out>/<head>/`` (a finished run is reused unless ``--retrain``);
+3. renders the test split of each run into ``<out>/<head>/render_test/`` (EXR, PNGs, metrics);
+4. prints a side-by-side metrics table, writes ``<out>/summary.json`` / ``summary.md``, and
+   saves ``<out>/rf_demo.png``: one test view (GT and every head; s0, DoP, AoLP, s1/s0, s2/s0)
+   and the (s1, s2) profile down the image column that crosses the horizon, where the Duff
+   frame flips.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from nesp_s2l2.train.checkpoints import write_json
+
+__all__ = ["run_rf_demo", "metrics_table", "seam_figure", "main"]
+
+TABLE_ROWS = (
+    ("s0_psnr", "s0 PSNR (dB)", "{:.2f}"),
+    ("stokes_psnr", "Stokes PSNR (dB)", "{:.2f}"),
+    ("s1_rmse", "s1 RMSE", "{:.4f}"),
+    ("s2_rmse", "s2 RMSE", "{:.4f}"),
+    ("s3_rmse", "s3 RMSE", "{:.4f}"),
+    ("band_rmse", "band RMSE (s1,s2)", "{:.4f}"),
+    ("outside_rmse", "outside RMSE (s1,s2)", "{:.4f}"),
+    ("jump_score", "jump score J", "{:.2f}"),
+    ("jump_excess", "excess jump Jex", "{:.3f}"),
+    ("gt_jump_score", "J of ground truth", "{:.2f}"),
+    ("train_seconds", "train seconds", "{:.0f}"),
+    ("steps", "steps", "{:d}"),
+    ("samples_per_ray", "samples / ray", "{:.1f}"),
+    ("samples_per_second", "samples / s", "{:.3g}"),
+    ("throughput_ratio", "÷ bare-MLP samples/s", "{:.2f}"),
+)
+
+
+def metrics_table(results: dict[str, dict], markdown: bool = False) -> str:
+    """Side-by-side table of ``{head: metrics}`` (plain text, or Markdown)."""
+    heads = list(results)
+    rows = []
+    for key, label, fmt in TABLE_ROWS:
+        cells = []
+        for h in heads:
+            v = results[h].get(key)
+            cells.append("–" if v is None else fmt.format(v))
+        rows.append((label, cells))
+    if markdown:
+        lines = ["| metric | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
+        lines += [f"| {label} | " + " | ".join(cells) + " |" for label, cells in rows]
+        return "\n".join(lines)
+    w = max(len(label) for label, _ in rows)
+    cw = max(10, *(len(h) for h in heads))
+    lines = [" " * w + "  " + "  ".join(h.rjust(cw) for h in heads)]
+    lines += [
+        label.ljust(w) + "  " + "  ".join(c.rjust(cw) for c in cells) for label, cells in rows
+    ]
+    return "\n".join(lines)
+
+
+def _seam_column(directions: torch.Tensor) -> int:
+    """A column whose world z of the ray changes sign (the middle one if several)."""
+    dz = directions[..., 2]
+    cols = [c for c in range(dz.shape[1]) if bool((dz[:, c] > 0).any() and (dz[:, c] < 0).any())]
+    return cols[len(cols) // 2] if cols else dz.shape[1] // 2
+
+
+def seam_figure(
+    renders: dict[str, dict], gt: np.ndarray, path: str | Path, title: str = ""
+) -> None:
+    """Figure: rows GT + heads × (s0, DoP, AoLP, s1/s0, s2/s0), and an (s1, s2) profile down
+    the column crossing the horizon. ``renders``: head → :func:`render_view` output."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2 import viz
+
+    names = ["ground truth", *renders]
+    images = [gt] + [r["stokes"].numpy() for r in renders.values()]
+    some = next(iter(renders.values()))
+    col = _seam_column(some["directions"])
+    dz = some["directions"][:, col, 2].numpy()
+    panels = (
+        ("s0", lambda s: viz.s0_image(s)),
+        ("DoP", viz.dop_image),
+        ("AoLP", viz.aolp_image),
+        ("s1/s0", lambda s: viz.component_image(s, 1)),
+        ("s2/s0", lambda s: viz.component_image(s, 2)),
+    )
+    n = len(names)
+    fig = plt.figure(figsize=(2.0 * len(panels) + 4.2, 2.0 * n + 0.4), dpi=80)
+    grid = fig.add_gridspec(n, len(panels) + 2)
+    for i, (name, img) in enumerate(zip(names, images, strict=True)):
+        for j, (label, make) in enumerate(panels):
+            ax = fig.add_subplot(grid[i, j])
+            ax.imshow(make(img), interpolation="nearest")
+            ax.axvline(col, color="k", lw=0.4, ls=":")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if i == 0:
+                ax.set_title(label, fontsize=9)
+            if j == 0:
+                ax.set_ylabel(name, fontsize=9)
+    rows = np.arange(gt.shape[0])
+    seam = np.nonzero(np.diff(np.sign(-dz)) != 0)[0]
+    for k, comp in enumerate((1, 2)):
+        ax = fig.add_subplot(grid[:, len(panels) + k])
+        for name, img in zip(names, images, strict=True):
+            style = dict(color="k", lw=2.0) if name == "ground truth" else dict(lw=1.0)
+            ax.plot(img[:, col, :, comp].mean(-1), rows, label=name, **style)
+        for s in seam:
+            ax.axhline(s + 0.5, color="gray", lw=0.6, ls="--")
+        ax.invert_yaxis()
+        ax.set_title(f"s{comp} down column {col}", fontsize=9)
+        ax.set_xlabel(f"s{comp} (mean RGB)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if k == 0:
+            ax.set_ylabel("image row (dashed: world z of the ray changes sign)", fontsize=8)
+            ax.legend(fontsize=7, loc="lower left")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def run_rf_demo(
+    out: str | Path = "runs/rf_demo",
+    config: str = "configs/experiments/demo.yaml",
+    heads: tuple[str, ...] = ("s2l2", "duff"),
+    overrides: tuple[str, ...] = (),
+    retrain: bool = False,
+    view_index: int = 0,
+    figure: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, dict]:
+    """Train (or reuse), render and compare ``heads``; returns ``{head: metrics}``."""
+    from nesp_s2l2.train.config import load_config
+    from nesp_s2l2.train.evaluation import render_view
+    from nesp_s2l2.train.export import render_split
+    from nesp_s2l2.train.trainer import Trainer, load_run, prepare_dataset
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    base = load_config(config, list(overrides))
+    dataset = prepare_dataset(base.data)
+    results: dict[str, dict] = {}
+    renders: dict[str, dict] = {}
+    test_views = dataset.splits[base.data.eval_split]
+    view = test_views[min(view_index, len(test_views) - 1)]
+    for head in heads:
+        run = out / head
+        cfg = load_config(config, [*overrides, f"model.head={head}", f"name=rf_demo_{head}"])
+        if retrain or not (run / "metrics.json").is_file():
+            print(f"[rf-demo] training {head} → {run}", flush=True)
+            Trainer(cfg, run, dataset=dataset, progress=progress).train()
+        else:
+            print(f"[rf-demo] reusing the finished run {run} (--retrain to train again)")
+        train_metrics = json.loads((run / "metrics.json").read_text())
+        _, model, _ = load_run(run, dataset=dataset)
+        device = next(model.parameters()).device
+        render_split(
+            model,
+            dataset,
+            base.data.eval_split,
+            run / "render_test",
+            cfg.eval.chunk,
+            cfg.eval.band_degrees,
+            True,
+            device,
+        )
+        results[head] = train_metrics
+        renders[head] = render_view(model, view, cfg.eval.chunk, device)
+    print()
+    print(metrics_table(results))
+    write_json(out / "summary.json", results)
+    (out / "summary.md").write_text(metrics_table(results, markdown=True) + "\n")
+    fig_path = out / "rf_demo.png"
+    seam_figure(
+        renders,
+        np.asarray(view.stokes, dtype=np.float32),
+        fig_path,
+        f"test view {view.name} — Duff seam where the rays cross the world xy-plane",
+    )
+    if figure:
+        import shutil
+
+        shutil.copyfile(fig_path, figure)
+    print(f"\n[rf-demo] table: {out / 'summary.md'}; figure: {fig_path}")
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="demo_rf",
+        description=(
+            "Seam demo of the polarimetric radiance field: generate the default dataset if "
+            "missing (nesp-datagen), train the S2L2 and Duff heads, render the test views, "
+            "print a side-by-side metrics table and save a figure."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--out", default="runs/rf_demo", help="output folder")
+    parser.add_argument(
+        "--config",
+        default="configs/experiments/demo.yaml",
+        help="experiment config (its data.root / data.generate pick the scene)",
+    )
+    parser.add_argument(
+        "--heads",
+        nargs="+",
+        default=["s2l2", "duff"],
+        choices=["s2l2", "duff", "duff_linear", "theta_phi"],
+    )
+    parser.add_argument("--all-heads", action="store_true", help="all four heads")
+    parser.add_argument("--retrain", action="store_true", help="train even if a run exists")
+    parser.add_argument("--view", type=int, default=0, help="test view shown in the figure")
+    parser.add_argument("--figure", help="also copy the figure here")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key.sub=value",
+        help="config overrides for every head, e.g. train.max_seconds=120",
+    )
+    args = parser.parse_args(argv)
+    heads = ("s2l2", "duff", "duff_linear", "theta_phi") if args.all_heads else tuple(args.heads)
+    try:
+        run_rf_demo(
+            args.out,
+            args.config,
+            heads,
+            tuple(args.overrides),
+            args.retrain,
+            args.view,
+            args.figure,
+            not args.no_progress,
+        )
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"demo_rf: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
