@@ -107,12 +107,17 @@ def spin_weighted_harmonics(
     # θφ frame at the pole uses φ = 0 (nesp_s2l2.frames); match it so F_θφ is consistent.
     phi = torch.where((z[:, 0] ** 2 + z[:, 1] ** 2) > 0, phi, torch.zeros_like(phi))
     d = _wigner_d_column(order, -spin, theta).T  # (lm, N): rows are contiguous
-    ell = torch.tensor([l for l in range(order + 1) for _ in range(2 * l + 1)], dtype=torch.float64)
-    m = torch.tensor([mm for l in range(order + 1) for mm in range(-l, l + 1)], dtype=torch.float64)
+    dev = frames.device
+    ell = torch.tensor(
+        [l for l in range(order + 1) for _ in range(2 * l + 1)], dtype=torch.float64, device=dev
+    )
+    m = torch.tensor(
+        [mm for l in range(order + 1) for mm in range(-l, l + 1)], dtype=torch.float64, device=dev
+    )
     norm = (-1.0) ** spin * torch.sqrt((2 * ell + 1) / (4 * math.pi))
     amp = norm[:, None] * d  # Y at the θφ frame = amp · e^{i m φ}, (lm, N)
     # Phases for the 2L+1 distinct m only, then spread over (l, m).
-    ms = torch.arange(-order, order + 1, dtype=torch.float64)
+    ms = torch.arange(-order, order + 1, dtype=torch.float64, device=dev)
     ang = ms[:, None] * phi[None, :]
     if spin:
         # F = F_θφ·Rz(ψ): Y(F) = Y(F_θφ) · e^{−isψ} = Y(F_θφ) · (p + iq)^s, p + iq = e^{−iψ}.
@@ -148,7 +153,7 @@ def project(
     """
     stokes = stokes.to(torch.float64)
     nc = stokes.shape[1]
-    coef = torch.zeros(nc, 3, num_coefficients(order), 2, dtype=torch.float64)
+    coef = torch.zeros(nc, 3, num_coefficients(order), 2, dtype=torch.float64, device=stokes.device)
     chunk = _chunk(chunk, order)
     for start in range(0, stokes.shape[0], chunk):
         s = stokes[start : start + chunk]

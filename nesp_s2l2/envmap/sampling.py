@@ -42,9 +42,10 @@ def pixel_coordinates(fmt: str, res: int, dirs: torch.Tensor) -> tuple[torch.Ten
     """Continuous pixel coordinates of viewing directions ``(N, 3)``.
 
     Pixel centres sit at integer coordinates. Returns ``(row, col)`` for equirect and
-    ``(face, row, col)`` for cubemap (face an integer tensor), each ``(N,)``.
+    ``(face, row, col)`` for cubemap (face an integer tensor), each ``(N,)`` float64 on the CPU
+    (index bookkeeping; :func:`bilinear_neighbours` moves its results to ``dirs.device``).
     """
-    d = dirs.to(torch.float64)
+    d = dirs.detach().to("cpu", torch.float64)
     if fmt == "equirect":
         rho = torch.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
         theta = torch.atan2(rho, d[:, 2])
@@ -118,6 +119,14 @@ def bilinear_neighbours(
     grid_shape(fmt, res)  # validates fmt and res
     if fmt == "cubemap" and res < 2:
         raise ValueError(f"res: sampling a cubemap needs faces of at least 2 pixels, got {res}")
+    # Index bookkeeping runs on the CPU in float64; results go back to the caller's device.
+    idx, wts = _bilinear_neighbours_cpu(fmt, res, dirs.detach().to("cpu", torch.float64))
+    return idx.to(dirs.device), wts.to(dirs.device)
+
+
+def _bilinear_neighbours_cpu(
+    fmt: str, res: int, dirs: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     if fmt == "equirect":
         row, col = pixel_coordinates(fmt, res, dirs)
         width = 2 * res
@@ -136,9 +145,9 @@ def bilinear_neighbours(
     face, row, col = pixel_coordinates(fmt, res, dirs)
     d = dirs.to(torch.float64)
     n = res
-    table = cube_padded_index(res).to(dirs.device)
-    idx = torch.zeros(d.shape[0], 4, dtype=torch.long, device=dirs.device)
-    wts = torch.zeros(d.shape[0], 4, dtype=torch.float64, device=dirs.device)
+    table = cube_padded_index(res)
+    idx = torch.zeros(d.shape[0], 4, dtype=torch.long)
+    wts = torch.zeros(d.shape[0], 4, dtype=torch.float64)
     last = n - 1
     inside_r = (row >= 0) & (row <= last)
     inside_c = (col >= 0) & (col <= last)
