@@ -11,11 +11,12 @@ plus the point's ``key.sub=value`` overrides (the same syntax as ``nesp-train``)
     overrides: [train.bare_mlp_seconds=0]   # applied to every point (before the grid)
     scenes:                            # scene name → where its data comes from
       analytic: {source: analytic, size: 24}     # nesp_s2l2.train.synthetic, no renderer
-      singularity: {source: dataset, overrides: [data.root=data/singularity]}
+      singularity: {source: dataset, overrides: [data.root=data/singularity], heads: [s2l2]}
     grid:                              # cartesian product of experiment-config keys
       model.width: [32, 64]
       train.steps: [200]
-    points: []                         # extra grid points (mappings key → value)
+    points:                            # extra points (mappings key → value); optional
+      - {model.width: 128, heads: [s2l2], scenes: [analytic]}   # 'heads'/'scenes' restrict
     seeds: [0]                         # train.seed values
     flops_rays: 1024                   # rays of the counted training step
     select_head: s2l2                  # head the default-model rule is applied to
@@ -84,6 +85,7 @@ class SceneSpec:
     source: str = "dataset"  # dataset: config.data (generated if missing); analytic: synthetic
     overrides: list[str] = field(default_factory=list)  # experiment overrides for this scene
     size: int = 32  # analytic scene: image size (pixels) of its views
+    heads: list[str] | None = None  # heads trained on this scene (default: the spec's heads)
 
 
 @dataclass
@@ -216,6 +218,11 @@ def parse_sweep_spec(values: Any, source: str = "<dict>") -> SweepSpec:
                 scene.source = sv["source"]
             if "overrides" in sv:
                 scene.overrides = _list_of(source, f"scenes.{name}.overrides", sv["overrides"], str)
+            if "heads" in sv:
+                scene.heads = _list_of(source, f"scenes.{name}.heads", sv["heads"], str)
+                for h in scene.heads:
+                    if h not in spec.heads:
+                        raise _fail(source, f"scenes.{name}.heads: {h!r} is not in heads")
             if "size" in sv:
                 if (
                     not isinstance(sv["size"], int)
@@ -239,6 +246,12 @@ def parse_sweep_spec(values: Any, source: str = "<dict>") -> SweepSpec:
         pts = values["points"] or []
         if not isinstance(pts, list) or not all(isinstance(p, dict) for p in pts):
             raise _fail(source, f"points: expected a list of mappings, got {pts!r}")
+        for i, pt in enumerate(pts):
+            for key in ("heads", "scenes"):
+                if key in pt and not (
+                    isinstance(pt[key], list) and all(isinstance(v, str) for v in pt[key])
+                ):
+                    raise _fail(source, f"points[{i}].{key}: expected a list of names")
         spec.points = [dict(p) for p in pts]
     if "seeds" in values:
         spec.seeds = _list_of(source, "seeds", values["seeds"], int)
@@ -301,20 +314,28 @@ def expand_points(spec: SweepSpec) -> list[SweepPoint]:
     combos = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*spec.grid.values())]
     if not spec.grid and not spec.points:
         combos = [{}]
-    combos += [dict(p) for p in spec.points]
-    unique: list[dict] = []
-    for c in combos:
-        if c not in unique:
-            unique.append(c)
-    points = []
+    # (values, heads or None, scenes or None); grid points apply to every head and scene.
+    entries: list[tuple[dict, list | None, list | None]] = [(c, None, None) for c in combos]
+    for p in spec.points:
+        values = {k: v for k, v in p.items() if k not in ("heads", "scenes")}
+        entries.append((values, p.get("heads"), p.get("scenes")))
+    points: list[SweepPoint] = []
+    seen: set[str] = set()
     for scene_name, scene in spec.scenes.items():
-        for head in spec.heads:
-            for values in unique:
+        for head in scene.heads or spec.heads:
+            for values, only_heads, only_scenes in entries:
+                if only_heads is not None and head not in only_heads:
+                    continue
+                if only_scenes is not None and scene_name not in only_scenes:
+                    continue
                 for seed in spec.seeds:
                     ov = list(spec.overrides) + list(scene.overrides)
-                    ov += [_override(k, v) for k, v in values.items()]
+                    ov += [_override(k, v) for k, v in sorted(values.items())]
                     ov += [_override("model.head", head), _override("train.seed", seed)]
-                    points.append(SweepPoint(scene_name, head, seed, values, ov, spec.base_config))
+                    point = SweepPoint(scene_name, head, seed, values, ov, spec.base_config)
+                    if point.point_id not in seen:
+                        seen.add(point.point_id)
+                        points.append(point)
     return points
 
 
