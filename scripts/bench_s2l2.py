@@ -8,8 +8,9 @@ from other processes hits all variants alike, the best time of:
 - round trip ``from_s2l2(to_s2l2(s, F), F)`` with ``validate=False`` and ``validate=True``;
 - ``rotate_stokes(s, F, G)`` with ``validate=False`` and ``validate=True``.
 
-The ratio round trip / rotation is measured in the same run (goal: within 3×). Absolute
-timings on a shared CPU are not meaningful; the ratio is.
+The ratio round trip / rotation is taken per round (same moment, same load) and its median
+over the rounds is reported (goal: within 3×). Absolute timings on a shared CPU are not
+meaningful; the ratio is.
 
     python scripts/bench_s2l2.py --rays 1000000 --dtype float32
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -47,7 +49,8 @@ def _timer(device: torch.device) -> Callable[[Callable[[], object]], float]:
 def benchmark(
     num_rays: int, dtype: torch.dtype, device: torch.device, repeats: int, seed: int = 0
 ) -> dict[str, float]:
-    """Best seconds per variant plus the two ratios (keys ``ratio``, ``ratio_validated``)."""
+    """Best seconds per variant and the median per-round ratios ``ratio`` (validate=False)
+    and ``ratio_validated``."""
     gen = torch.Generator().manual_seed(seed)
     z = torch.randn(num_rays, 3, generator=gen, dtype=torch.float64)
     stokes = torch.randn(num_rays, 4, generator=gen, dtype=torch.float64)
@@ -66,20 +69,29 @@ def benchmark(
     timer = _timer(device)
     for fn in variants.values():  # warm-up (allocator, kernels)
         fn()
-    best = {name: float("inf") for name in variants}
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    names = list(variants)
     with torch.no_grad():
-        for _ in range(repeats):
-            for name, fn in variants.items():
-                best[name] = min(best[name], timer(fn))
-    best["ratio"] = best["round_trip"] / best["rotate"]
-    best["ratio_validated"] = best["round_trip_validated"] / best["rotate_validated"]
+        for i in range(repeats):
+            # Alternate the order so that neither side systematically runs first.
+            for name in names if i % 2 == 0 else names[::-1]:
+                times[name].append(timer(variants[name]))
+    best: dict[str, float] = {name: min(t) for name, t in times.items()}
+    # Ratios of the times measured in the same round, then the median over rounds: robust
+    # against load bursts from other processes that hit one variant's best time only.
+    best["ratio"] = statistics.median(
+        a / b for a, b in zip(times["round_trip"], times["rotate"], strict=True)
+    )
+    best["ratio_validated"] = statistics.median(
+        a / b for a, b in zip(times["round_trip_validated"], times["rotate_validated"], strict=True)
+    )
     return best
 
 
 def report(best: dict[str, float], num_rays: int, dtype: torch.dtype, device: str) -> str:
     lines = [
         f"S2L2 round trip vs rotate_stokes: {num_rays} rays, {str(dtype).replace('torch.', '')}, "
-        f"{device}, {torch.get_num_threads()} threads (best of the repeats)",
+        f"{device}, {torch.get_num_threads()} threads (best time of the rounds)",
         "",
         "| operation | validate | ms | Mrays/s |",
         "|---|---|---:|---:|",
@@ -95,7 +107,8 @@ def report(best: dict[str, float], num_rays: int, dtype: torch.dtype, device: st
     verdict = "within" if best["ratio"] <= GOAL_RATIO else "OVER"
     lines += [
         "",
-        f"ratio round trip / rotation: {best['ratio']:.2f}× (validate=False, {verdict} the "
+        f"ratio round trip / rotation (median over rounds): {best['ratio']:.2f}× "
+        f"(validate=False, {verdict} the "
         f"{GOAL_RATIO:g}× goal), {best['ratio_validated']:.2f}× (validate=True)",
     ]
     return "\n".join(lines) + "\n"
@@ -110,11 +123,19 @@ def main(argv: list[str] | None = None) -> int:
         "--dtype", choices=("float32", "float64"), default="float32", help="(default: float32)"
     )
     parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
-    parser.add_argument("--repeats", type=int, default=7, help="timed rounds (default: 7)")
+    parser.add_argument("--repeats", type=int, default=9, help="timed rounds (default: 9)")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        help="torch CPU threads (default: torch's choice); 1 avoids thread-barrier stalls "
+        "when other jobs load the machine",
+    )
     parser.add_argument("--out", type=Path, help="also write bench_s2l2.md/.json into this folder")
     args = parser.parse_args(argv)
     if args.rays < 1 or args.repeats < 1:
         parser.error("--rays and --repeats must be positive")
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     dtype = getattr(torch, args.dtype)
     best = benchmark(args.rays, dtype, torch.device(args.device), args.repeats)
     text = report(best, args.rays, dtype, args.device)
