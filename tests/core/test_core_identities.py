@@ -178,7 +178,7 @@ def _minimal_rotation_frame(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + sin * kx + (1 - cos) * (kx @ kx)
 
 
-@PROPERTY
+@FEW  # 48 rays per example
 @given(s=stokes_vectors, eps=st.sampled_from([1e-3, 1e-6, 1e-9, 0.0]))
 def test_continuity_at_theta_phi_poles(s, eps):
     """A smooth field written in the θφ frames (which spin around the pole) has S2L2
