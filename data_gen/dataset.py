@@ -31,6 +31,7 @@ import yaml
 
 from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
 from data_gen.config import DatasetConfig
+from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.viz import save_stokes_panel
 
@@ -133,12 +134,6 @@ def _fingerprint(cfg: DatasetConfig) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -> None:
     if overwrite and resume:
         raise ValueError("--overwrite and --resume exclude each other")
@@ -208,11 +203,11 @@ def generate(
     variant, llvm_path = choose_variant(cfg.render.variant)
 
     fingerprint = _fingerprint(cfg)
-    _atomic_text(
+    write_text_atomic(
         out / MANIFEST,
         json.dumps({"fingerprint": fingerprint, "generator": "nesp-datagen"}, indent=1),
     )
-    _atomic_text(out / "dataset_config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    write_text_atomic(out / "dataset_config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     for split in {c.split for c in cameras}:
         (out / split).mkdir(exist_ok=True)
     if previews:
@@ -295,7 +290,7 @@ def generate(
         "splits": {s: sum(c.split == s for c in cameras) for s in ("train", "val", "test")},
         "frames": frames,
     }
-    _atomic_text(out / "transforms.json", json.dumps(transforms, indent=1))
+    write_text_atomic(out / "transforms.json", json.dumps(transforms, indent=1))
     n = len(todo)
     per_view = render_seconds / n if n else 0.0
     result = GenerationResult(

@@ -21,6 +21,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+from nesp_s2l2.io.atomic import write_json_atomic
+
 __all__ = [
     "SCALAR_VARIANT",
     "LLVM_VARIANT",
@@ -134,10 +136,7 @@ def probe_llvm(path: str, timeout: float = 180.0, use_cache: bool = True) -> boo
         ok = False
     cache[key] = ok
     try:
-        cache_path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cache_path.with_name(f".{cache_path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(cache, indent=1))
-        os.replace(tmp, cache_path)
+        write_json_atomic(cache_path, cache, indent=1)
     except OSError:
         pass
     return ok

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
+
+from nesp_s2l2.io.atomic import atomic_path
 
 __all__ = [
     "s0_image",
@@ -173,22 +174,12 @@ def stokes_panel(
     return np.concatenate(parts, axis=1)
 
 
-def _atomic_target(path: Path) -> Path:
-    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
-
-
 def save_png(path: str | os.PathLike, image: np.ndarray) -> None:
     """Write an ``(H, W, 3)`` (or ``(H, W)``) uint8 image as PNG, atomically."""
     import imageio.v3 as iio
 
-    path = Path(path)
-    tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         iio.imwrite(tmp, np.asarray(image), extension=".png")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def save_stokes_panel(path: str | os.PathLike, stokes: object, **kwargs: object) -> None:
@@ -207,9 +198,7 @@ def write_gif(
     shapes = {np.shape(f) for f in frames}
     if len(shapes) != 1:
         raise ValueError(f"frames: all frames must have one shape, got {sorted(shapes)}")
-    path = Path(path)
-    tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         iio.imwrite(
             tmp,
             np.stack([np.asarray(f, dtype=np.uint8) for f in frames]),
@@ -217,7 +206,3 @@ def write_gif(
             duration=1000.0 / fps,
             loop=loop,
         )
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()

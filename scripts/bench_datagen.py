@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from nesp_s2l2.io.atomic import write_json_atomic
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -137,11 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             f"| {r['seconds_per_view']:.3f} | {r['cpu_seconds_per_view']:.3f} "
             f"| {r['samples_per_second'] / 1e6:.2f} | {r['first_view_s']:.2f} | {speed} |"
         )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(json.dumps(rows, indent=1))
-    os.replace(tmp, out)
+    write_json_atomic(args.out, rows, indent=1)
     return 0
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 
 from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
-from nesp_s2l2.repro._output import write_text_atomic
+from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.s2l2 import from_s2l2, to_s2l2
 
 GOAL_RATIO = 3.0

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from nesp_s2l2.envmap import load_polarsh
+from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "results" / "envmap"
@@ -77,20 +78,14 @@ def write_results(name: str, payload: dict, table: str) -> None:
     """results/envmap/<name>.json and .md (atomic), and print the table."""
     RESULTS.mkdir(parents=True, exist_ok=True)
     for suffix, text in ((".json", json.dumps(payload, indent=2)), (".md", table + "\n")):
-        path = RESULTS / f"{name}{suffix}"
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        write_text_atomic(RESULTS / f"{name}{suffix}", text)
     print(table)
 
 
 def save_figure(fig: Any, name: str, dpi: int = 110) -> Path:
     """docs/figures/<name>.png, atomically."""
     FIGURES.mkdir(parents=True, exist_ok=True)
-    path = FIGURES / f"{name}.png"
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-    os.replace(tmp, path)
+    path = save_figure_atomic(fig, FIGURES / f"{name}.png", dpi=dpi)
     print(f"wrote {path} ({path.stat().st_size // 1024} KB)")
     return path
 

@@ -49,7 +49,7 @@ def _positive_int(text: str) -> int:
 
 def run_demo(out: Path, num_poses: int, num_samples: int, deltas: Sequence[float]) -> str:
     """Run both reproductions, write their files into ``out``; returns the summary markdown."""
-    from nesp_s2l2.repro._output import write_text_atomic
+    from nesp_s2l2.io.atomic import write_text_atomic
     from nesp_s2l2.repro.fig5 import jump_table, run_fig5, write_fig5
     from nesp_s2l2.repro.fig6c import markdown_table, run_fig6c, write_fig6c
 

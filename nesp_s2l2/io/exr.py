@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
+from nesp_s2l2.io.atomic import atomic_path
+
 __all__ = [
     "read_exr_channels",
     "write_exr_channels",
@@ -77,14 +79,8 @@ def write_exr_channels(
     dtype = np.float16 if half else np.float32
     data = {name: np.ascontiguousarray(np.asarray(a), dtype=dtype) for name, a in channels.items()}
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with OpenEXR.File(header, data) as exr:
-            exr.write(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with atomic_path(path) as tmp, OpenEXR.File(header, data) as exr:
+        exr.write(str(tmp))
 
 
 def _parse_stokes_channels(names: Sequence[str]) -> dict[str, dict[int, str]]:
