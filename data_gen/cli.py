@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import textwrap
 from pathlib import Path
@@ -88,6 +89,14 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--resume", action="store_true", help="render only the views missing from --out"
     )
+    parser.add_argument(
+        "--shard",
+        metavar="K/N",
+        help="render only views i with i %% N == K into --out (run N processes, K = 0..N-1, "
+        "on one or several machines sharing the folder); implies --resume. Under torchrun "
+        "(RANK / WORLD_SIZE set) the shard is taken from the environment. The shard that "
+        "completes the set writes transforms.json",
+    )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -96,7 +105,13 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        from data_gen.dataset import apply_overrides, generate
+        from data_gen.dataset import apply_overrides, generate, parse_shard
+
+        shard = None
+        if args.shard is not None:
+            shard = parse_shard(args.shard)
+        elif int(os.environ.get("WORLD_SIZE", "1")) > 1 and "RANK" in os.environ:
+            shard = parse_shard(f"{os.environ['RANK']}/{os.environ['WORLD_SIZE']}")
 
         cfg = load_config(resolve_config(args.config))
         pose = None
@@ -123,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             resume=args.resume,
             previews=not args.no_previews,
             progress=not args.quiet,
+            shard=shard,
         )
     except (ConfigError, ValueError, RuntimeError, FileNotFoundError) as exc:
         print(f"nesp-datagen: error: {exc}", file=sys.stderr)
@@ -132,7 +148,10 @@ def main(argv: list[str] | None = None) -> int:
         f"({result.width}x{result.height}, {result.spp} spp, {result.variant}) in "
         f"{result.seconds_total:.1f} s; {result.seconds_per_view:.3f} s/view, "
         f"{result.samples_per_second / 1e6:.2f} M samples/s"
+        + ("" if shard is None else f" [shard {shard[0]}/{shard[1]}]")
     )
+    if not result.complete:
+        print(f"{result.out}: other shards still missing; their last one writes transforms.json")
     return 0
 
 

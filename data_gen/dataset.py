@@ -11,6 +11,11 @@ Output layout (``<out>/``)::
 
 Every file is written to a temporary name and renamed, so an interrupted run leaves only
 complete views; ``resume=True`` re-renders just the missing ones (same settings required).
+
+Sharding (``shard=(k, n)``, e.g. one process per core or per machine): process k renders the
+views i with i % n == k into the same folder, skipping views already there (a shard is a
+resume by construction). Whichever shard finds every view complete when it finishes writes
+``transforms.json`` (all shards would write identical bytes, atomically).
 """
 
 from __future__ import annotations
@@ -35,7 +40,14 @@ from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.viz import save_stokes_panel
 
-__all__ = ["GenerationResult", "apply_overrides", "generate", "MANIFEST", "OUTPUT_ENTRIES"]
+__all__ = [
+    "GenerationResult",
+    "apply_overrides",
+    "generate",
+    "parse_shard",
+    "MANIFEST",
+    "OUTPUT_ENTRIES",
+]
 
 MANIFEST = ".nesp_datagen.json"
 OUTPUT_ENTRIES = (
@@ -62,6 +74,7 @@ class GenerationResult:
     height: int
     spp: int
     scene_bbox: list[list[float]] = field(default_factory=list)
+    complete: bool = True  # every view present and transforms.json written
 
 
 def apply_overrides(
@@ -165,6 +178,18 @@ def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -
     out.mkdir(parents=True, exist_ok=True)
 
 
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"K/N"`` → (k, n) with 0 <= k < n; ``ValueError`` naming the bad value otherwise."""
+    try:
+        k_text, n_text = text.split("/")
+        k, n = int(k_text), int(n_text)
+    except ValueError:
+        raise ValueError(f"--shard: expected K/N (e.g. 0/2), got {text!r}") from None
+    if n < 1 or not 0 <= k < n:
+        raise ValueError(f"--shard: need 0 <= K < N, got {text!r}")
+    return k, n
+
+
 def _view_names(cameras: list[PlacedCamera]) -> list[str]:
     counters: dict[str, int] = {}
     names = []
@@ -183,16 +208,29 @@ def generate(
     resume: bool = False,
     previews: bool = True,
     progress: bool = True,
+    shard: tuple[int, int] | None = None,
 ) -> GenerationResult:
     """Render every camera of ``cfg`` into ``out`` (see the module docstring for the layout).
 
     The Mitsuba variant is chosen by :func:`data_gen.variant.choose_variant` from
-    ``cfg.render.variant`` before Mitsuba is first imported.
+    ``cfg.render.variant`` before Mitsuba is first imported. ``shard=(k, n)`` renders only
+    the views i with i % n == k (implies ``resume``; ``overwrite`` is refused, since shards
+    started together would delete each other's views).
     """
     from data_gen.render import COLOURS, ViewRenderer
     from data_gen.variant import choose_variant
 
     out = Path(out)
+    if shard is not None:
+        k, n = shard
+        if n < 1 or not 0 <= k < n:
+            raise ValueError(f"shard: need 0 <= k < n, got {shard}")
+        if overwrite:
+            raise ValueError(
+                "--overwrite cannot be combined with --shard: empty the folder first "
+                "(shards started together would delete each other's views)"
+            )
+        resume = True
     _prepare_out(out, cfg, overwrite, resume)
     width = int(cfg.render.width)
     height = int(cfg.render.height or cfg.render.width)
@@ -217,6 +255,7 @@ def generate(
         i
         for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
         if not (resume and (out / cam.split / f"{name}.exr").is_file())
+        and (shard is None or i % shard[1] == shard[0])
     ]
     t_load = time.perf_counter()
     renderer = ViewRenderer(cfg, width, height, spp, variant, world_rotation, cameras[0].c2w)
@@ -290,7 +329,12 @@ def generate(
         "splits": {s: sum(c.split == s for c in cameras) for s in ("train", "val", "test")},
         "frames": frames,
     }
-    write_text_atomic(out / "transforms.json", json.dumps(transforms, indent=1))
+    complete = all(
+        (out / cam.split / f"{name}.exr").is_file()
+        for cam, name in zip(cameras, names, strict=True)
+    )
+    if complete:
+        write_text_atomic(out / "transforms.json", json.dumps(transforms, indent=1))
     n = len(todo)
     per_view = render_seconds / n if n else 0.0
     result = GenerationResult(
@@ -305,5 +349,6 @@ def generate(
         height=height,
         spp=spp,
         scene_bbox=np.asarray(bbox).tolist(),
+        complete=complete,
     )
     return result
