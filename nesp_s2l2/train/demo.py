@@ -69,11 +69,42 @@ def metrics_table(results: dict[str, dict], markdown: bool = False) -> str:
     return "\n".join(lines)
 
 
-def _seam_column(directions: torch.Tensor) -> int:
-    """A column whose world z of the ray changes sign (the middle one if several)."""
-    dz = directions[..., 2]
-    cols = [c for c in range(dz.shape[1]) if bool((dz[:, c] > 0).any() and (dz[:, c] < 0).any())]
-    return cols[len(cols) // 2] if cols else dz.shape[1] // 2
+def _seam_column(directions: torch.Tensor, gt: np.ndarray) -> int:
+    """The column that crosses the horizon (world z of the ray changes sign) where the ground
+    truth is most polarized at the crossing: where a frame seam is most visible. Chosen from
+    the ground truth only."""
+    dz = directions[..., 2].numpy()
+    best, best_col = -1.0, dz.shape[1] // 2
+    for c in range(dz.shape[1]):
+        rows = np.nonzero(np.diff(np.sign(dz[:, c])) != 0)[0]
+        if not len(rows):
+            continue
+        r = int(rows[0])
+        lin = float(np.square(gt[r : r + 2, c, :, 1:3]).sum(-1).mean())
+        if lin > best:
+            best, best_col = lin, c
+    return best_col
+
+
+def pick_view(views: list, max_elevation_deg: float = 1.0) -> int:
+    """Index of the test view whose ground truth is most polarized at the horizon crossing
+    (ground truth only), among views whose cameras look about horizontally."""
+    from nesp_s2l2.data.rays import view_rays
+
+    best, best_i = -1.0, 0
+    for i, v in enumerate(views):
+        fwd = -torch.as_tensor(v.c2w, dtype=torch.float64)[:3, 2]
+        if abs(float(torch.asin(fwd[2].clamp(-1, 1)))) > np.radians(max_elevation_deg):
+            continue
+        d = view_rays(v).directions.reshape(v.height, v.width, 3)
+        gt = np.asarray(v.stokes, dtype=np.float32)
+        c = _seam_column(d, gt)
+        rows = np.nonzero(np.diff(np.sign(d[:, c, 2].numpy())) != 0)[0]
+        r = int(rows[0]) if len(rows) else v.height // 2
+        lin = float(np.square(gt[r : r + 2, c, :, 1:3]).sum(-1).mean())
+        if lin > best:
+            best, best_i = lin, i
+    return best_i
 
 
 def seam_figure(
@@ -91,14 +122,14 @@ def seam_figure(
     names = ["ground truth", *renders]
     images = [gt] + [r["stokes"].numpy() for r in renders.values()]
     some = next(iter(renders.values()))
-    col = _seam_column(some["directions"])
+    col = _seam_column(some["directions"], gt)
     dz = some["directions"][:, col, 2].numpy()
     panels = (
         ("s0", lambda s: viz.s0_image(s)),
         ("DoP", viz.dop_image),
         ("AoLP", viz.aolp_image),
         ("s1/s0", lambda s: viz.component_image(s, 1)),
-        ("s2/s0", lambda s: viz.component_image(s, 2)),
+        ("s2/s0 (±0.1)", lambda s: viz.component_image(s, 2, scale=0.1)),
     )
     n = len(names)
     fig = plt.figure(figsize=(2.0 * len(panels) + 4.2, 2.0 * n + 0.4), dpi=80)
@@ -140,21 +171,73 @@ def seam_figure(
     tmp.replace(path)
 
 
+def _train_heads(
+    heads: list[str], out: Path, config: str, overrides: tuple[str, ...], jobs: int
+) -> None:
+    """Run ``nesp-train`` for each head, ``jobs`` at a time; logs in ``<out>/<head>.log``."""
+    import subprocess
+    import time
+
+    from nesp_s2l2.train.trainer import console_script
+
+    pending = list(heads)
+    running: dict[str, subprocess.Popen] = {}
+    exe = console_script("nesp-train")
+    threads = ["train.threads=1"] if jobs > 1 else []
+    while pending or running:
+        while pending and len(running) < max(1, jobs):
+            head = pending.pop(0)
+            cmd = [
+                *exe,
+                "--config",
+                config,
+                "--out",
+                str(out / head),
+                "--no-progress",
+                f"model.head={head}",
+                f"name=rf_demo_{head}",
+                *threads,
+                *overrides,
+            ]
+            print(f"[rf-demo] training {head}: {' '.join(cmd)}", flush=True)
+            log = open(out / f"{head}.log", "w")  # noqa: SIM115 (closed with the process)
+            running[head] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+            running[head].log = log  # type: ignore[attr-defined]
+        time.sleep(1.0)
+        for head, proc in list(running.items()):
+            if proc.poll() is not None:
+                proc.log.close()  # type: ignore[attr-defined]
+                del running[head]
+                if proc.returncode != 0:
+                    for p in running.values():
+                        p.terminate()
+                    raise RuntimeError(
+                        f"nesp-train for head {head} failed ({proc.returncode}); see "
+                        f"{out / f'{head}.log'}"
+                    )
+                print(f"[rf-demo] {head} done", flush=True)
+
+
 def run_rf_demo(
     out: str | Path = "runs/rf_demo",
     config: str = "configs/experiments/demo.yaml",
     heads: tuple[str, ...] = ("s2l2", "duff"),
     overrides: tuple[str, ...] = (),
     retrain: bool = False,
-    view_index: int = 0,
+    view_index: int | None = None,
     figure: str | Path | None = None,
-    progress: bool = True,
+    jobs: int = 2,
 ) -> dict[str, dict]:
-    """Train (or reuse), render and compare ``heads``; returns ``{head: metrics}``."""
+    """Train (or reuse), render and compare ``heads``; returns ``{head: metrics}``.
+
+    Heads train as ``nesp-train`` subprocesses, ``jobs`` at a time with one CPU thread each
+    (``train.threads=1``; on a 2-core CPU two single-thread runs side by side use the cores
+    better than two-thread runs one after the other). On CUDA, use ``jobs=1``.
+    """
     from nesp_s2l2.train.config import load_config
     from nesp_s2l2.train.evaluation import render_view
     from nesp_s2l2.train.export import render_split
-    from nesp_s2l2.train.trainer import Trainer, load_run, prepare_dataset
+    from nesp_s2l2.train.trainer import load_run, prepare_dataset
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -163,15 +246,17 @@ def run_rf_demo(
     results: dict[str, dict] = {}
     renders: dict[str, dict] = {}
     test_views = dataset.splits[base.data.eval_split]
+    if view_index is None:
+        view_index = pick_view(test_views)
     view = test_views[min(view_index, len(test_views) - 1)]
+    todo = [h for h in heads if retrain or not (out / h / "metrics.json").is_file()]
+    for h in heads:
+        if h not in todo:
+            print(f"[rf-demo] reusing the finished run {out / h} (--retrain to train again)")
+    _train_heads(todo, out, config, overrides, jobs)
     for head in heads:
         run = out / head
-        cfg = load_config(config, [*overrides, f"model.head={head}", f"name=rf_demo_{head}"])
-        if retrain or not (run / "metrics.json").is_file():
-            print(f"[rf-demo] training {head} → {run}", flush=True)
-            Trainer(cfg, run, dataset=dataset, progress=progress).train()
-        else:
-            print(f"[rf-demo] reusing the finished run {run} (--retrain to train again)")
+        cfg = load_config(run / "config.yaml")
         train_metrics = json.loads((run / "metrics.json").read_text())
         _, model, _ = load_run(run, dataset=dataset)
         device = next(model.parameters()).device
@@ -230,9 +315,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--all-heads", action="store_true", help="all four heads")
     parser.add_argument("--retrain", action="store_true", help="train even if a run exists")
-    parser.add_argument("--view", type=int, default=0, help="test view shown in the figure")
+    parser.add_argument(
+        "--view",
+        type=int,
+        default=None,
+        help="test view shown in the figure (default: the horizontal view "
+        "whose ground truth is most polarized where rays cross the horizon)",
+    )
     parser.add_argument("--figure", help="also copy the figure here")
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument(
+        "--jobs", type=int, default=2, help="heads trained at once (one CPU thread each when > 1)"
+    )
     parser.add_argument(
         "overrides",
         nargs="*",
@@ -250,9 +343,9 @@ def main(argv: list[str] | None = None) -> int:
             args.retrain,
             args.view,
             args.figure,
-            not args.no_progress,
+            args.jobs,
         )
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"demo_rf: error: {exc}", file=sys.stderr)
         return 2
     return 0

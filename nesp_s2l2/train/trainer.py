@@ -60,14 +60,16 @@ def resolve_device(name: str) -> torch.device:
     return dev
 
 
-def _datagen_command() -> list[str]:
-    exe = Path(sys.executable).with_name("nesp-datagen")
+def console_script(name: str) -> list[str]:
+    """Command for one of the project's console scripts (next to the Python executable,
+    else on PATH)."""
+    exe = Path(sys.executable).with_name(name)
     if exe.is_file():
         return [str(exe)]
-    found = shutil.which("nesp-datagen")
+    found = shutil.which(name)
     if found:
         return [found]
-    raise FileNotFoundError("nesp-datagen not found next to the Python executable nor on PATH")
+    raise FileNotFoundError(f"{name} not found next to the Python executable nor on PATH")
 
 
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
@@ -84,7 +86,7 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
                 "data.generate config to create it with nesp-datagen"
             )
         if rank == 0:
-            cmd = [*_datagen_command(), "--config", data.generate, "--out", str(root)]
+            cmd = [*console_script("nesp-datagen"), "--config", data.generate, "--out", str(root)]
             print(f"[nesp-train] generating the dataset: {' '.join(cmd)}", flush=True)
             subprocess.run(cmd, check=True)
         if torch.distributed.is_available() and torch.distributed.is_initialized():

@@ -74,7 +74,12 @@ def fit_sky(head_name: str, steps: int = 300, seed: int = 0) -> dict[str, float]
 
 @pytest.fixture(scope="module")
 def errors() -> dict[str, dict[str, float]]:
-    return {name: fit_sky(name) for name in ("s2l2", "duff", "duff_linear")}
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny batches: threads only add synchronization on a busy CPU
+    try:
+        return {name: fit_sky(name) for name in ("s2l2", "duff", "duff_linear")}
+    finally:
+        torch.set_num_threads(threads)
 
 
 def test_s2l2_head_is_no_worse_near_the_duff_plane(errors):
