@@ -73,6 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=300, help="direction-only Adam steps")
     p.add_argument("--no-field", action="store_true", help="skip the full-training part")
     p.add_argument(
+        "--no-direction",
+        action="store_true",
+        help="skip the direction-only part (keep its earlier outputs)",
+    )
+    p.add_argument(
         "--data-config",
         default="configs/data/singularity.yaml",
         help="nesp-datagen config rendered under each field pose",
@@ -130,14 +135,15 @@ def main(argv: list[str] | None = None) -> int:
         overrides += ["train.batch_rays=1024", "sampler.num_samples=64"]
 
     t0 = time.perf_counter()
-    cfg = DirectionOnlyConfig(steps=steps)
-    result = run_direction_only_poses(heads, poses, seeds, cfg)
-    write_json(out / "direction_only.json", result)
-    table = direction_only_table(result)
-    write_text_atomic(out / "direction_only.md", table)
-    plot_direction_only(result, out / "world_pose_direction.png")
-    print(table)
-    print(f"[world_pose] direction-only part: {time.perf_counter() - t0:.0f} s")
+    if not args.no_direction:
+        cfg = DirectionOnlyConfig(steps=steps)
+        result = run_direction_only_poses(heads, poses, seeds, cfg)
+        write_json(out / "direction_only.json", result)
+        table = direction_only_table(result)
+        write_text_atomic(out / "direction_only.md", table)
+        plot_direction_only(result, out / "world_pose_direction.png")
+        print(table)
+        print(f"[world_pose] direction-only part: {time.perf_counter() - t0:.0f} s")
 
     if args.no_field:
         return 0

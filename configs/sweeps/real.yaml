@@ -1,8 +1,8 @@
 # The real speed/accuracy sweep (about 12-15 minutes on the shared 2-core CPU).
 #   python scripts/sweep.py --spec configs/sweeps/real.yaml --out results/sweep_real
 # Complex scene: the default seam demo (configs/data/singularity.yaml: four spheres, floor,
-# polarizing dome; 64x64, 40 train views), every head at three model sizes; for S2L2 also a
-# lower position encoding, fewer samples per ray and a longer training (the Duff head too).
+# polarizing dome; 64x64, 40 train views), every head at two model sizes, S2L2 and Duff at a
+# third; for S2L2 also twice the samples per ray and a longer training.
 # Simple scene: the analytic one (a polarizing sphere under a Rayleigh sky, 32x32), S2L2 at
 # four sizes, to show how much less capacity it needs.
 # Every point trains a fixed number of steps (so training time grows with the model), on one
@@ -19,6 +19,7 @@ overrides:
   - train.bare_mlp_seconds=0
   - train.threads=1
   - model.skip=1
+  - sampler.num_samples=64
 scenes:
   singularity:
     source: dataset
@@ -31,13 +32,11 @@ grid:
   model.width: [32, 64]
   model.depth: [2]
 points:
-  - {model.width: 64, model.depth: 4}
+  - {model.width: 64, model.depth: 4, heads: [s2l2, duff]}
   - {model.width: 16, model.depth: 2, scenes: [analytic]}
-  - {model.width: 64, model.depth: 2, model.pos_frequencies: 6, heads: [s2l2],
+  - {model.width: 32, model.depth: 2, sampler.num_samples: 128, heads: [s2l2],
      scenes: [singularity]}
-  - {model.width: 64, model.depth: 2, sampler.num_samples: 64, heads: [s2l2],
-     scenes: [singularity]}
-  - {model.width: 64, model.depth: 2, train.steps: 800, heads: [s2l2, duff],
+  - {model.width: 32, model.depth: 2, train.steps: 600, heads: [s2l2],
      scenes: [singularity]}
 seeds: [0]
 flops_rays: 1024

@@ -312,8 +312,8 @@ def expand_points(spec: SweepSpec) -> list[SweepPoint]:
     """Every head × scene × (grid product + extra points) × seed, scene-major then head."""
     keys = list(spec.grid)
     combos = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*spec.grid.values())]
-    if not spec.grid and not spec.points:
-        combos = [{}]
+    if not spec.grid:  # no grid: the extra points only (or the base config alone)
+        combos = [] if spec.points else [{}]
     # (values, heads or None, scenes or None); grid points apply to every head and scene.
     entries: list[tuple[dict, list | None, list | None]] = [(c, None, None) for c in combos]
     for p in spec.points:
@@ -510,9 +510,10 @@ _HEAD_STYLE = {
 
 
 def plot_pareto(rows: list[dict], path: str | os.PathLike, selection: dict | None = None):
-    """``pareto.png``: per scene, s0 PSNR against training seconds and against counted
-    training FLOPs (log); each head's points and its own front (a line), the overall front
-    (black dashed, ringed points), the selected default (star)."""
+    """``pareto.png``: per scene, s0 PSNR against training seconds, against counted
+    training FLOPs (log) and against counted FLOPs per ray (log; the selection rule's cost);
+    each head's points and its own front (a line), the overall front (black dashed, ringed
+    points), the selected default (star)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -524,8 +525,9 @@ def plot_pareto(rows: list[dict], path: str | os.PathLike, selection: dict | Non
     axes_spec = [
         ("train_seconds", "training time (s, this CPU)", False),
         ("train_flops", "training FLOPs (counted)", True),
+        ("flops_per_ray", "FLOPs per ray of a training step (counted)", True),
     ]
-    fig, axes = plt.subplots(len(scenes), 2, figsize=(11, 3.8 * len(scenes)), squeeze=False)
+    fig, axes = plt.subplots(len(scenes), 3, figsize=(16, 3.9 * len(scenes)), squeeze=False)
     for si, scene in enumerate(scenes):
         srows = [r for r in rows if r["scene"] == scene]
         for ai, (xkey, xlabel, logx) in enumerate(axes_spec):
@@ -580,7 +582,7 @@ def plot_pareto(rows: list[dict], path: str | os.PathLike, selection: dict | Non
             ax.set_ylabel("s0 PSNR (dB, held-out views)")
             ax.set_title(f"{scene}: accuracy vs {xlabel.split(' (')[0]}")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="lower right")
+            ax.legend(fontsize=6, loc="best")
     fig.tight_layout()
     save_figure_atomic(fig, path, dpi=90)
     plt.close(fig)

@@ -29,7 +29,7 @@ def test_project_frame_heads_stay_finite_but_a_textbook_theta_phi_frame_does_not
         for case in SINGULAR_CASES:
             r = gradient_check(head, singular_directions(case, torch.float32))
             assert r["nonfinite_raw"] == r["nonfinite_dir"] == 0, (head, case)
-    # θ = acos(z_z), φ = atan2(z_y, z_x): the derivative of atan2 at (0, 0) is 0/0.
+    # θ = acos(z_z): acos has an infinite derivative at ±1, times sin θ = 0: ∞·0 = NaN.
     for case in ("+z", "-z"):
         r = gradient_check("theta_phi_textbook", singular_directions(case))
         assert r["nonfinite_dir"] > 0
