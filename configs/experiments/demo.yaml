@@ -35,6 +35,6 @@ train:
   eval_every: 0
   checkpoint_every: 250
   log_every: 20
-  bare_mlp_seconds: 5
+  bare_mlp_every: 50         # interleaved bare-MLP timing -> throughput_ratio
 eval:
   band_degrees: 2.0

@@ -34,6 +34,6 @@ train:
   eval_every: 2000
   checkpoint_every: 1000
   log_every: 50
-  bare_mlp_seconds: 5
+  bare_mlp_every: 50         # interleaved bare-MLP timing -> throughput_ratio
 eval:
   band_degrees: 2.0

@@ -30,6 +30,6 @@ train:
   eval_every: 30
   checkpoint_every: 20
   log_every: 10
-  bare_mlp_seconds: 0.5
+  bare_mlp_every: 10
 eval:
   chunk: 4096

@@ -88,7 +88,8 @@ class TrainConfig:
     eval_every: int = 500  # steps between quick evaluations on one view (0: never)
     checkpoint_every: int = 500  # steps between checkpoints (always one at the end)
     log_every: int = 20  # steps between progress-bar updates
-    bare_mlp_seconds: float = 5.0  # time a bare copy of the network after training (0: skip)
+    bare_mlp_every: int = 50  # steps between timings of a bare copy of the network (0: off)
+    bare_mlp_seconds: float | None = None  # 0 also turns the bare-MLP timing off (older key)
 
 
 @dataclass

@@ -43,7 +43,7 @@ __all__ = [
     "resolve_device",
     "prepare_dataset",
     "build_model",
-    "bare_mlp_rate",
+    "BareMLPProbe",
     "loss_fell",
 ]
 
@@ -105,46 +105,53 @@ def _lr_at(config: ExperimentConfig, progress: float) -> float:
     return config.train.lr * (config.train.lr_final / config.train.lr) ** p
 
 
-def bare_mlp_rate(
-    model: PolarRadianceModel,
-    samples_per_step: int,
-    seconds: float = 5.0,
-    device: torch.device | str = "cpu",
-) -> float:
-    """Samples/s of a bare copy of ``model.field`` trained in plain torch on random inputs.
+class BareMLPProbe:
+    """Times a bare copy of ``model.field`` trained in plain torch, interleaved with training.
 
-    Same module (encodings, trunk, skip, view branch), Adam, MSE to random targets, batches of
-    ``samples_per_step`` samples: the cost of the network alone, to compare the pipeline's
-    samples/s against (measured in the same process, so load from other jobs mostly cancels).
+    Same module (encodings, trunk, skip, view branch), Adam, MSE to random targets, on as many
+    random samples as a training step evaluated. Probing between training steps means both
+    rates see the same machine load (the CPU may be shared), so their ratio is meaningful.
     """
-    import copy
 
-    field = copy.deepcopy(model.field).to(device).train()
-    opt = torch.optim.Adam(field.parameters(), lr=1e-4)
-    n = max(1, int(samples_per_step))
-    g = torch.Generator(device="cpu").manual_seed(0)
-    x = (torch.rand(n, 3, generator=g) * 2 - 1).to(device)
-    d = torch.nn.functional.normalize(torch.randn(n, 3, generator=g), dim=-1).to(device)
-    target = torch.rand(n, field.num_outputs + 1, generator=g).to(device)
-    done, t0, steps = 0, None, 0
-    while True:
-        sigma, raw = field(x, d)
-        loss = ((torch.cat((sigma[:, None], raw), -1) - target) ** 2).mean()
-        opt.zero_grad(set_to_none=True)
+    def __init__(self, model: PolarRadianceModel, device: torch.device) -> None:
+        import copy
+
+        self.field = copy.deepcopy(model.field).to(device).train()
+        self.opt = torch.optim.Adam(self.field.parameters(), lr=1e-4)
+        self.device = device
+        self.size = 0
+        self.x = self.d = self.target = None
+
+    def _inputs(self, n: int) -> None:
+        if n > self.size:
+            g = torch.Generator().manual_seed(0)
+            self.size = int(n * 1.25) + 1
+            self.x = (torch.rand(self.size, 3, generator=g) * 2 - 1).to(self.device)
+            d = torch.randn(self.size, 3, generator=g)
+            self.d = torch.nn.functional.normalize(d, dim=-1).to(self.device)
+            k = self.field.num_outputs + 1
+            self.target = torch.rand(self.size, k, generator=g).to(self.device)
+
+    def _step(self, n: int) -> None:
+        sigma, raw = self.field(self.x[:n], self.d[:n])
+        loss = ((torch.cat((sigma[:, None], raw), -1) - self.target[:n]) ** 2).mean()
+        self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        opt.step()
-        steps += 1
-        if steps == 3:  # warm-up steps are not timed
-            if device != "cpu" and torch.device(device).type == "cuda":
-                torch.cuda.synchronize()
-            t0 = time.perf_counter()
-        elif steps > 3:
-            done += n
-            if time.perf_counter() - t0 >= seconds:
-                break
-    if torch.device(device).type == "cuda":
-        torch.cuda.synchronize()
-    return done / (time.perf_counter() - t0)
+        self.opt.step()
+
+    def seconds(self, n: int, repeats: int = 2) -> float:
+        """Wall time of ``repeats`` bare training steps on ``n`` samples (after one untimed)."""
+        n = max(1, int(n))
+        self._inputs(n)
+        self._step(n)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            self._step(n)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize()
+        return time.perf_counter() - t0
 
 
 class Trainer:
@@ -211,6 +218,15 @@ class Trainer:
         self.samples = 0  # network evaluations (this rank) so far
         self.rays_done = 0
         self.losses: list[float] = []
+        # Throughput probe: pipeline samples/seconds in the windows before each bare probe.
+        probing = config.train.bare_mlp_every > 0 and config.train.bare_mlp_seconds != 0
+        self.probe = BareMLPProbe(self.model, self.device) if probing else None
+        self.probe_stats = {
+            "pipe_samples": 0,
+            "pipe_seconds": 0.0,
+            "bare_samples": 0,
+            "bare_seconds": 0.0,
+        }
         if resume:
             self._load(checkpoint_path(self.run_dir))
         if self.is_main:
@@ -225,6 +241,7 @@ class Trainer:
             "samples": self.samples,
             "rays_done": self.rays_done,
             "losses": self.losses,
+            "probe_stats": self.probe_stats,
             "model": self.model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "ray_gen": self.ray_gen.get_state(),
@@ -248,6 +265,7 @@ class Trainer:
         self.samples = int(state["samples"])
         self.rays_done = int(state["rays_done"])
         self.losses = list(state["losses"])
+        self.probe_stats = dict(state.get("probe_stats", self.probe_stats))
         if self.world_size == int(state.get("world_size", 1)):
             self.ray_gen.set_state(
                 state["ray_gen"].cpu() if self.device.type == "cpu" else state["ray_gen"]
@@ -312,6 +330,8 @@ class Trainer:
             dynamic_ncols=True,
         )
         window_t, window_rays, window_samples = time.perf_counter(), 0, 0
+        probe_samples, probe_seconds, probe_steps = 0, 0.0, 0  # work since the last probe
+        every = cfg.train.bare_mlp_every
         try:
             while self.progress() < 1.0:
                 t0 = time.perf_counter()
@@ -327,9 +347,22 @@ class Trainer:
                 samples_before = self.samples
                 loss = self.train_step()
                 self.step += 1
-                self.elapsed += time.perf_counter() - t0
+                step_seconds = time.perf_counter() - t0
+                self.elapsed += step_seconds
                 window_rays += cfg.train.batch_rays
                 window_samples += self.samples - samples_before
+                if self.probe is not None and not self.model.warming_up:
+                    probe_samples += self.samples - samples_before
+                    probe_seconds += step_seconds
+                    probe_steps += 1
+                    if probe_steps == every:
+                        st = self.probe_stats
+                        st["pipe_samples"] += probe_samples
+                        st["pipe_seconds"] += probe_seconds
+                        bare = self.probe.seconds(probe_samples / probe_steps, 2)
+                        st["bare_seconds"] += bare * probe_steps / 2
+                        st["bare_samples"] += probe_samples
+                        probe_samples, probe_seconds, probe_steps = 0, 0.0, 0
                 if self.step % cfg.train.log_every == 0 or self.step == 1:
                     self.losses.append(loss)
                     dt = max(time.perf_counter() - window_t, 1e-9)
@@ -391,7 +424,6 @@ class Trainer:
             metrics = evaluate_views(
                 self.model, views, cfg.eval.chunk, cfg.eval.band_degrees, self.device
             )
-            per_step = self.samples / max(self.step, 1)
             metrics.update(
                 {
                     "head": cfg.model.head,
@@ -414,13 +446,14 @@ class Trainer:
                     "device": str(self.device),
                 }
             )
-            if cfg.train.bare_mlp_seconds > 0:
-                rate = bare_mlp_rate(
-                    self.model, int(per_step), cfg.train.bare_mlp_seconds, self.device
-                )
-                metrics["bare_mlp_samples_per_second"] = rate
-                # Per-process rates: the pipeline's per-rank rate against one bare process.
-                metrics["throughput_ratio"] = (self.samples / max(self.elapsed, 1e-9)) / rate
+            st = self.probe_stats
+            if st["bare_seconds"] > 0 and st["pipe_seconds"] > 0:
+                pipe = st["pipe_samples"] / st["pipe_seconds"]
+                bare = st["bare_samples"] / st["bare_seconds"]
+                metrics["pipeline_samples_per_second_probed"] = pipe
+                metrics["bare_mlp_samples_per_second"] = bare
+                # Per-process rates: the pipeline's (per rank) against one bare process.
+                metrics["throughput_ratio"] = pipe / bare
             write_json(self.run_dir / "metrics.json", metrics)
         if self.distributed:
             torch.distributed.barrier()

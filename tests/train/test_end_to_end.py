@@ -39,7 +39,7 @@ def test_tiny_train_resume_render(tmp_path, monkeypatch):
     monkeypatch.chdir(REPO)  # config paths (data.generate) are relative to the repository
     run = tmp_path / "run"
     data = tmp_path / "tiny_data"
-    common = [f"data.root={data}", "train.bare_mlp_seconds=0.2", "train.eval_every=0"]
+    common = [f"data.root={data}", "train.eval_every=0"]
     rc = train_cli.main(
         [
             "--config",
@@ -69,6 +69,7 @@ def test_tiny_train_resume_render(tmp_path, monkeypatch):
         assert value is not None and math.isfinite(value), (key, value)
     assert metrics["train_seconds"] > first["train_seconds"]  # resumed, not restarted
     assert metrics["final_loss"] < metrics["first_loss"]  # the loss fell
+    assert math.isfinite(metrics["throughput_ratio"]) and metrics["throughput_ratio"] > 0
     assert (run / "config.yaml").is_file()
 
     out = tmp_path / "render"
