@@ -1,6 +1,7 @@
 # Default seam demo: train the S2L2 head here, the Duff baseline with model.head=duff
-# (scripts/demo_rf.py runs both). Scene: configs/data/singularity.yaml (four spheres at
-# camera height in a horizontally polarizing dome; 64x64, 40 train / 6 test views).
+# (scripts/demo_rf.py runs both, side by side, one CPU thread each). Scene:
+# configs/data/singularity.yaml (four spheres at camera height in a horizontally polarizing
+# dome; 64x64, 40 train / 6 test views).
 name: demo
 data:
   root: data/singularity
@@ -17,7 +18,7 @@ model:
   background_width: 64
   background_depth: 2
 sampler:
-  num_samples: 96          # stratified bins across the box (step ≈ 0.06 world units)
+  num_samples: 64          # stratified bins across the box (step ≈ 0.09 world units)
   warmup_samples: 32       # coarse bins until the first occupancy update
   box_padding: 0.02
   occupancy: true
@@ -25,11 +26,12 @@ sampler:
   grid_decay: 0.7          # forget early transient densities quickly (short budgets)
   grid_update_every: 16
   grid_warmup: 32
-  early_stop_eps: 1.0e-4   # skip samples behind opaque surfaces (density-only pass)
+  grid_update_fraction: 0.25  # a random quarter of the cells per update
+  early_stop_eps: 0.0      # no density-only pre-pass (see docs/radiance_field.md)
 train:
-  steps: 4000
-  max_seconds: 240         # the budget per head; the lr schedule follows the time
-  batch_rays: 2048
+  steps: 8000
+  max_seconds: 300         # the budget per head; the lr schedule follows the time
+  batch_rays: 1024
   lr: 5.0e-3
   lr_final: 5.0e-4
   eval_every: 0

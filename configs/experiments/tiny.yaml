@@ -22,6 +22,7 @@ sampler:
   grid_resolution: 16
   grid_update_every: 8
   grid_warmup: 16
+  early_stop_eps: 1.0e-4
 train:
   steps: 60
   batch_rays: 512

@@ -70,7 +70,7 @@ class SamplerConfig:
     grid_update_every: int = 16  # steps between occupancy updates
     grid_warmup: int = 128  # steps before the first update (all cells occupied until then)
     grid_update_fraction: float = 1.0  # share of cells refreshed per update
-    early_stop_eps: float = 1e-4  # skip samples the light reaching them is below (0: keep)
+    early_stop_eps: float = 0.0  # skip samples the light reaching them is below (0: keep)
     alpha_threshold: float = 0.0  # skip samples of lower opacity (0: keep)
 
 
