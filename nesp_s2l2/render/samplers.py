@@ -188,13 +188,14 @@ class OccupancyGrid(nn.Module):
             step_size: the sampler's typical bin length (world units).
             generator: random generator (the same seed on every data-parallel rank keeps
                 the grids identical).
-            fraction: share of cells refreshed this time (all when 1).
+            fraction: share of cells refreshed this time (all when 1, and always all until
+                every cell has been estimated once).
         """
         r = self.resolution
         device = self.density.device
         n = r * r * r
-        if fraction >= 1.0:
-            cells = torch.arange(n, device=device)
+        if fraction >= 1.0 or bool(torch.isinf(self.density).any()):
+            cells = torch.arange(n, device=device)  # all cells until each has an estimate
         else:
             count = max(1, int(n * fraction))
             cells = torch.randperm(n, generator=generator, device=device)[:count]
