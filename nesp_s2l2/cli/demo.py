@@ -1,5 +1,9 @@
 """``nesp-s2l2``: demonstrations of the S2L2 representation (paper Sections 4.3 and 5.1).
 
+``nesp-s2l2 rf-demo [...]`` is the project's main job: the polarimetric radiance-field seam
+demo of :mod:`nesp_s2l2.train.demo` (dataset → S2L2 and Duff heads → renders → metrics table);
+its arguments are passed through (``nesp-s2l2 rf-demo --help``).
+
 ``nesp-s2l2 demo`` runs small, fast versions of the paper's Fig. 5 (one-parameter motions: the
 θφ and Duff frame fields jump, S2L2 is continuous) and Fig. 6(c) (interpolating two Stokes
 vectors under many world poses: frame fields depend on the pose, S2L2 does not), writes PNGs
@@ -116,10 +120,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DEG",
         help="angles between the two interpolated rays, degrees in (0, 180) (default: 30 90)",
     )
+    sub.add_parser(
+        "rf-demo",
+        add_help=False,
+        help="the radiance-field seam demo: generate the default dataset, train the S2L2 and "
+        "Duff heads, render, print the metrics table (see 'nesp-s2l2 rf-demo --help')",
+    )
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["rf-demo"]:
+        from nesp_s2l2.train.demo import main as rf_demo_main
+
+        return rf_demo_main(argv[1:])
     args = build_parser().parse_args(argv)
     if args.command == "demo":
         if args.samples < 2:
