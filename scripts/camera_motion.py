@@ -147,18 +147,17 @@ def main(argv: list[str] | None = None) -> int:
             records.append(rec)
             renders[(label, head)] = (r, dirs)
     lines = [
-        "| camera | head | J at horizon | seam row (max step) | horizon row | content row |"
-        " seam angle ° | horizon angle ° |",
-        "|---|---|---|---|---|---|---|---|",
+        "| camera | head | J at horizon | horizon row (median) | content row | "
+        "seam angle (deg) | horizon angle (deg) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in records:
         j = r["jump_score_horizon"]
+        jt = "–" if j is None else f"{j:.2f}"
         lines.append(
-            f"| {r['camera']} | {r['head']} | {j:.2f} | {r['seam_row']}|{r['seam_row'] + 1} | "
-            f"{r['horizon_row']:.0f}|{r['horizon_row'] + 1:.0f} | {r['content_row']:.1f} | "
+            f"| {r['camera']} | {r['head']} | {jt} | "
+            f"{r['horizon_row']:.0f}/{r['horizon_row'] + 1:.0f} | {r['content_row']:.1f} | "
             f"{r['seam_angle_deg']:.1f} | {r['horizon_angle_deg']:.1f} |"
-            if j is not None
-            else f"| {r['camera']} | {r['head']} | – | | | | | |"
         )
     table = "\n".join(lines) + "\n"
     out.mkdir(parents=True, exist_ok=True)
@@ -208,7 +207,7 @@ def _figure(variants, renders, path: Path) -> None:
         "Novel cameras: the Duff seam follows the horizon (dashed), not the scene", fontsize=9
     )
     fig.tight_layout()
-    save_figure_atomic(fig, path, dpi=90)
+    save_figure_atomic(fig, path, dpi=56)
     plt.close(fig)
 
 

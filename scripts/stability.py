@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"## float32 vs float64 training ({args.steps} steps, analytic scene)",
         "",
-        "| head | s0 PSNR f32 | s0 PSNR f64 | |ΔPSNR| dB | Stokes RMSE rel. diff | "
+        "| head | s0 PSNR f32 | s0 PSNR f64 | abs ΔPSNR (dB) | Stokes RMSE rel. diff | "
         "‖Δθ‖/‖θ‖ | non-finite params |",
         "|---|---|---|---|---|---|---|",
     ]

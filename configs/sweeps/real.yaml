@@ -1,7 +1,7 @@
-# The real speed/accuracy sweep (about 12-15 minutes on the shared 2-core CPU).
+# The real speed/accuracy sweep (about 15 minutes on the shared 2-core CPU).
 #   python scripts/sweep.py --spec configs/sweeps/real.yaml --out results/sweep_real
 # Complex scene: the default seam demo (configs/data/singularity.yaml: four spheres, floor,
-# polarizing dome; 64x64, 40 train views), every head at two model sizes, S2L2 and Duff at a
+# polarizing dome; 64x64, 40 train views), every head at two model sizes, S2L2 at a
 # third; for S2L2 also twice the samples per ray and a longer training.
 # Simple scene: the analytic one (a polarizing sphere under a Rayleigh sky, 32x32), S2L2 at
 # four sizes, to show how much less capacity it needs.
@@ -12,7 +12,7 @@ base_config: configs/experiments/demo.yaml
 heads: [s2l2, duff, duff_linear, theta_phi]
 overrides:
   - train.max_seconds=null
-  - train.steps=300
+  - train.steps=500
   - train.batch_rays=1024
   - train.checkpoint_every=100
   - train.eval_every=0
@@ -32,11 +32,11 @@ grid:
   model.width: [32, 64]
   model.depth: [2]
 points:
-  - {model.width: 64, model.depth: 4, heads: [s2l2, duff]}
+  - {model.width: 64, model.depth: 4, heads: [s2l2]}
   - {model.width: 16, model.depth: 2, scenes: [analytic]}
   - {model.width: 32, model.depth: 2, sampler.num_samples: 128, heads: [s2l2],
      scenes: [singularity]}
-  - {model.width: 32, model.depth: 2, train.steps: 600, heads: [s2l2],
+  - {model.width: 32, model.depth: 2, train.steps: 1500, heads: [s2l2],
      scenes: [singularity]}
 seeds: [0]
 flops_rays: 1024
