@@ -38,6 +38,8 @@ TABLE_ROWS = (
     ("jump_score", "jump score J", "{:.2f}"),
     ("jump_excess", "excess jump Jex", "{:.3f}"),
     ("gt_jump_score", "J of ground truth", "{:.2f}"),
+    ("bands.duff_plane.jump_score", "J at the Duff plane", "{:.2f}"),
+    ("bands.duff_plane.jump_excess", "Jex at the Duff plane", "{:.3f}"),
     ("train_seconds", "train seconds", "{:.0f}"),
     ("steps", "steps", "{:d}"),
     ("samples_per_ray", "samples / ray", "{:.1f}"),
@@ -53,7 +55,9 @@ def metrics_table(results: dict[str, dict], markdown: bool = False) -> str:
     for key, label, fmt in TABLE_ROWS:
         cells = []
         for h in heads:
-            v = results[h].get(key)
+            v = results[h]
+            for part in key.split("."):
+                v = v.get(part) if isinstance(v, dict) else None
             cells.append("–" if v is None else fmt.format(v))
         rows.append((label, cells))
     if markdown:
