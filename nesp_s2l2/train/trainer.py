@@ -88,7 +88,25 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         if rank == 0:
             cmd = [*console_script("nesp-datagen"), "--config", data.generate, "--out", str(root)]
             print(f"[nesp-train] generating the dataset: {' '.join(cmd)}", flush=True)
-            subprocess.run(cmd, check=True)
+            # Not as a shard of this data-parallel job: nesp-datagen splits its views across
+            # ranks when it sees torchrun's variables, and only rank 0 runs it here.
+            dist_vars = (
+                "RANK",
+                "WORLD_SIZE",
+                "LOCAL_RANK",
+                "LOCAL_WORLD_SIZE",
+                "GROUP_RANK",
+                "ROLE_RANK",
+                "ROLE_WORLD_SIZE",
+                "MASTER_ADDR",
+                "MASTER_PORT",
+            )
+            env = {
+                k: v
+                for k, v in os.environ.items()
+                if k not in dist_vars and not k.startswith("TORCHELASTIC_")
+            }
+            subprocess.run(cmd, check=True, env=env)
         if torch.distributed.is_available() and torch.distributed.is_initialized():
             torch.distributed.barrier()
     return load_dataset(str(root))
