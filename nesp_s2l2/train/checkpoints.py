@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from nesp_s2l2.io.atomic import atomic_path, write_json_atomic
 
 __all__ = ["save_checkpoint", "load_checkpoint", "checkpoint_path", "write_json"]
 
@@ -19,12 +20,9 @@ def checkpoint_path(run_dir: str | os.PathLike) -> Path:
 
 
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> None:
-    """``torch.save`` to a temporary name in the same folder, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    """``torch.save`` atomically (:func:`nesp_s2l2.io.atomic.atomic_path`)."""
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
 
 
 def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:
@@ -46,10 +44,4 @@ def _clean(value: Any) -> Any:
 
 def write_json(path: str | os.PathLike, data: dict) -> None:
     """Write JSON atomically; non-finite floats become null."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as fh:
-        json.dump(_clean(data), fh, indent=2)
-        fh.write("\n")
-    os.replace(tmp, path)
+    write_json_atomic(path, _clean(data))

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.train.checkpoints import write_json
 
 __all__ = ["run_rf_demo", "metrics_table", "seam_figure", "main"]
@@ -168,11 +169,11 @@ def seam_figure(
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp)
+    from nesp_s2l2.io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
     plt.close(fig)
-    tmp.replace(path)
 
 
 def _train_heads(
@@ -279,7 +280,7 @@ def run_rf_demo(
     print()
     print(metrics_table(results))
     write_json(out / "summary.json", results)
-    (out / "summary.md").write_text(metrics_table(results, markdown=True) + "\n")
+    write_text_atomic(out / "summary.md", metrics_table(results, markdown=True) + "\n")
     fig_path = out / "rf_demo.png"
     seam_figure(
         renders,
