@@ -239,7 +239,7 @@ def run_rf_demo(
     (``train.threads=1``; on a 2-core CPU two single-thread runs side by side use the cores
     better than two-thread runs one after the other). On CUDA, use ``jobs=1``.
     """
-    from nesp_s2l2.train.config import load_config
+    from nesp_s2l2.train.config import config_to_dict, load_config
     from nesp_s2l2.train.evaluation import render_view
     from nesp_s2l2.train.export import render_split
     from nesp_s2l2.train.trainer import load_run, prepare_dataset
@@ -254,7 +254,17 @@ def run_rf_demo(
     if view_index is None:
         view_index = pick_view(test_views)
     view = test_views[min(view_index, len(test_views) - 1)]
-    todo = [h for h in heads if retrain or not (out / h / "metrics.json").is_file()]
+    def finished(head: str) -> bool:
+        """A finished run of exactly this config (else it is trained again)."""
+        run = out / head
+        if not (run / "metrics.json").is_file() or not (run / "config.yaml").is_file():
+            return False
+        want = load_config(config, [*overrides, f"model.head={head}", f"name=rf_demo_{head}"])
+        have = load_config(run / "config.yaml")
+        have.train.threads = want.train.threads  # how it ran, not what it is
+        return config_to_dict(have) == config_to_dict(want)
+
+    todo = [h for h in heads if retrain or not finished(h)]
     for h in heads:
         if h not in todo:
             print(f"[rf-demo] reusing the finished run {out / h} (--retrain to train again)")
