@@ -284,11 +284,10 @@ class Trainer:
         self.rays_done = int(state["rays_done"])
         self.losses = list(state["losses"])
         self.probe_stats = dict(state.get("probe_stats", self.probe_stats))
+        # Generator states are CPU byte tensors for every device.
         if self.world_size == int(state.get("world_size", 1)):
-            self.ray_gen.set_state(
-                state["ray_gen"].cpu() if self.device.type == "cpu" else state["ray_gen"]
-            )
-        self.grid_gen.set_state(state["grid_gen"])
+            self.ray_gen.set_state(state["ray_gen"].cpu())
+        self.grid_gen.set_state(state["grid_gen"].cpu())
 
     # ---------------------------------------------------------------- training
     def _log(self, record: dict) -> None:
