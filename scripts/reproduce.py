@@ -28,6 +28,7 @@ command, log.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import subprocess
@@ -117,8 +118,8 @@ STEPS = [
     Step(
         "rf_demo",
         "demo_rf.py",
-        ["--out", "results/rf_demo", "--no-progress"],
-        ["--out", "results/rf_demo_quick", "--no-progress", *TINY_RF],
+        ["--out", "results/rf_demo"],
+        ["--out", "results/rf_demo_quick", *TINY_RF],
     ),
     Step(
         "sweep",
@@ -263,21 +264,31 @@ def main(argv: list[str] | None = None) -> int:
         r = run_step(s, args.quick, logs)
         records.append(r)
         print(f"[reproduce] {s.name}: {r['status']} ({r['seconds']:.0f} s) {r['log']}", flush=True)
+    # Merge with the records of earlier runs of the same mode (steps not re-run keep theirs).
+    name = "REPRODUCE_quick" if args.quick else "REPRODUCE"
+    store = RESULTS / f"{name}.json"
+    merged: dict[str, dict] = json.loads(store.read_text()) if store.is_file() else {}
+    merged.update({r["step"]: r for r in records})
     lines = [
-        f"# reproduce.py{' --quick' if args.quick else ''}: {time.perf_counter() - t0:.0f} s",
+        f"# reproduce.py{' --quick' if args.quick else ''} (last call: "
+        f"{time.perf_counter() - t0:.0f} s)",
         "",
         "| step | status | seconds | command | log |",
         "|---|---|---|---|---|",
     ]
-    for r in records:
+    for n in [s.name for s in STEPS if s.name in merged]:
+        r = merged[n]
         lines.append(
             f"| {r['step']} | {r['status']} | {r['seconds']:.0f} | `{r['command']}` | {r['log']} |"
         )
-    name = "REPRODUCE_quick.md" if args.quick else "REPRODUCE.md"
-    tmp = RESULTS / f".{name}.tmp"
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, RESULTS / name)
-    print(f"[reproduce] summary: {RESULTS / name}")
+    for path, text in (
+        (store, json.dumps(merged, indent=1)),
+        (RESULTS / f"{name}.md", "\n".join(lines) + "\n"),
+    ):
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    print(f"[reproduce] summary: {RESULTS / name}.md")
     failed = [
         r for r in records if not (r["status"].startswith("ok") or r["status"].startswith("not"))
     ]

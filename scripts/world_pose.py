@@ -7,7 +7,7 @@
    direction_only.json / .md and world_pose_direction.png (band RMSE per pose).
 2. Full training (skip with --no-field): the dataset config --data-config rendered by
    nesp-datagen under each --field-pose (world_pose.euler_xyz_deg; ≥ 3), each --field-heads
-   head trained on each for --train-seconds. Writes field_poses.json / .md and
+   head trained on each for --train-seconds (or --train-steps). Writes field_poses.json / .md and
    world_pose_field.png. Datasets go to <out>/data/pose_<k>, runs to <out>/runs/<head>_<k>;
    finished runs are reused when the command is repeated.
 
@@ -103,6 +103,13 @@ def main(argv: list[str] | None = None) -> int:
         "--train-seconds", type=float, default=75.0, help="training budget per head and pose"
     )
     p.add_argument(
+        "--train-steps",
+        type=int,
+        default=None,
+        help="train a fixed number of steps instead of --train-seconds (the same work at "
+        "every pose whatever the machine's load)",
+    )
+    p.add_argument(
         "--threads",
         type=int,
         default=1,
@@ -124,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     poses, seeds, steps = args.poses, args.seeds, args.steps
     field_poses, data_config = args.field_poses, args.data_config
     datagen_args = args.datagen_args.split()
+    if args.train_steps is not None:
+        overrides[:2] = ["train.max_seconds=null", f"train.steps={args.train_steps}"]
     if args.quick:
         poses, seeds, steps = min(poses, 12), min(seeds, 4), min(steps, 150)
         field_poses = field_poses[:3]
