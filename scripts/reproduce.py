@@ -15,8 +15,9 @@ Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
     stability            gradients at singular directions, float32 vs float64
 
 --quick runs CI sizes (a few minutes in all; the envmap figures that render Mitsuba cubes
-are left out) into the same folders with a ``_quick`` suffix, and leaves docs/figures as it
-was (figures a quick step writes there are moved to results/quick_figures/). Missing
+are left out) into the same folders with a ``_quick`` suffix, and leaves the envmap figures
+in docs/figures as they were (the low-resolution ones a quick step writes there are moved to
+results/quick_figures/; no other file is touched). Missing
 scripts are reported as such. results/REPRODUCE.md lists every step: status, seconds,
 command, log.
 
@@ -60,6 +61,8 @@ class Step:
     quick: list[str] | None  # arguments of the --quick run (None: not run in quick mode)
     timeout_full: float = 3600.0
     timeout_quick: float = 420.0
+    # docs/figures files the script writes (globs): kept as they were in --quick mode.
+    figures: tuple[str, ...] = ()
 
 
 STEPS = [
@@ -111,8 +114,14 @@ STEPS = [
         ],
     ),
     Step("envmap_fig8", "envmap_fig8.py", [], None),
-    Step("envmap_fig9", "envmap_fig9.py", [], ["--res", "32"]),
-    Step("envmap_fig10", "envmap_fig10.py", [], ["--res", "32", "--orders", "4,8"]),
+    Step("envmap_fig9", "envmap_fig9.py", [], ["--res", "32"], figures=("envmap_fig9*.png",)),
+    Step(
+        "envmap_fig10",
+        "envmap_fig10.py",
+        [],
+        ["--res", "32", "--orders", "4,8"],
+        figures=("envmap_fig10*.png",),
+    ),
     Step("envmap_fig11", "envmap_fig11.py", [], None),
     Step("envmap_fig12", "envmap_fig12.py", [], None),
     Step(
@@ -162,16 +171,22 @@ STEPS = [
 ]
 
 
-def _snapshot(folder: Path) -> dict[Path, bytes]:
-    return {p: p.read_bytes() for p in folder.glob("*") if p.is_file()} if folder.is_dir() else {}
+def _matching(folder: Path, patterns: tuple[str, ...]) -> list[Path]:
+    return sorted({p for pat in patterns for p in folder.glob(pat) if p.is_file()})
 
 
-def _restore(before: dict[Path, bytes], folder: Path, keep: Path) -> list[Path]:
-    """Move files a step wrote into ``folder`` to ``keep`` and put the old bytes back."""
+def _snapshot(folder: Path, patterns: tuple[str, ...]) -> dict[Path, bytes]:
+    """Bytes of the files in ``folder`` matching ``patterns`` (only the step's own figures:
+    other people's files in a shared checkout are never touched)."""
+    return {p: p.read_bytes() for p in _matching(folder, patterns)}
+
+
+def _restore(
+    before: dict[Path, bytes], folder: Path, patterns: tuple[str, ...], keep: Path
+) -> list[Path]:
+    """Move the step's figures it rewrote in ``folder`` to ``keep``; put the old bytes back."""
     moved = []
-    if not folder.is_dir():
-        return moved
-    for p in folder.glob("*"):
+    for p in _matching(folder, patterns):
         if not p.is_file():
             continue
         new = p.read_bytes()
@@ -208,7 +223,7 @@ def run_step(step: Step, quick: bool, logs: Path) -> dict:
         return record
     log = logs / f"{step.name}{'_quick' if quick else ''}.log"
     record["log"] = str(log.relative_to(REPO))
-    before = _snapshot(FIGURES) if quick else {}
+    before = _snapshot(FIGURES, step.figures) if quick else {}
     t0 = time.perf_counter()
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "MPLBACKEND": "Agg"}
     with open(log, "w") as fh:
@@ -228,7 +243,7 @@ def run_step(step: Step, quick: bool, logs: Path) -> dict:
             record["status"] = "timed out"
     record["seconds"] = time.perf_counter() - t0
     if quick:
-        moved = _restore(before, FIGURES, RESULTS / "quick_figures")
+        moved = _restore(before, FIGURES, step.figures, RESULTS / "quick_figures")
         if moved:
             record["status"] += f"; {len(moved)} figure(s) → results/quick_figures/"
     return record

@@ -105,9 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--train-steps",
         type=int,
-        default=None,
-        help="train a fixed number of steps instead of --train-seconds (the same work at "
-        "every pose whatever the machine's load)",
+        default=300,
+        help="steps per head and pose: the same work at every pose whatever the machine's "
+        "load (0: train for --train-seconds instead)",
     )
     p.add_argument(
         "--threads",
@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     poses, seeds, steps = args.poses, args.seeds, args.steps
     field_poses, data_config = args.field_poses, args.data_config
     datagen_args = args.datagen_args.split()
-    if args.train_steps is not None:
+    if args.train_steps:
         overrides[:2] = ["train.max_seconds=null", f"train.steps={args.train_steps}"]
     if args.quick:
         poses, seeds, steps = min(poses, 12), min(seeds, 4), min(steps, 150)
