@@ -39,7 +39,7 @@ from nesp_s2l2.eval.camera_motion import (
     translate_view,
     vertical_steps,
 )
-from nesp_s2l2.repro._output import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
 from nesp_s2l2.train.checkpoints import write_json
 
 

@@ -38,6 +38,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from nesp_s2l2.io.atomic import atomic_path, write_text_atomic
+
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "results"
 FIGURES = REPO / "docs" / "figures"
@@ -196,9 +198,8 @@ def _restore(
         (keep / p.name).write_bytes(new)
         moved.append(keep / p.name)
         if p in before:
-            tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-            tmp.write_bytes(before[p])
-            os.replace(tmp, p)
+            with atomic_path(p) as tmp:
+                tmp.write_bytes(before[p])
         else:
             p.unlink()
     return moved
@@ -300,9 +301,7 @@ def main(argv: list[str] | None = None) -> int:
         (store, json.dumps(merged, indent=1)),
         (RESULTS / f"{name}.md", "\n".join(lines) + "\n"),
     ):
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        write_text_atomic(path, text)
     print(f"[reproduce] summary: {RESULTS / name}.md")
     failed = [
         r for r in records if not (r["status"].startswith("ok") or r["status"].startswith("not"))

@@ -31,7 +31,7 @@ from nesp_s2l2.eval.stability import (
     singular_directions,
 )
 from nesp_s2l2.fields.heads import HEAD_NAMES
-from nesp_s2l2.repro._output import write_text_atomic
+from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.train.checkpoints import write_json
 
 EPSILONS = (1e-2, 1e-4, 1e-6)

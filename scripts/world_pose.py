@@ -36,7 +36,7 @@ from nesp_s2l2.eval.world_pose import (
     train_on_pose,
     write_pose_dataset_config,
 )
-from nesp_s2l2.repro._output import write_text_atomic
+from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.train.checkpoints import write_json
 
 DEFAULT_FIELD_POSES = "0,0,0;0,0,22.5;35,0,0;20,-30,50"

@@ -61,6 +61,7 @@ import yaml
 from nesp_s2l2.eval.flops import count_step_flops
 from nesp_s2l2.eval.pareto import pareto_front, select_within
 from nesp_s2l2.fields.heads import HEAD_NAMES
+from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
 
 __all__ = [
     "SceneSpec",
@@ -446,13 +447,6 @@ def read_results(out: str | os.PathLike, points: list[SweepPoint] | None = None)
     return rows
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_results_csv(rows: list[dict], path: str | os.PathLike) -> Path:
     """``results.csv`` with :data:`RESULT_COLUMNS` (missing values empty), atomically."""
     buf = io.StringIO()
@@ -461,7 +455,7 @@ def write_results_csv(rows: list[dict], path: str | os.PathLike) -> Path:
     for r in rows:
         writer.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in RESULT_COLUMNS})
     path = Path(path)
-    _atomic_text(path, buf.getvalue())
+    write_text_atomic(path, buf.getvalue())
     return path
 
 
@@ -518,8 +512,6 @@ def plot_pareto(rows: list[dict], path: str | os.PathLike, selection: dict | Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from nesp_s2l2.repro._output import save_figure_atomic
 
     scenes = sorted({r["scene"] for r in rows}) or ["(none)"]
     axes_spec = [
@@ -660,7 +652,7 @@ def run_sweep(
     points = expand_points(spec)
     configs = {p.point_id: _point_config(spec, p) for p in points}  # validate all first
     spec_dict = {k: v for k, v in dataclasses.asdict(spec).items() if k != "source"}
-    _atomic_text(out / "spec.yaml", yaml.safe_dump(spec_dict, sort_keys=False))
+    write_text_atomic(out / "spec.yaml", yaml.safe_dump(spec_dict, sort_keys=False))
     todo = [p for p in points if not (out / "points" / p.point_id / "point.json").is_file()]
     if max_points is not None:
         todo = todo[:max_points]
@@ -694,7 +686,7 @@ def finish_sweep(spec: SweepSpec, out: Path, points: list[SweepPoint]) -> list[d
     write_results_csv(rows, out / "results.csv")
     selection = select_defaults(rows, spec.select_tolerance_db)
     _write_json_atomic(out / "selection.json", selection)
-    _atomic_text(out / "summary.md", summary_markdown(spec, rows, selection))
+    write_text_atomic(out / "summary.md", summary_markdown(spec, rows, selection))
     if rows:
         plot_pareto(rows, out / "pareto.png", selection)
     return rows

@@ -33,6 +33,7 @@ from nesp_s2l2.eval.direction_only import (
     random_rotations,
 )
 from nesp_s2l2.fields.heads import singular_set
+from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
 
 __all__ = [
     "mean_std",
@@ -141,8 +142,6 @@ def plot_direction_only(result: dict, path: str | os.PathLike) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from nesp_s2l2.repro._output import save_figure_atomic
-
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
     for ax, which in zip(axes, ("own", "sphere"), strict=True):
         for head, entry in result["heads"].items():
@@ -190,15 +189,11 @@ def write_pose_dataset_config(
         raise ValueError(f"euler_xyz_deg: expected 3 angles, got {euler_xyz_deg}")
     values["world_pose"] = {"euler_xyz_deg": [float(a) for a in euler_xyz_deg]}
     values["name"] = f"{values.get('name', base_config.stem)}_pose"
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(
+    return write_text_atomic(
+        path,
         f"# {base_config} under world pose {list(euler_xyz_deg)} (written by world_pose)\n"
-        + yaml.safe_dump(values, sort_keys=False)
+        + yaml.safe_dump(values, sort_keys=False),
     )
-    os.replace(tmp, path)
-    return path
 
 
 def _datagen() -> list[str]:
@@ -289,8 +284,6 @@ def plot_field_poses(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from nesp_s2l2.repro._output import save_figure_atomic
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     labels = [",".join(f"{a:g}" for a in p) for p in poses]
