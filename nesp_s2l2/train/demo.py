@@ -254,6 +254,7 @@ def run_rf_demo(
     if view_index is None:
         view_index = pick_view(test_views)
     view = test_views[min(view_index, len(test_views) - 1)]
+
     def finished(head: str) -> bool:
         """A finished run of exactly this config (else it is trained again)."""
         run = out / head
