@@ -295,6 +295,19 @@ class Trainer:
             with open(self.run_dir / "train_log.jsonl", "a") as fh:
                 fh.write(json.dumps(record) + "\n")
 
+    def _synced_seconds(self, seconds: float) -> float:
+        """The step's duration, the same on every rank (the slowest rank's) under DDP.
+
+        The lr schedule and the end of training follow ``elapsed`` when
+        ``train.max_seconds`` is set; ranks with different clocks would otherwise get
+        different learning rates or stop at different steps (and hang in all-reduce).
+        """
+        if not self.distributed:
+            return seconds
+        t = torch.tensor([seconds], dtype=torch.float64, device=self.device)
+        torch.distributed.all_reduce(t, op=torch.distributed.ReduceOp.MAX)
+        return float(t.item())
+
     def progress(self) -> float:
         """Share of the budget used: the further of steps and seconds."""
         p = self.step / self.config.train.steps
@@ -364,7 +377,7 @@ class Trainer:
                 samples_before = self.samples
                 loss = self.train_step()
                 self.step += 1
-                step_seconds = time.perf_counter() - t0
+                step_seconds = self._synced_seconds(time.perf_counter() - t0)
                 self.elapsed += step_seconds
                 window_rays += cfg.train.batch_rays
                 window_samples += self.samples - samples_before
