@@ -19,6 +19,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from nesp_s2l2.cli._args import positive_int
+
 DEMO_DELTAS = (30.0, 90.0)
 
 DEMO_EPILOG = """\
@@ -39,16 +41,6 @@ def _pose_grid(num_poses: int) -> tuple[int, int]:
     """Split a pose count into (Fibonacci axes, angles per axis) ≈ 2:1, as the paper's 200×100."""
     num_dirs = max(1, round(math.sqrt(2 * num_poses)))
     return num_dirs, max(1, round(num_poses / num_dirs))
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def run_demo(out: Path, num_poses: int, num_samples: int, deltas: Sequence[float]) -> str:
@@ -99,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--poses",
-        type=_positive_int,
+        type=positive_int,
         default=2000,
         metavar="N",
         help="number of world poses for Fig. 6(c), split ≈2:1 into Fibonacci axes × rotation "
@@ -107,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--samples",
-        type=_positive_int,
+        type=positive_int,
         default=1000,
         metavar="N",
         help="samples of λ per motion for Fig. 5 (default: %(default)s)",

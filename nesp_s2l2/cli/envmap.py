@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nesp_s2l2.cli._args import positive_int
 from nesp_s2l2.envmap import (
     FORMATS,
     FRAME_FIELDS,
@@ -50,16 +51,6 @@ def _vector(text: str) -> tuple[float, float, float]:
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
     return values  # type: ignore[return-value]
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--method", default="s2l2", choices=METHODS, help="default: s2l2")
     conv.add_argument(
         "--res",
-        type=_positive,
+        type=positive_int,
         required=True,
         help="destination resolution: equirect height (width 2*res), cube face size, or "
         "perspective image width",
@@ -133,7 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="perspective: horizontal field of view in degrees (default 90)",
     )
     conv.add_argument(
-        "--height", type=_positive, default=None, help="perspective: image height (default: --res)"
+        "--height",
+        type=positive_int,
+        default=None,
+        help="perspective: image height (default: --res)",
     )
     conv.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
@@ -156,11 +150,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="s0,dop,aolp,s1,s2",
         help="comma-separated panels from s0,dop,aolp,s1,s2,s3",
     )
-    view.add_argument("--upscale", type=_positive, default=1, help="pixel magnification")
+    view.add_argument("--upscale", type=positive_int, default=1, help="pixel magnification")
 
     sky = sub.add_parser("sky", help="write the analytic Rayleigh sky (exact test source)")
     sky.add_argument("--fmt", required=True, choices=FORMATS)
-    sky.add_argument("--res", type=_positive, required=True)
+    sky.add_argument("--res", type=positive_int, required=True)
     sky.add_argument("--sun", type=_vector, default=None, help="direction to the sun x,y,z")
     sky.add_argument("--dop-max", type=float, default=0.8)
     sky.add_argument("--out", required=True)
