@@ -3,6 +3,8 @@
 ``shared_dir``: the project's shared folder (``$NESP_SHARED`` if set, else ``<repo>/../shared``),
 holding the paper, conventions and the PSH Sponza environment map. Tests that need it skip
 with a clear reason when it is absent.
+
+With ``CI`` set in the environment (as ``.ci/run`` has it), hypothesis runs derandomized.
 """
 
 from __future__ import annotations
@@ -11,6 +13,13 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI runs the property tests with a fixed example sequence (reproducible verdicts);
+# locally hypothesis keeps exploring new examples on every run.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

@@ -214,11 +214,13 @@ def test_continuity_across_duff_plane(s, azimuth, eps):
     s_below = rotate_stokes(s, frame_with_z(below), duff_frame(below))
     r_above = to_s2l2(s_above, duff_frame(above))
     r_below = to_s2l2(s_below, duff_frame(below))
-    assert np.linalg.norm(r_above - r_below) <= 8 * eps * np.linalg.norm(s) + 1e-12
+    # O(ε) with a constant that covers the test frame field's own turning rate (Gram–Schmidt
+    # from a helper axis turns up to ≈ 2.3× faster than z near |z_x| = 0.9); a jump is O(1).
+    assert np.linalg.norm(r_above - r_below) <= 32 * eps * np.linalg.norm(s) + 1e-12
     # The Duff-frame Stokes parameters jump by |1 − e^{−4iψ}|·|c| (up to O(ε)).
     jump = np.linalg.norm(s_above[1:3] - s_below[1:3])
     expected = abs(1 - np.exp(-4j * azimuth)) * np.linalg.norm(s[1:3])
-    assert abs(jump - expected) <= (8 * eps + 1e-12) * (1 + np.linalg.norm(s))
+    assert abs(jump - expected) <= (32 * eps + 1e-12) * (1 + np.linalg.norm(s))
 
 
 @PROPERTY
