@@ -350,6 +350,18 @@ def _build(ctx: _Ctx, where: str, cls: type, data: Any, skip: tuple[str, ...] = 
         raise ctx.error(where or "<top>", str(exc)) from exc
 
 
+def _typed_plugin(ctx, where: str, kind: str, table: dict, spec: Any, base: Path):
+    """A ``{type: ..., params...}`` mapping checked against ``table`` (type → parameter
+    schema): returns (type, typed params); errors name ``where`` and the known types."""
+    if not isinstance(spec, dict) or "type" not in spec:
+        raise ctx.error(where, "expected a mapping with a 'type'")
+    spec = dict(spec)
+    ptype = spec.pop("type")
+    if ptype not in table:
+        raise ctx.error(f"{where}.type", f"unknown {kind} {ptype!r} (known: {sorted(table)})")
+    return ptype, _typed_params(ctx, where, table[ptype], spec, base)
+
+
 def _typed_params(
     ctx: _Ctx, where: str, schema: dict[str, str], data: dict[str, Any], base: Path
 ) -> dict[str, Any]:
@@ -413,31 +425,15 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
     if not isinstance(mats_raw, dict):
         raise ctx.error("materials", "expected a mapping name -> {type: ..., ...}")
     for mname, spec in mats_raw.items():
-        w = f"materials.{mname}"
-        if not isinstance(spec, dict) or "type" not in spec:
-            raise ctx.error(w, "expected a mapping with a 'type'")
-        spec = dict(spec)
-        mtype = spec.pop("type")
-        if mtype not in MATERIAL_PARAMS:
-            raise ctx.error(
-                f"{w}.type", f"unknown material {mtype!r} (known: {sorted(MATERIAL_PARAMS)})"
-            )
-        materials[str(mname)] = Material(
-            str(mname), mtype, _typed_params(ctx, w, MATERIAL_PARAMS[mtype], spec, base)
+        mtype, params = _typed_plugin(
+            ctx, f"materials.{mname}", "material", MATERIAL_PARAMS, spec, base
         )
+        materials[str(mname)] = Material(str(mname), mtype, params)
 
     emitters: list[Emitter] = []
     for i, spec in enumerate(data.get("emitters") or []):
-        w = f"emitters[{i}]"
-        if not isinstance(spec, dict) or "type" not in spec:
-            raise ctx.error(w, "expected a mapping with a 'type'")
-        spec = dict(spec)
-        etype = spec.pop("type")
-        if etype not in EMITTER_PARAMS:
-            raise ctx.error(
-                f"{w}.type", f"unknown emitter {etype!r} (known: {sorted(EMITTER_PARAMS)})"
-            )
-        emitters.append(Emitter(etype, _typed_params(ctx, w, EMITTER_PARAMS[etype], spec, base)))
+        etype, params = _typed_plugin(ctx, f"emitters[{i}]", "emitter", EMITTER_PARAMS, spec, base)
+        emitters.append(Emitter(etype, params))
 
     objects: list[SceneObject] = []
     objs_raw = data.get("objects")
