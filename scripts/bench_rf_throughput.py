@@ -18,7 +18,8 @@ import time
 import torch
 
 from nesp_s2l2.data.rays import split_rays
-from nesp_s2l2.train.trainer import BareMLPProbe, load_run
+from nesp_s2l2.eval.throughput import BareMLP
+from nesp_s2l2.train.trainer import load_run
 
 
 def main() -> None:
@@ -34,12 +35,12 @@ def main() -> None:
     rays = split_rays(ds, "train")
     opt = torch.optim.Adam(model.parameters(), 1e-4, eps=1e-15)
     g = torch.Generator().manual_seed(0)
-    probe = BareMLPProbe(model, torch.device("cpu"))
+    probe = BareMLP(model.field, torch.device("cpu"))
 
     def step(batch: int) -> int:
         b = rays.index(torch.randint(len(rays), (batch,), generator=g))
         pred, stats = model(b.origins, b.directions, b.camera_frames, True, g)
-        loss = ((pred - b.stokes) ** 2).mean()
+        loss = model.loss(pred, b.stokes, torch.ones(4))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

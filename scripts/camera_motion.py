@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         ]
         seconds = min(seconds, 20.0)
     runs = {"duff": args.run_duff, "s2l2": args.run_s2l2}
-    from nesp_s2l2.train.evaluation import render_view
+    from nesp_s2l2.eval.views import render_view
     from nesp_s2l2.train.trainer import load_run
 
     for head in runs:

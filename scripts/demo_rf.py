@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Radiance-field seam demo (see nesp_s2l2.train.demo): generate the default dataset if
+"""Radiance-field seam demo (see nesp_s2l2.experiments.seam_demo): generate the default dataset if
 missing, train the S2L2 and Duff heads, render, print a side-by-side table, save a figure.
 
     python scripts/demo_rf.py                       # s2l2 + duff, default budget
@@ -9,7 +9,7 @@ missing, train the S2L2 and Duff heads, render, print a side-by-side table, save
 
 import sys
 
-from nesp_s2l2.train.demo import main
+from nesp_s2l2.experiments.seam_demo import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from nesp_s2l2.repro.fig5 import jump_table, run_fig5, write_fig5
+from nesp_s2l2.experiments.fig5 import jump_table, run_fig5, write_fig5
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from nesp_s2l2.repro.fig6c import markdown_table, run_fig6c, write_fig6c
+from nesp_s2l2.experiments.fig6c import markdown_table, run_fig6c, write_fig6c
 
 
 def main(argv: list[str] | None = None) -> int:

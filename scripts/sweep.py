@@ -25,7 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from nesp_s2l2.eval.sweep import expand_points, load_sweep_spec, run_sweep
+from nesp_s2l2.experiments.sweep import expand_points, load_sweep_spec, run_sweep
 
 
 def main(argv: list[str] | None = None) -> int:

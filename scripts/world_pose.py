@@ -25,8 +25,8 @@ from pathlib import Path
 
 import torch
 
-from nesp_s2l2.eval.direction_only import DirectionOnlyConfig
-from nesp_s2l2.eval.world_pose import (
+from nesp_s2l2.experiments.direction_only import DirectionOnlyConfig
+from nesp_s2l2.experiments.world_pose import (
     direction_only_table,
     field_pose_table,
     generate_pose_dataset,

@@ -1,7 +1,8 @@
 """``nesp-s2l2``: demonstrations of the S2L2 representation (paper Sections 4.3 and 5.1).
 
 ``nesp-s2l2 rf-demo [...]`` is the project's main job: the polarimetric radiance-field seam
-demo of :mod:`nesp_s2l2.train.demo` (dataset → S2L2 and Duff heads → renders → metrics table);
+demo of :mod:`nesp_s2l2.experiments.seam_demo` (dataset → S2L2 and Duff heads → renders →
+metrics table);
 its arguments are passed through (``nesp-s2l2 rf-demo --help``).
 
 ``nesp-s2l2 demo`` runs small, fast versions of the paper's Fig. 5 (one-parameter motions: the
@@ -45,9 +46,9 @@ def _pose_grid(num_poses: int) -> tuple[int, int]:
 
 def run_demo(out: Path, num_poses: int, num_samples: int, deltas: Sequence[float]) -> str:
     """Run both reproductions, write their files into ``out``; returns the summary markdown."""
+    from nesp_s2l2.experiments.fig5 import jump_table, run_fig5, write_fig5
+    from nesp_s2l2.experiments.fig6c import markdown_table, run_fig6c, write_fig6c
     from nesp_s2l2.io.atomic import write_text_atomic
-    from nesp_s2l2.repro.fig5 import jump_table, run_fig5, write_fig5
-    from nesp_s2l2.repro.fig6c import markdown_table, run_fig6c, write_fig6c
 
     start = time.perf_counter()
     fig5 = run_fig5(num_samples)
@@ -124,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["rf-demo"]:
-        from nesp_s2l2.train.demo import main as rf_demo_main
+        from nesp_s2l2.experiments.seam_demo import main as rf_demo_main
 
         return rf_demo_main(argv[1:])
     args = build_parser().parse_args(argv)

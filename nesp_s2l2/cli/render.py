@@ -42,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from nesp_s2l2.train.export import render_orbit, render_split
+    from nesp_s2l2.eval.export import render_orbit, render_split
     from nesp_s2l2.train.trainer import load_run
 
     try:

@@ -7,13 +7,13 @@ model's seam stays put in the image when the camera translates (while the conten
 and it turns with the camera when the camera rolls. The S2L2 head has no such line.
 
 Tools: novel cameras (:func:`translate_view`, :func:`roll_view`) rendered through the
-radiance-field renderer (:func:`nesp_s2l2.train.evaluation.render_view`), and seam measures
+radiance-field renderer (:func:`nesp_s2l2.eval.views.render_view`), and seam measures
 on a prediction alone (no ground truth is needed for a novel camera):
 
 - :func:`row_step_profile` — mean vertical step |Δ(s1, s2)| across each row boundary;
 - :func:`seam_line_angle` — angle of the line through the per-column largest vertical step,
   against :func:`horizon_line_angle`, the angle of the projected horizon;
-- :func:`horizon_jump_score` — J of :class:`nesp_s2l2.train.metrics.MetricAccumulator` with
+- :func:`horizon_jump_score` — J of :class:`nesp_s2l2.eval.metrics.MetricAccumulator` with
   the prediction as its own reference: mean step across the horizon ÷ one pixel away.
 """
 
@@ -25,7 +25,7 @@ import torch
 
 from nesp_s2l2.data.rays import pixel_directions
 from nesp_s2l2.data.types import View
-from nesp_s2l2.train.metrics import MetricAccumulator
+from nesp_s2l2.eval.metrics import MetricAccumulator
 
 __all__ = [
     "translate_view",

@@ -1,7 +1,7 @@
 """Counted floating-point operations per ray of one training step of a radiance model.
 
 The count is measured, not derived from layer shapes: one forward pass of a batch of rays
-through :class:`nesp_s2l2.train.model.PolarRadianceModel` (sampler → field → compositing →
+through :class:`nesp_s2l2.model.pipeline.PolarRadianceModel` (sampler → field → compositing →
 head → camera Stokes), the MSE loss against the rays' targets and its backward pass run
 under :class:`torch.utils.flop_counter.FlopCounterMode`; the total is divided by the number of
 rays. FlopCounterMode counts the matrix products (``mm``, ``addmm``, ``bmm``, convolutions,

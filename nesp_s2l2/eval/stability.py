@@ -252,10 +252,10 @@ def precision_agreement(
     ``final_loss_64`` and the ``nonfinite`` count of parameters after training.
     """
     from nesp_s2l2.data.rays import split_rays, view_rays
+    from nesp_s2l2.data.synthetic import analytic_scene
+    from nesp_s2l2.eval.metrics import MetricAccumulator
     from nesp_s2l2.train.config import ExperimentConfig
-    from nesp_s2l2.train.metrics import MetricAccumulator
-    from nesp_s2l2.train.synthetic import analytic_scene
-    from nesp_s2l2.train.trainer import build_model
+    from nesp_s2l2.train.trainer import model_of
 
     ds = analytic_scene(size=size, train_azimuths=8)
     cfg = ExperimentConfig()
@@ -264,8 +264,8 @@ def precision_agreement(
     cfg.model.view_width = cfg.model.background_width = 32
     cfg.sampler.num_samples, cfg.sampler.occupancy = 24, False
     torch.manual_seed(seed)
-    m32 = build_model(cfg, ds.scene_bbox, 3)
-    m64 = build_model(cfg, ds.scene_bbox, 3)
+    m32 = model_of(cfg, ds.scene_bbox, 3)
+    m64 = model_of(cfg, ds.scene_bbox, 3)
     m64.load_state_dict(m32.state_dict())
     m64 = m64.double()
     rays = split_rays(ds, "train")

@@ -1,7 +1,11 @@
-"""Training loop: random ray batches → MSE on camera-frame Stokes → Adam, with an
-exponential learning-rate schedule, occupancy-grid updates, periodic evaluation, atomic
-checkpoints, resume, and data-parallel training (torch.distributed; ``torchrun`` sets
-``WORLD_SIZE``/``RANK``; gloo on CPU, nccl on CUDA).
+"""Training loop: random ray batches → the model's loss → Adam, with an exponential
+learning-rate schedule, periodic evaluation, atomic checkpoints, resume, and data-parallel
+training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on CPU, nccl on
+CUDA).
+
+The loop owns no model policy: the loss is :meth:`PolarRadianceModel.loss` and the
+occupancy-grid schedule :meth:`PolarRadianceModel.before_train_step`. Optional measurements
+(the bare-MLP throughput probe) ride along as callbacks (:class:`TrainerCallback`).
 
 Run folder layout::
 
@@ -21,30 +25,41 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Protocol
 
 import torch
 from torch import nn
 from tqdm import tqdm
 
+from nesp_s2l2.data import load_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.eval.throughput import ThroughputProbe
+from nesp_s2l2.eval.views import evaluate_views
+from nesp_s2l2.model import PolarRadianceModel, build_model
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
     load_checkpoint,
     save_checkpoint,
     write_json,
 )
-from nesp_s2l2.train.config import DataConfig, ExperimentConfig, config_to_dict, save_config
-from nesp_s2l2.train.evaluation import evaluate_views
-from nesp_s2l2.train.model import PolarRadianceModel, padded_box
+from nesp_s2l2.train.config import (
+    DataConfig,
+    ExperimentConfig,
+    config_to_dict,
+    load_config,
+    save_config,
+)
 
 __all__ = [
     "Trainer",
+    "TrainerCallback",
+    "default_callbacks",
     "resolve_device",
     "prepare_dataset",
-    "build_model",
-    "BareMLPProbe",
+    "model_of",
     "loss_fell",
+    "load_run",
 ]
 
 
@@ -75,8 +90,6 @@ def console_script(name: str) -> list[str]:
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     """Load ``data.root``; when it is missing and ``data.generate`` names a dataset config,
     create it first with ``nesp-datagen`` (a subprocess: this package never imports Mitsuba)."""
-    from nesp_s2l2.data import load_dataset  # the dataset reader (data issue)
-
     root = Path(data.root)
     has_data = root.is_dir() and any(root.glob("transforms*.json"))
     if not has_data:
@@ -112,9 +125,11 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     return load_dataset(str(root))
 
 
-def build_model(config: ExperimentConfig, dataset_bbox: torch.Tensor, channels: int):
-    aabb = padded_box(dataset_bbox, config.sampler.box_padding)
-    return PolarRadianceModel(config.model, config.sampler, aabb, channels)
+def model_of(
+    config: ExperimentConfig, scene_bbox: torch.Tensor, channels: int
+) -> PolarRadianceModel:
+    """The (untrained) model of an experiment config over a dataset's scene box."""
+    return build_model(config.model, config.sampler, scene_bbox, channels)
 
 
 @torch.no_grad()
@@ -123,53 +138,30 @@ def _lr_at(config: ExperimentConfig, progress: float) -> float:
     return config.train.lr * (config.train.lr_final / config.train.lr) ** p
 
 
-class BareMLPProbe:
-    """Times a bare copy of ``model.field`` trained in plain torch, interleaved with training.
+class TrainerCallback(Protocol):
+    """An optional measurement riding along training (e.g.
+    :class:`nesp_s2l2.eval.throughput.ThroughputProbe`). ``name`` keys its checkpoint state."""
 
-    Same module (encodings, trunk, skip, view branch), Adam, MSE to random targets, on as many
-    random samples as a training step evaluated. Probing between training steps means both
-    rates see the same machine load (the CPU may be shared), so their ratio is meaningful.
-    """
+    name: str
 
-    def __init__(self, model: PolarRadianceModel, device: torch.device) -> None:
-        import copy
+    def on_step(self, trainer: Trainer, samples: int, seconds: float) -> None:
+        """After each training step: network ``samples`` evaluated, the step's ``seconds``."""
 
-        self.field = copy.deepcopy(model.field).to(device).train()
-        self.opt = torch.optim.Adam(self.field.parameters(), lr=1e-4)
-        self.device = device
-        self.size = 0
-        self.x = self.d = self.target = None
+    def metrics(self) -> dict:
+        """Entries merged into ``metrics.json``."""
 
-    def _inputs(self, n: int) -> None:
-        if n > self.size:
-            g = torch.Generator().manual_seed(0)
-            self.size = int(n * 1.25) + 1
-            self.x = (torch.rand(self.size, 3, generator=g) * 2 - 1).to(self.device)
-            d = torch.randn(self.size, 3, generator=g)
-            self.d = torch.nn.functional.normalize(d, dim=-1).to(self.device)
-            k = self.field.num_outputs + 1
-            self.target = torch.rand(self.size, k, generator=g).to(self.device)
+    def state_dict(self) -> dict: ...
 
-    def _step(self, n: int) -> None:
-        sigma, raw = self.field(self.x[:n], self.d[:n])
-        loss = ((torch.cat((sigma[:, None], raw), -1) - self.target[:n]) ** 2).mean()
-        self.opt.zero_grad(set_to_none=True)
-        loss.backward()
-        self.opt.step()
+    def load_state_dict(self, state: dict) -> None: ...
 
-    def seconds(self, n: int, repeats: int = 2) -> float:
-        """Wall time of ``repeats`` bare training steps on ``n`` samples (after one untimed)."""
-        n = max(1, int(n))
-        self._inputs(n)
-        self._step(n)
-        if self.device.type == "cuda":
-            torch.cuda.synchronize()
-        t0 = time.perf_counter()
-        for _ in range(repeats):
-            self._step(n)
-        if self.device.type == "cuda":
-            torch.cuda.synchronize()
-        return time.perf_counter() - t0
+
+def default_callbacks(config: ExperimentConfig) -> list[TrainerCallback]:
+    """The measurements a config asks for: the bare-MLP throughput probe every
+    ``train.bare_mlp_every`` steps (off when 0, or when ``train.bare_mlp_seconds`` is 0)."""
+    t = config.train
+    if t.bare_mlp_every > 0 and t.bare_mlp_seconds != 0:
+        return [ThroughputProbe(t.bare_mlp_every)]
+    return []
 
 
 class Trainer:
@@ -181,6 +173,8 @@ class Trainer:
         dataset: an already loaded dataset (default: :func:`prepare_dataset` of ``config.data``).
         resume: continue from ``<run_dir>/checkpoints/last.pt``.
         progress: show a tqdm progress bar.
+        callbacks: measurements riding along (default: :func:`default_callbacks` of the
+            config).
     """
 
     def __init__(
@@ -190,6 +184,7 @@ class Trainer:
         dataset: PolarDataset | None = None,
         resume: bool = False,
         progress: bool = True,
+        callbacks: list[TrainerCallback] | None = None,
     ) -> None:
         self.config = config
         self.run_dir = Path(run_dir)
@@ -209,7 +204,7 @@ class Trainer:
         self.dataset = dataset if dataset is not None else prepare_dataset(config.data, self.rank)
         self.channels = len(self.dataset.channels)
         torch.manual_seed(config.train.seed)  # identical initial weights on every rank
-        self.model = build_model(config, self.dataset.scene_bbox, self.channels).to(self.device)
+        self.model = model_of(config, self.dataset.scene_bbox, self.channels).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.train.lr, eps=1e-15)
         self.ddp: nn.Module | None = None
         if self.distributed:
@@ -236,20 +231,14 @@ class Trainer:
         self.samples = 0  # network evaluations (this rank) so far
         self.rays_done = 0
         self.losses: list[float] = []
-        # Throughput probe: pipeline samples/seconds in the windows before each bare probe.
-        probing = config.train.bare_mlp_every > 0 and config.train.bare_mlp_seconds != 0
-        self.probe = BareMLPProbe(self.model, self.device) if probing else None
-        self.probe_stats = {
-            "pipe_samples": 0,
-            "pipe_seconds": 0.0,
-            "bare_samples": 0,
-            "bare_seconds": 0.0,
-        }
+        self.callbacks = default_callbacks(config) if callbacks is None else list(callbacks)
         if resume:
             self._load(checkpoint_path(self.run_dir))
         if self.is_main:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             save_config(config, self.run_dir / "config.yaml")
+            if not resume:  # a fresh run starts a fresh log
+                (self.run_dir / "train_log.jsonl").unlink(missing_ok=True)
 
     # ---------------------------------------------------------------- checkpoints
     def _state(self) -> dict:
@@ -259,7 +248,7 @@ class Trainer:
             "samples": self.samples,
             "rays_done": self.rays_done,
             "losses": self.losses,
-            "probe_stats": self.probe_stats,
+            "callbacks": {cb.name: cb.state_dict() for cb in self.callbacks},
             "model": self.model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "ray_gen": self.ray_gen.get_state(),
@@ -283,7 +272,10 @@ class Trainer:
         self.samples = int(state["samples"])
         self.rays_done = int(state["rays_done"])
         self.losses = list(state["losses"])
-        self.probe_stats = dict(state.get("probe_stats", self.probe_stats))
+        saved = state.get("callbacks", {})
+        for cb in self.callbacks:
+            if cb.name in saved:
+                cb.load_state_dict(saved[cb.name])
         # Generator states are CPU byte tensors for every device.
         if self.world_size == int(state.get("world_size", 1)):
             self.ray_gen.set_state(state["ray_gen"].cpu())
@@ -316,13 +308,15 @@ class Trainer:
         return p
 
     def train_step(self) -> float:
+        """One optimizer step on a random batch (this rank's share of ``train.batch_rays``);
+        returns the loss. The caller runs the model's grid schedule first."""
         cfg = self.config
         batch = max(1, cfg.train.batch_rays // self.world_size)
         idx = torch.randint(len(self.rays), (batch,), generator=self.ray_gen, device=self.device)
         rays = self.rays.index(idx)
         net = self.ddp if self.ddp is not None else self.model
         pred, stats = net(rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen)
-        loss = ((pred - rays.stokes) ** 2 * self.weights).mean()
+        loss = self.model.loss(pred, rays.stokes, self.weights)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         for group in self.optimizer.param_groups:
@@ -360,39 +354,20 @@ class Trainer:
             dynamic_ncols=True,
         )
         window_t, window_rays, window_samples = time.perf_counter(), 0, 0
-        probe_samples, probe_seconds, probe_steps = 0, 0.0, 0  # work since the last probe
-        every = cfg.train.bare_mlp_every
         try:
             while self.progress() < 1.0:
                 t0 = time.perf_counter()
-                s = cfg.sampler
-                grid = self.model.grid
-                self.model.warming_up = grid is not None and self.step < s.grid_warmup
-                if (
-                    grid is not None
-                    and self.step >= s.grid_warmup
-                    and (self.step - s.grid_warmup) % s.grid_update_every == 0
-                ):
-                    self.model.update_grid(self.grid_gen, s.grid_update_fraction)
+                self.model.before_train_step(self.step, self.grid_gen)
                 samples_before = self.samples
                 loss = self.train_step()
                 self.step += 1
                 step_seconds = self._synced_seconds(time.perf_counter() - t0)
                 self.elapsed += step_seconds
+                step_samples = self.samples - samples_before
                 window_rays += cfg.train.batch_rays
-                window_samples += self.samples - samples_before
-                if self.probe is not None and not self.model.warming_up:
-                    probe_samples += self.samples - samples_before
-                    probe_seconds += step_seconds
-                    probe_steps += 1
-                    if probe_steps == every:
-                        st = self.probe_stats
-                        st["pipe_samples"] += probe_samples
-                        st["pipe_seconds"] += probe_seconds
-                        bare = self.probe.seconds(probe_samples / probe_steps, 2)
-                        st["bare_seconds"] += bare * probe_steps / 2
-                        st["bare_samples"] += probe_samples
-                        probe_samples, probe_seconds, probe_steps = 0, 0.0, 0
+                window_samples += step_samples
+                for cb in self.callbacks:
+                    cb.on_step(self, step_samples, step_seconds)
                 if self.step % cfg.train.log_every == 0 or self.step == 1:
                     self.losses.append(loss)
                     dt = max(time.perf_counter() - window_t, 1e-9)
@@ -441,7 +416,8 @@ class Trainer:
         return self.finish()
 
     def finish(self) -> dict:
-        """Evaluate on the eval split, measure the bare-MLP rate, write ``metrics.json``."""
+        """Evaluate on the eval split, add the callbacks' measurements, write
+        ``metrics.json``."""
         cfg = self.config
         total_samples = self.samples * self.world_size
         metrics: dict = {}
@@ -476,14 +452,8 @@ class Trainer:
                     "device": str(self.device),
                 }
             )
-            st = self.probe_stats
-            if st["bare_seconds"] > 0 and st["pipe_seconds"] > 0:
-                pipe = st["pipe_samples"] / st["pipe_seconds"]
-                bare = st["bare_samples"] / st["bare_seconds"]
-                metrics["pipeline_samples_per_second_probed"] = pipe
-                metrics["bare_mlp_samples_per_second"] = bare
-                # Per-process rates: the pipeline's (per rank) against one bare process.
-                metrics["throughput_ratio"] = pipe / bare
+            for cb in self.callbacks:
+                metrics.update(cb.metrics())
             write_json(self.run_dir / "metrics.json", metrics)
         if self.distributed:
             torch.distributed.barrier()
@@ -504,17 +474,12 @@ def load_run(
         device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
         dataset: an already loaded dataset (default: ``config.data``).
     """
-    from nesp_s2l2.train.config import load_config
-
     run_dir = Path(run_dir)
     config = load_config(run_dir / "config.yaml")
     dev = resolve_device(device or config.train.device)
     state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
     if dataset is None:
         dataset = prepare_dataset(config.data)
-    model = build_model(config, state["scene_bbox"], int(state["channels"])).to(dev)
+    model = model_of(config, state["scene_bbox"], int(state["channels"])).to(dev)
     model.load_state_dict(state["model"])
     return config, model.eval(), dataset
-
-
-__all__ += ["load_run"]

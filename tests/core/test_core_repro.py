@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from nesp_s2l2.repro.fig5 import motion_frames, run_fig5, write_fig5
-from nesp_s2l2.repro.fig6c import (
+from nesp_s2l2.experiments.fig5 import motion_frames, run_fig5, write_fig5
+from nesp_s2l2.experiments.fig6c import (
     METHODS,
     analytic_s1,
     markdown_table,
@@ -17,7 +17,7 @@ from nesp_s2l2.repro.fig6c import (
     world_poses,
     write_fig6c,
 )
-from nesp_s2l2.repro.rotations import axis_angle_matrix, rot_x, rot_y, rot_z, spherical_fibonacci
+from nesp_s2l2.rotations import axis_angle_matrix, rot_x, rot_y, rot_z, spherical_fibonacci
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

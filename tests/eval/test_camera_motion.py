@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from nesp_s2l2.data.rays import view_rays
+from nesp_s2l2.data.synthetic import look_at
 from nesp_s2l2.data.types import View
 from nesp_s2l2.eval.camera_motion import (
     horizon_jump_score,
@@ -23,7 +24,6 @@ from nesp_s2l2.eval.camera_motion import (
     translate_view,
 )
 from nesp_s2l2.fields.heads import build_head
-from nesp_s2l2.train.synthetic import look_at
 
 SIZE = 48
 

@@ -7,7 +7,7 @@ import math
 
 import torch
 
-from nesp_s2l2.eval.direction_only import (
+from nesp_s2l2.experiments.direction_only import (
     DirectionOnlyConfig,
     _observation,
     band_directions,
@@ -15,7 +15,7 @@ from nesp_s2l2.eval.direction_only import (
     fit_direction_only,
     random_rotations,
 )
-from nesp_s2l2.eval.world_pose import mean_std, write_pose_dataset_config
+from nesp_s2l2.experiments.world_pose import mean_std, write_pose_dataset_config
 
 
 def test_rotations_are_proper_and_start_with_identity():

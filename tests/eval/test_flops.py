@@ -5,10 +5,10 @@ from __future__ import annotations
 import torch
 
 from nesp_s2l2.data.rays import split_rays
+from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.flops import count_step_flops
 from nesp_s2l2.train.config import ExperimentConfig
-from nesp_s2l2.train.synthetic import analytic_scene
-from nesp_s2l2.train.trainer import build_model
+from nesp_s2l2.train.trainer import model_of
 
 
 def _linear_flops(module: torch.nn.Module) -> int:
@@ -26,7 +26,7 @@ def test_forward_count_equals_shape_count_and_backward_about_doubles_it():
     cfg.sampler.num_samples, cfg.sampler.occupancy = 10, False
     for head in ("s2l2", "duff"):
         cfg.model.head = head
-        model = build_model(cfg, ds.scene_bbox, 3)
+        model = model_of(cfg, ds.scene_bbox, 3)
         rays = split_rays(ds, "train").index(slice(0, 64))
         c = count_step_flops(model, rays)
         # Forward matmuls: the field per sample, the background per ray (exact).
@@ -49,7 +49,7 @@ def test_count_scales_with_samples_per_ray():
     for n in (8, 16):
         cfg.sampler.num_samples = n
         torch.manual_seed(0)
-        model = build_model(cfg, ds.scene_bbox, 3)
+        model = model_of(cfg, ds.scene_bbox, 3)
         counts.append(count_step_flops(model, split_rays(ds, "train").index(slice(0, 32))))
     spr = [c["samples_per_ray"] for c in counts]
     assert spr[1] > 1.8 * spr[0]

@@ -8,7 +8,7 @@ import os
 import pytest
 import yaml
 
-from nesp_s2l2.eval.sweep import (
+from nesp_s2l2.experiments.sweep import (
     RESULT_COLUMNS,
     expand_points,
     load_sweep_spec,
@@ -48,7 +48,7 @@ def test_unknown_keys_name_the_key_and_the_file(tmp_path):
 
 
 def test_shipped_specs_validate_every_point():
-    from nesp_s2l2.eval.sweep import _point_config
+    from nesp_s2l2.experiments.sweep import _point_config
 
     for name in os.listdir("configs/sweeps"):
         if name.endswith(".yaml"):

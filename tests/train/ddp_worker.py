@@ -14,8 +14,8 @@ import os
 
 import torch
 
+from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.train.config import config_from_dict
-from nesp_s2l2.train.synthetic import analytic_scene
 from nesp_s2l2.train.trainer import Trainer
 
 CONFIG = {

@@ -8,10 +8,10 @@ import pytest
 import torch
 
 from nesp_s2l2.data.rays import pixel_directions
+from nesp_s2l2.data.synthetic import look_at
+from nesp_s2l2.eval.metrics import MetricAccumulator, psnr
 from nesp_s2l2.frames import camera_frame
 from nesp_s2l2.sky import rayleigh_sky
-from nesp_s2l2.train.metrics import MetricAccumulator, psnr
-from nesp_s2l2.train.synthetic import look_at
 
 
 def _horizon_view(size=32, azimuth_deg=30.0):

@@ -1,4 +1,4 @@
-"""Render whole views with a trained model and score them (:mod:`nesp_s2l2.train.metrics`)."""
+"""Render whole views with a trained model and score them (:mod:`nesp_s2l2.eval.metrics`)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import torch
 
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.types import View
+from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.fields.heads import singular_set
-from nesp_s2l2.train.metrics import MetricAccumulator
-from nesp_s2l2.train.model import PolarRadianceModel
+from nesp_s2l2.model.pipeline import PolarRadianceModel
 
 __all__ = ["render_view", "evaluate_views"]
 

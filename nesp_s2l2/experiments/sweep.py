@@ -10,7 +10,7 @@ plus the point's ``key.sub=value`` overrides (the same syntax as ``nesp-train``)
     heads: [s2l2, duff]                # polarimetric heads to compare
     overrides: [train.bare_mlp_seconds=0]   # applied to every point (before the grid)
     scenes:                            # scene name → where its data comes from
-      analytic: {source: analytic, size: 24}     # nesp_s2l2.train.synthetic, no renderer
+      analytic: {source: analytic, size: 24}     # nesp_s2l2.data.synthetic, no renderer
       singularity: {source: dataset, overrides: [data.root=data/singularity], heads: [s2l2]}
     grid:                              # cartesian product of experiment-config keys
       model.width: [32, 64]
@@ -352,7 +352,7 @@ def _point_config(spec: SweepSpec, point: SweepPoint):
 def _load_scene(spec: SweepSpec, name: str, config) -> Any:
     scene = spec.scenes[name]
     if scene.source == "analytic":
-        from nesp_s2l2.train.synthetic import analytic_scene
+        from nesp_s2l2.data.synthetic import analytic_scene
 
         return analytic_scene(size=scene.size)
     from nesp_s2l2.train.trainer import prepare_dataset

@@ -32,7 +32,7 @@ import torch
 
 from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
-from nesp_s2l2.repro.rotations import rot_x, rot_y, rot_z
+from nesp_s2l2.rotations import rot_x, rot_y, rot_z
 from nesp_s2l2.s2l2 import to_s2l2
 
 __all__ = [

@@ -239,9 +239,9 @@ def run_rf_demo(
     (``train.threads=1``; on a 2-core CPU two single-thread runs side by side use the cores
     better than two-thread runs one after the other). On CUDA, use ``jobs=1``.
     """
+    from nesp_s2l2.eval.export import render_split
+    from nesp_s2l2.eval.views import render_view
     from nesp_s2l2.train.config import config_to_dict, load_config
-    from nesp_s2l2.train.evaluation import render_view
-    from nesp_s2l2.train.export import render_split
     from nesp_s2l2.train.trainer import load_run, prepare_dataset
 
     out = Path(out)

@@ -9,6 +9,11 @@ Data flow for a batch of rays (``d`` camera ray directions, ``z = −d`` propaga
    frame of z); composited with the volume weights, plus the background field's value at z
    times the remaining transmittance;
 4. ``head.to_camera`` — Stokes in the rays' Mitsuba camera frames.
+
+The model also owns its training policy, as nerfacc's estimators do: the loss
+(:meth:`PolarRadianceModel.loss`) and the occupancy-grid schedule
+(:meth:`PolarRadianceModel.before_train_step`: coarse sampling during the warm-up, then a grid
+refresh every ``sampler.grid_update_every`` steps). The training loop only calls them.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
 from nesp_s2l2.render.volume import accumulate, render_weights, transmittance_before
 from nesp_s2l2.train.config import ModelConfig, SamplerConfig
 
-__all__ = ["PolarRadianceModel", "padded_box"]
+__all__ = ["PolarRadianceModel", "padded_box", "stokes_loss"]
 
 
 def padded_box(scene_bbox: torch.Tensor, padding: float) -> torch.Tensor:
@@ -32,6 +37,27 @@ def padded_box(scene_bbox: torch.Tensor, padding: float) -> torch.Tensor:
     if bool((size <= 0).any()):
         raise ValueError(f"scene_bbox: needs max > min on every axis, got {box.tolist()}")
     return torch.stack((box[0] - padding * size, box[1] + padding * size))
+
+
+def stokes_loss(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    weights: torch.Tensor,
+    mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Weighted mean squared error of camera-frame Stokes vectors.
+
+    Args:
+        pred, target: ``(N, C, 4)`` Stokes (s0..s3) per ray and colour channel.
+        weights: ``(4,)`` weight of each Stokes component.
+        mask: optional ``(N, C, 4)`` bool, True where the target was observed; unobserved
+            entries carry no loss and the mean is over observed entries only.
+    """
+    err = (pred - target) ** 2 * weights
+    if mask is None:
+        return err.mean()
+    mask = mask.to(err.dtype)
+    return (err * mask).sum() / mask.sum().clamp_min(1.0)
 
 
 class PolarRadianceModel(nn.Module):
@@ -73,6 +99,9 @@ class PolarRadianceModel(nn.Module):
         self.num_samples = sampler.num_samples
         self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
+        self.grid_warmup = sampler.grid_warmup
+        self.grid_update_every = sampler.grid_update_every
+        self.grid_update_fraction = sampler.grid_update_fraction
         self.early_stop_eps = sampler.early_stop_eps
         self.alpha_threshold = sampler.alpha_threshold
         self.grid = (
@@ -145,8 +174,40 @@ class PolarRadianceModel(nn.Module):
             keep &= (1.0 - torch.exp(-sigma * samples.deltas)) > self.alpha_threshold
         return samples.subset(keep)
 
+    def loss(
+        self,
+        pred: torch.Tensor,
+        target: torch.Tensor,
+        weights: torch.Tensor,
+        mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The training loss of a batch: :func:`stokes_loss` (shapes there)."""
+        return stokes_loss(pred, target, weights, mask)
+
+    def before_train_step(self, step: int, generator: torch.Generator | None = None) -> None:
+        """The occupancy-grid schedule, called before training step ``step`` (0-based).
+
+        Until ``grid_warmup`` steps every cell counts as occupied and rays use the coarse
+        ``warmup_samples``; from then on the grid is refreshed (``grid_update_fraction`` of its
+        cells) every ``grid_update_every`` steps, starting at step ``grid_warmup``.
+        """
+        if self.grid is None:
+            self.warming_up = False
+            return
+        self.warming_up = step < self.grid_warmup
+        if not self.warming_up and (step - self.grid_warmup) % self.grid_update_every == 0:
+            self.update_grid(generator, self.grid_update_fraction)
+
     @torch.no_grad()
     def update_grid(self, generator: torch.Generator | None = None, fraction: float = 1.0) -> None:
         """Refresh the occupancy grid from the current density (no-op without a grid)."""
         if self.grid is not None:
             self.grid.update(self.field.density, self.step_size, generator, fraction)
+
+
+def build_model(
+    model: ModelConfig, sampler: SamplerConfig, scene_bbox: torch.Tensor, channels: int
+) -> PolarRadianceModel:
+    """The model of a config over a dataset's ``(2, 3)`` scene box (grown by
+    ``sampler.box_padding``), for ``channels`` colour channels."""
+    return PolarRadianceModel(model, sampler, padded_box(scene_bbox, sampler.box_padding), channels)

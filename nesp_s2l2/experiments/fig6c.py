@@ -36,7 +36,7 @@ import torch
 
 from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
-from nesp_s2l2.repro.rotations import axis_angle_matrix, rot_y, spherical_fibonacci
+from nesp_s2l2.rotations import axis_angle_matrix, rot_y, spherical_fibonacci
 from nesp_s2l2.s2l2 import interpolate
 
 __all__ = [

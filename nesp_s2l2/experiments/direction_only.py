@@ -18,7 +18,7 @@ the (s1, s2) error |Δ(s1, s2)| does not depend on the observation frame.
 Evaluation sets are fixed in the WORLD (the singular sets do not move with the scene):
 ``sphere`` (a Fibonacci grid), ``duff_plane`` (|elevation of z| < band°) and ``poles``
 (angle to ±ẑ < band°). The metric is the RMS of the (s1, s2) components' errors,
-sqrt(mean((Δs1² + Δs2²)/2)), as ``band_rmse`` of :mod:`nesp_s2l2.train.metrics`.
+sqrt(mean((Δs1² + Δs2²)/2)), as ``band_rmse`` of :mod:`nesp_s2l2.eval.metrics`.
 
 All poses (or all seeds) train at once as one batched network (``torch.baddbmm``).
 """

@@ -2,7 +2,7 @@
 
 Two parts:
 
-- direction-only (:mod:`nesp_s2l2.eval.direction_only`): many poses (e.g. 50), seconds per
+- direction-only (:mod:`nesp_s2l2.experiments.direction_only`): many poses (e.g. 50), seconds per
   head; plus the same fit at the identity pose over several initialization seeds, which is
   the noise level the pose spread is compared with;
 - full training: a dataset config rendered by ``nesp-datagen`` under ≥ 3 world poses (its
@@ -26,7 +26,7 @@ from typing import Any
 import torch
 import yaml
 
-from nesp_s2l2.eval.direction_only import (
+from nesp_s2l2.experiments.direction_only import (
     EVAL_SETS,
     DirectionOnlyConfig,
     fit_direction_only,

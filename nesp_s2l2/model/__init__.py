@@ -1,0 +1,6 @@
+"""The assembled polarimetric radiance field (sampler → field → compositing → head) with its
+loss and occupancy-grid schedule; see :mod:`nesp_s2l2.model.pipeline`."""
+
+from nesp_s2l2.model.pipeline import PolarRadianceModel, build_model, padded_box, stokes_loss
+
+__all__ = ["PolarRadianceModel", "build_model", "padded_box", "stokes_loss"]
