@@ -11,7 +11,8 @@ Per render it measures, on the prediction alone: the jump score J at the world h
 against the horizon row, the content's row (opacity centroid), and the angle of the line
 through each column's largest step against the projected horizon's angle.
 
-Writes camera_motion.md / .json and camera_motion.png (s1 and step maps, horizon dashed).
+The logic lives in :mod:`nesp_s2l2.experiments.camera_motion`. Writes camera_motion.md /
+.json and camera_motion.png (s1 and step maps, horizon dashed).
 
     python scripts/camera_motion.py --out results/camera_motion
     python scripts/camera_motion.py --out results/camera_motion --run-duff runs/demo_duff \
@@ -21,62 +22,12 @@ Writes camera_motion.md / .json and camera_motion.png (s1 and step maps, horizon
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
-import numpy as np
 import torch
 
-from nesp_s2l2.eval.camera_motion import (
-    horizon_jump_score,
-    horizon_line_angle,
-    horizon_rows,
-    opacity_centroid,
-    roll_view,
-    row_step_profile,
-    seam_line_angle,
-    translate_view,
-    vertical_steps,
-)
-from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
-from nesp_s2l2.train.checkpoints import write_json
-
-
-def _train(experiment: str, head: str, run_dir: Path, seconds: float, extra: list[str]):
-    from nesp_s2l2.train.checkpoints import checkpoint_path
-    from nesp_s2l2.train.config import load_config
-    from nesp_s2l2.train.trainer import Trainer
-
-    if (run_dir / "metrics.json").is_file():
-        return
-    ov = [
-        f"model.head={head}",
-        f"train.max_seconds={seconds}",
-        "train.steps=100000",
-        "train.bare_mlp_seconds=0",
-        *extra,
-    ]
-    trainer = Trainer(
-        load_config(experiment, ov),
-        run_dir,
-        resume=checkpoint_path(run_dir).is_file(),
-        progress=True,
-    )
-    trainer.train()
-
-
-def _variants(view, radius_hint: float):
-    right = torch.as_tensor(view.c2w, dtype=torch.float64)[:3, 0]
-    d = 0.08 * radius_hint
-    return [
-        ("base", view),
-        (f"up {d:.2f}", translate_view(view, [0.0, 0.0, d], "up")),
-        (f"down {d:.2f}", translate_view(view, [0.0, 0.0, -d], "down")),
-        (f"right {1.5 * d:.2f}", translate_view(view, (1.5 * d * right).tolist(), "right")),
-        ("roll 15°", roll_view(view, 15.0, "roll15")),
-        ("roll 30°", roll_view(view, 30.0, "roll30")),
-    ]
+from nesp_s2l2.experiments.camera_motion import QUICK_OVERRIDES, run_camera_motion, train_heads
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,113 +53,14 @@ def main(argv: list[str] | None = None) -> int:
     extra = [f"train.threads={args.threads}"]
     seconds = args.train_seconds
     if args.quick:
-        extra += [
-            "data.root=data/tiny",
-            "data.generate=configs/data/tiny.yaml",
-            "train.batch_rays=1024",
-            "sampler.num_samples=64",
-        ]
+        extra += list(QUICK_OVERRIDES)
         seconds = min(seconds, 20.0)
     runs = {"duff": args.run_duff, "s2l2": args.run_s2l2}
-    from nesp_s2l2.eval.views import render_view
-    from nesp_s2l2.train.trainer import load_run
-
-    for head in runs:
-        if runs[head] is None:
-            runs[head] = str(out / "runs" / head)
-            _train(args.experiment, head, Path(runs[head]), seconds, extra)
-    models = {}
-    dataset = None
-    for head, run in runs.items():
-        _, model, dataset = load_run(run, "cpu", dataset)
-        models[head] = model
-    base = dataset.splits["test"][0]
-    pos = torch.as_tensor(base.c2w, dtype=torch.float64)[:3, 3]
-    variants = _variants(base, float(pos.norm()))
-
-    records, renders = [], {}
-    for label, view in variants:
-        for head, model in models.items():
-            r = render_view(model, view)
-            dirs = r["directions"].double()
-            prof = row_step_profile(r["stokes"])
-            hrows = horizon_rows(dirs)
-            hrow = float(hrows[hrows >= 0].double().median()) if (hrows >= 0).any() else math.nan
-            rec = {
-                "camera": label,
-                "head": head,
-                "jump_score_horizon": horizon_jump_score(r["stokes"], dirs),
-                "seam_row": int(torch.argmax(prof)),
-                "horizon_row": hrow,
-                "content_row": opacity_centroid(r["opacity"])[0],
-                "seam_angle_deg": seam_line_angle(r["stokes"], dirs, window=3),
-                "horizon_angle_deg": horizon_line_angle(dirs),
-            }
-            records.append(rec)
-            renders[(label, head)] = (r, dirs)
-    lines = [
-        "| camera | head | J at horizon | horizon row (median) | content row | "
-        "seam angle (deg) | horizon angle (deg) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in records:
-        j = r["jump_score_horizon"]
-        jt = "–" if j is None else f"{j:.2f}"
-        lines.append(
-            f"| {r['camera']} | {r['head']} | {jt} | "
-            f"{r['horizon_row']:.0f}/{r['horizon_row'] + 1:.0f} | {r['content_row']:.1f} | "
-            f"{r['seam_angle_deg']:.1f} | {r['horizon_angle_deg']:.1f} |"
-        )
-    table = "\n".join(lines) + "\n"
-    out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "camera_motion.md", table)
-    write_json(out / "camera_motion.json", {"runs": runs, "records": records})
-    _figure(variants, renders, out / "camera_motion.png")
-    print(table)
+    missing = [h for h, r in runs.items() if r is None]
+    runs.update(train_heads(args.experiment, missing, out, seconds, extra))
+    print(run_camera_motion(runs, out))
     print(f"[camera_motion] wrote {out}")
     return 0
-
-
-def _figure(variants, renders, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cols = [("duff", "s1"), ("duff", "step"), ("s2l2", "s1"), ("s2l2", "step")]
-    fig, axes = plt.subplots(len(variants), 4, figsize=(8.4, 2.1 * len(variants)), squeeze=False)
-    for i, (label, _) in enumerate(variants):
-        for j, (head, kind) in enumerate(cols):
-            ax = axes[i][j]
-            r, dirs = renders[(label, head)]
-            st = r["stokes"].double()
-            if kind == "s1":
-                im = (st[..., 1] / st[..., 0].clamp_min(1e-6)).mean(-1).numpy()
-                ax.imshow(im, cmap="RdBu_r", vmin=-1, vmax=1)
-            else:
-                # One colour scale per row (both heads): S2L2's steps shown at Duff's scale.
-                vmax = max(
-                    float(vertical_steps(renders[(label, h)][0]["stokes"]).max())
-                    for h in ("duff", "s2l2")
-                )
-                ax.imshow(vertical_steps(st).numpy(), cmap="magma", vmin=0, vmax=vmax)
-            hr = horizon_rows(dirs).numpy().astype(float)
-            hr[hr < 0] = np.nan
-            ax.plot(np.arange(len(hr)), hr + 0.5, "--", color="lime", lw=0.8)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if i == 0:
-                ax.set_title(
-                    f"{head}: {'s1/s0' if kind == 's1' else '|Δ(s1,s2)| vertical'}", fontsize=8
-                )
-            if j == 0:
-                ax.set_ylabel(label, fontsize=8)
-    fig.suptitle(
-        "Novel cameras: the Duff seam follows the horizon (dashed), not the scene", fontsize=9
-    )
-    fig.tight_layout()
-    save_figure_atomic(fig, path, dpi=56)
-    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -125,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["rf-demo"]:
-        from nesp_s2l2.experiments.seam_demo import main as rf_demo_main
+        from nesp_s2l2.cli.rf_demo import main as rf_demo_main
 
         return rf_demo_main(argv[1:])
     args = build_parser().parse_args(argv)

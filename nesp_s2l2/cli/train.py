@@ -14,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from nesp_s2l2.eval.report import summary_line
 from nesp_s2l2.train.config import load_config
 
 
@@ -41,6 +42,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--resume", action="store_true", help="continue from <out>/checkpoints/last.pt"
     )
+    parser.add_argument(
+        "--reuse",
+        action="store_true",
+        help="reuse a finished run of exactly this config in <out> (nothing is trained), "
+        "resume an interrupted one, else train from scratch",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
     parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
     return parser
@@ -59,11 +66,18 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"nesp-train: error: {exc}", file=sys.stderr)
         return 2
+    from nesp_s2l2.train.runs import train_or_reuse
     from nesp_s2l2.train.trainer import Trainer
 
     try:
-        trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
-        metrics = trainer.train()
+        if args.reuse:
+            run = train_or_reuse(config, args.out, progress=not args.no_progress)
+            if run.reused:
+                print(f"[nesp-train] {args.out}: reusing the finished run of this config")
+            metrics = run.metrics
+        else:
+            trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
+            metrics = trainer.train()
     except KeyboardInterrupt:
         return 130
     except (ValueError, FileNotFoundError) as exc:
@@ -75,28 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         if dist.is_available() and dist.is_initialized():
             dist.destroy_process_group()
     if metrics:
-        keys = (
-            "head",
-            "s0_psnr",
-            "stokes_psnr",
-            "s1_rmse",
-            "s2_rmse",
-            "band_rmse",
-            "outside_rmse",
-            "jump_score",
-            "jump_excess",
-            "train_seconds",
-            "samples_per_second",
-            "throughput_ratio",
-        )
-        summary = ", ".join(
-            f"{k}={metrics[k]:.4g}"
-            if isinstance(metrics.get(k), float)
-            else f"{k}={metrics.get(k)}"
-            for k in keys
-            if k in metrics
-        )
-        print(f"[nesp-train] {args.out}/metrics.json: {summary}")
+        print(f"[nesp-train] {args.out}/metrics.json: {summary_line(metrics)}")
     return 0
 
 

@@ -410,23 +410,20 @@ def _row(point: SweepPoint, config, metrics: dict, flops: dict) -> dict:
 
 
 def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> dict:
-    """Train one point (resuming an interrupted run), count its FLOPs, write point.json."""
+    """Train one point (or resume/reuse its run), count its FLOPs, write point.json."""
     from nesp_s2l2.data.rays import split_rays
-    from nesp_s2l2.train.checkpoints import checkpoint_path
-    from nesp_s2l2.train.trainer import Trainer
+    from nesp_s2l2.train.runs import train_or_reuse
 
     config = _point_config(spec, point)
     run_dir = out / "points" / point.point_id
     if dataset is None:
         dataset = _load_scene(spec, point.scene, config)
-    resume = checkpoint_path(run_dir).is_file()
-    trainer = Trainer(config, run_dir, dataset=dataset, resume=resume, progress=False)
-    metrics = trainer.train() if trainer.progress() < 1.0 else trainer.finish()
+    run = train_or_reuse(config, run_dir, dataset=dataset)
     rays = split_rays(dataset, config.data.train_split)
     g = torch.Generator().manual_seed(12345)
     idx = torch.randperm(len(rays), generator=g)[: spec.flops_rays]
-    flops = count_step_flops(trainer.model, rays.index(idx))
-    row = _row(point, config, metrics, flops)
+    flops = count_step_flops(run.model, rays.index(idx))
+    row = _row(point, config, run.metrics, flops)
     _write_json_atomic(run_dir / "point.json", row)
     return row
 

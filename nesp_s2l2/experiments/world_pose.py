@@ -17,15 +17,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import torch
 import yaml
 
+from nesp_s2l2.eval.report import FIELD_METRICS
 from nesp_s2l2.experiments.direction_only import (
     EVAL_SETS,
     DirectionOnlyConfig,
@@ -34,6 +33,7 @@ from nesp_s2l2.experiments.direction_only import (
 )
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.commands import console_script
 
 __all__ = [
     "mean_std",
@@ -196,16 +196,6 @@ def write_pose_dataset_config(
     )
 
 
-def _datagen() -> list[str]:
-    exe = Path(sys.executable).with_name("nesp-datagen")
-    if exe.is_file():
-        return [str(exe)]
-    found = shutil.which("nesp-datagen")
-    if found:
-        return [found]
-    raise FileNotFoundError("nesp-datagen not found next to the Python executable nor on PATH")
-
-
 def generate_pose_dataset(
     config_path: str | os.PathLike, out_dir: str | os.PathLike, extra_args: list[str] = ()
 ) -> Path:
@@ -214,7 +204,15 @@ def generate_pose_dataset(
     out_dir = Path(out_dir)
     if (out_dir / "transforms.json").is_file() or any(out_dir.glob("transforms_*.json")):
         return out_dir
-    cmd = [*_datagen(), "--config", str(config_path), "--out", str(out_dir), "--quiet", *extra_args]
+    cmd = [
+        *console_script("nesp-datagen"),
+        "--config",
+        str(config_path),
+        "--out",
+        str(out_dir),
+        "--quiet",
+        *extra_args,
+    ]
     if out_dir.exists() and any(out_dir.iterdir()):
         cmd.append("--resume")
     subprocess.run(cmd, check=True)
@@ -229,35 +227,18 @@ def train_on_pose(
     overrides: list[str] = (),
     progress: bool = False,
 ) -> dict:
-    """Train ``head`` on one pose's dataset (``experiment`` + overrides; resumes an
-    interrupted run; returns the existing metrics.json when the run is finished)."""
-    from nesp_s2l2.train.checkpoints import checkpoint_path
+    """Train ``head`` on one pose's dataset (``experiment`` + overrides) with
+    :func:`~nesp_s2l2.train.runs.train_or_reuse`; returns its metrics."""
     from nesp_s2l2.train.config import load_config
-    from nesp_s2l2.train.trainer import Trainer
+    from nesp_s2l2.train.runs import train_or_reuse
 
-    run_dir = Path(run_dir)
-    if (run_dir / "metrics.json").is_file():
-        return json.loads((run_dir / "metrics.json").read_text())
     ov = [
         *overrides,
         f"data.root={json.dumps(str(data_root))}",
         "data.generate=null",
         f"model.head={head}",
     ]
-    config = load_config(experiment, ov)
-    trainer = Trainer(config, run_dir, resume=checkpoint_path(run_dir).is_file(), progress=progress)
-    return trainer.train() if trainer.progress() < 1.0 else trainer.finish()
-
-
-FIELD_METRICS = (
-    "s0_psnr",
-    "s1_rmse",
-    "s2_rmse",
-    "band_rmse",
-    "outside_rmse",
-    "jump_score",
-    "jump_excess",
-)
+    return train_or_reuse(load_config(experiment, ov), run_dir, progress=progress).metrics
 
 
 def field_pose_table(results: dict[str, list[dict]]) -> str:

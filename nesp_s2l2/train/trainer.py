@@ -20,9 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Protocol
@@ -36,6 +34,7 @@ from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.eval.views import evaluate_views
+from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.model import PolarRadianceModel, build_model
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
@@ -60,6 +59,7 @@ __all__ = [
     "model_of",
     "loss_fell",
     "load_run",
+    "load_trained_model",
 ]
 
 
@@ -73,18 +73,6 @@ def resolve_device(name: str) -> torch.device:
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"train.device = {name!r}, but CUDA is not available")
     return dev
-
-
-def console_script(name: str) -> list[str]:
-    """Command for one of the project's console scripts (next to the Python executable,
-    else on PATH)."""
-    exe = Path(sys.executable).with_name(name)
-    if exe.is_file():
-        return [str(exe)]
-    found = shutil.which(name)
-    if found:
-        return [found]
-    raise FileNotFoundError(f"{name} not found next to the Python executable nor on PATH")
 
 
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
@@ -368,7 +356,8 @@ class Trainer:
                 window_samples += step_samples
                 for cb in self.callbacks:
                     cb.on_step(self, step_samples, step_seconds)
-                if self.step % cfg.train.log_every == 0 or self.step == 1:
+                last_step = self.progress() >= 1.0
+                if self.step % cfg.train.log_every == 0 or self.step == 1 or last_step:
                     self.losses.append(loss)
                     dt = max(time.perf_counter() - window_t, 1e-9)
                     record = {
@@ -465,6 +454,24 @@ def loss_fell(metrics: dict) -> bool:
     return (metrics.get("final_loss") or math.inf) < (metrics.get("first_loss") or -math.inf)
 
 
+def load_trained_model(
+    run_dir: str | os.PathLike, device: str | None = None
+) -> tuple[ExperimentConfig, PolarRadianceModel]:
+    """(config, trained model in eval mode) of a run folder written by :class:`Trainer`;
+    the dataset is not needed (the checkpoint holds the scene box and channel count).
+
+    Args:
+        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
+    """
+    run_dir = Path(run_dir)
+    config = load_config(run_dir / "config.yaml")
+    dev = resolve_device(device or config.train.device)
+    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
+    model = model_of(config, state["scene_bbox"], int(state["channels"])).to(dev)
+    model.load_state_dict(state["model"])
+    return config, model.eval()
+
+
 def load_run(
     run_dir: str | os.PathLike, device: str | None = None, dataset: PolarDataset | None = None
 ) -> tuple[ExperimentConfig, PolarRadianceModel, PolarDataset]:
@@ -474,12 +481,5 @@ def load_run(
         device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
         dataset: an already loaded dataset (default: ``config.data``).
     """
-    run_dir = Path(run_dir)
-    config = load_config(run_dir / "config.yaml")
-    dev = resolve_device(device or config.train.device)
-    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
-    if dataset is None:
-        dataset = prepare_dataset(config.data)
-    model = model_of(config, state["scene_bbox"], int(state["channels"])).to(dev)
-    model.load_state_dict(state["model"])
-    return config, model.eval(), dataset
+    config, model = load_trained_model(run_dir, device)
+    return config, model, dataset if dataset is not None else prepare_dataset(config.data)

@@ -1,0 +1,121 @@
+"""The metrics of a trained run, named once: key in ``metrics.json``, label, number format; and
+the tables built from them (the seam demo's side-by-side table, ``nesp-train``'s summary line,
+the world-pose table). Dotted keys reach into nested entries (``bands.duff_plane.jump_score``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = [
+    "Metric",
+    "METRICS",
+    "FIELD_METRICS",
+    "DEMO_METRICS",
+    "SUMMARY_METRICS",
+    "metric_value",
+    "metrics_table",
+    "summary_line",
+]
+
+
+@dataclass(frozen=True)
+class Metric:
+    key: str  # key in metrics.json (dotted: nested)
+    label: str
+    fmt: str  # format of one value
+
+
+METRICS: dict[str, Metric] = {
+    m.key: m
+    for m in (
+        Metric("s0_psnr", "s0 PSNR (dB)", "{:.2f}"),
+        Metric("stokes_psnr", "Stokes PSNR (dB)", "{:.2f}"),
+        Metric("s1_rmse", "s1 RMSE", "{:.4f}"),
+        Metric("s2_rmse", "s2 RMSE", "{:.4f}"),
+        Metric("s3_rmse", "s3 RMSE", "{:.4f}"),
+        Metric("band_rmse", "band RMSE (s1,s2)", "{:.4f}"),
+        Metric("outside_rmse", "outside RMSE (s1,s2)", "{:.4f}"),
+        Metric("jump_score", "jump score J", "{:.2f}"),
+        Metric("jump_excess", "excess jump Jex", "{:.3f}"),
+        Metric("gt_jump_score", "J of ground truth", "{:.2f}"),
+        Metric("bands.duff_plane.jump_score", "J at the Duff plane", "{:.2f}"),
+        Metric("bands.duff_plane.jump_excess", "Jex at the Duff plane", "{:.3f}"),
+        Metric("train_seconds", "train seconds", "{:.0f}"),
+        Metric("steps", "steps", "{:d}"),
+        Metric("samples_per_ray", "samples / ray", "{:.1f}"),
+        Metric("samples_per_second", "samples / s", "{:.3g}"),
+        Metric("throughput_ratio", "÷ bare-MLP samples/s", "{:.2f}"),
+    )
+}
+
+# Held-out quality of a field (world-pose and sweep tables).
+FIELD_METRICS = (
+    "s0_psnr",
+    "s1_rmse",
+    "s2_rmse",
+    "band_rmse",
+    "outside_rmse",
+    "jump_score",
+    "jump_excess",
+)
+# The seam demo's side-by-side table: every metric.
+DEMO_METRICS = tuple(METRICS)
+# nesp-train's closing line.
+SUMMARY_METRICS = (
+    "s0_psnr",
+    "stokes_psnr",
+    "s1_rmse",
+    "s2_rmse",
+    "band_rmse",
+    "outside_rmse",
+    "jump_score",
+    "jump_excess",
+    "train_seconds",
+    "samples_per_second",
+    "throughput_ratio",
+)
+
+
+def metric_value(metrics: dict, key: str) -> Any:
+    """``metrics[key]``, following dots into nested dicts; None when absent."""
+    value: Any = metrics
+    for part in key.split("."):
+        value = value.get(part) if isinstance(value, dict) else None
+    return value
+
+
+def _cell(metrics: dict, key: str) -> str:
+    value = metric_value(metrics, key)
+    return "–" if value is None else METRICS[key].fmt.format(value)
+
+
+def metrics_table(
+    results: dict[str, dict], keys: tuple[str, ...] = DEMO_METRICS, markdown: bool = False
+) -> str:
+    """Side-by-side table of ``{run name: metrics}``, one row per metric (plain text, or
+    Markdown); a missing value shows as "–"."""
+    names = list(results)
+    rows = [(METRICS[k].label, [_cell(results[n], k) for n in names]) for k in keys]
+    if markdown:
+        lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+        lines += [f"| {label} | " + " | ".join(cells) + " |" for label, cells in rows]
+        return "\n".join(lines)
+    w = max(len(label) for label, _ in rows)
+    cw = max(10, *(len(n) for n in names))
+    lines = [" " * w + "  " + "  ".join(n.rjust(cw) for n in names)]
+    lines += [
+        label.ljust(w) + "  " + "  ".join(c.rjust(cw) for c in cells) for label, cells in rows
+    ]
+    return "\n".join(lines)
+
+
+def summary_line(metrics: dict, keys: tuple[str, ...] = SUMMARY_METRICS) -> str:
+    """``head=s2l2, s0_psnr=26.18, …`` of the keys present."""
+    parts = [f"head={metrics.get('head')}"] if "head" in metrics else []
+    for k in keys:
+        v = metric_value(metrics, k)
+        if v is not None:
+            parts.append(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}")
+    return ", ".join(parts)

@@ -1,0 +1,87 @@
+"""The one way to get a trained run: reuse a finished run of exactly this config, resume an
+interrupted one, or train from scratch. Every experiment (seam demo through ``nesp-train
+--reuse``, sweeps, world poses, camera motion) goes through :func:`train_or_reuse`."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.model import PolarRadianceModel
+from nesp_s2l2.train.checkpoints import checkpoint_path, load_checkpoint
+from nesp_s2l2.train.config import ExperimentConfig, config_to_dict, load_config
+from nesp_s2l2.train.trainer import Trainer, TrainerCallback, load_trained_model
+
+__all__ = ["TrainedRun", "same_experiment", "run_is_finished", "train_or_reuse"]
+
+
+@dataclass
+class TrainedRun:
+    """A finished run folder: its ``metrics.json`` contents and the trained model (eval mode)."""
+
+    run_dir: Path
+    metrics: dict
+    model: PolarRadianceModel
+    reused: bool  # True: nothing was trained in this call
+
+
+def _comparable(values: dict) -> dict:
+    """A config dict without the keys that say how a run ran rather than what it is."""
+    return {**values, "train": {k: v for k, v in values["train"].items() if k != "threads"}}
+
+
+def same_experiment(a: ExperimentConfig, b: ExperimentConfig) -> bool:
+    """True when two configs describe the same training (``train.threads`` aside)."""
+    return _comparable(config_to_dict(a)) == _comparable(config_to_dict(b))
+
+
+def run_is_finished(config: ExperimentConfig, run_dir: str | os.PathLike) -> bool:
+    """``run_dir`` holds a finished run (``metrics.json``) of exactly ``config``."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "metrics.json").is_file() or not (run_dir / "config.yaml").is_file():
+        return False
+    return same_experiment(load_config(run_dir / "config.yaml"), config)
+
+
+def _resumable(config: ExperimentConfig, run_dir: Path) -> bool:
+    path = checkpoint_path(run_dir)
+    if not path.is_file():
+        return False
+    saved = load_checkpoint(path).get("config")
+    return saved is not None and _comparable(saved) == _comparable(config_to_dict(config))
+
+
+def train_or_reuse(
+    config: ExperimentConfig,
+    run_dir: str | os.PathLike,
+    dataset: PolarDataset | None = None,
+    progress: bool = False,
+    retrain: bool = False,
+    callbacks: list[TrainerCallback] | None = None,
+) -> TrainedRun:
+    """Reuse, resume or train the run of ``config`` in ``run_dir``.
+
+    - a finished run of exactly this config (``train.threads`` aside) is reused: its metrics
+      are read and its model loaded, nothing is trained (unless ``retrain``);
+    - an interrupted run of this config (a checkpoint, no ``metrics.json``) is resumed;
+    - otherwise the run is trained from scratch (a run of another config there is replaced).
+
+    Args:
+        dataset: an already loaded dataset (default: ``config.data``).
+        progress: the trainer's progress bar.
+        callbacks: the trainer's measurements (default: those the config asks for).
+    """
+    run_dir = Path(run_dir)
+    if not retrain and run_is_finished(config, run_dir):
+        _, model = load_trained_model(run_dir, config.train.device)
+        metrics = json.loads((run_dir / "metrics.json").read_text())
+        return TrainedRun(run_dir, metrics, model, reused=True)
+    resume = not retrain and _resumable(config, run_dir)
+    trainer = Trainer(
+        config, run_dir, dataset=dataset, resume=resume, progress=progress, callbacks=callbacks
+    )
+    metrics = trainer.train() if trainer.progress() < 1.0 else trainer.finish()
+    return TrainedRun(run_dir, metrics, trainer.model.eval(), reused=False)
