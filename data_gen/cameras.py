@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_gen.config import CameraGroup, CameraSettings
+from nesp_s2l2.data.poses import look_at
 
 __all__ = [
     "PlacedCamera",
@@ -44,29 +45,6 @@ def euler_xyz_matrix(angles_deg: list[float] | np.ndarray) -> np.ndarray:
     ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
     rz = np.array([[math.cos(c), -math.sin(c), 0], [math.sin(c), math.cos(c), 0], [0, 0, 1]])
     return rz @ ry @ rx
-
-
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """OpenGL camera-to-world matrix of a camera at ``eye`` looking at ``target``.
-
-    ``up`` is orthogonalized against the viewing direction; when the two are (nearly)
-    parallel, the world axis least aligned with the view is used instead.
-    """
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    back = eye - target
-    norm = np.linalg.norm(back)
-    if norm == 0:
-        raise ValueError(f"look_at: eye {eye.tolist()} equals target")
-    back /= norm
-    right = np.cross(up, back)
-    if np.linalg.norm(right) < 1e-6:
-        alt = np.eye(3)[int(np.argmin(np.abs(back)))]
-        right = np.cross(alt, back)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(back, right)
-    c2w = np.eye(4)
-    c2w[:3, 0], c2w[:3, 1], c2w[:3, 2], c2w[:3, 3] = right, true_up, back, eye
-    return c2w
 
 
 def mitsuba_to_world(c2w: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Rotation matrices and direction sets used by the reproductions (plain torch, float64 default).
+"""Rotation matrices and direction sets (plain torch, float64 default): axis rotations, random
+rotations uniform on SO(3), spherical Fibonacci directions.
 
 Rotations act on column vectors; a frame ``F`` (columns x, y, z) rotated by ``R`` is ``R @ F``.
 """
@@ -9,7 +10,14 @@ import math
 
 import torch
 
-__all__ = ["rot_x", "rot_y", "rot_z", "axis_angle_matrix", "spherical_fibonacci"]
+__all__ = [
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "axis_angle_matrix",
+    "random_rotations",
+    "spherical_fibonacci",
+]
 
 
 def _as_tensor(angle: torch.Tensor | float, dtype: torch.dtype) -> torch.Tensor:
@@ -58,11 +66,40 @@ def axis_angle_matrix(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
 
 
 def spherical_fibonacci(n: int, dtype: torch.dtype = torch.float64) -> torch.Tensor:
-    """``n`` near-uniform unit directions ``(n, 3)`` on the sphere (golden-angle spiral)."""
+    """``n`` near-uniform unit directions ``(n, 3)`` on the sphere (golden-angle spiral; none
+    exactly at ±ẑ), computed in float64 and returned as ``dtype``."""
     if n < 1:
         raise ValueError(f"n: need at least one direction, got {n}")
-    k = torch.arange(n, dtype=dtype) + 0.5
+    k = torch.arange(n, dtype=torch.float64) + 0.5
     z = 1 - 2 * k / n
     rho = torch.sqrt(torch.clamp(1 - z * z, min=0))
     phi = k * (math.pi * (3 - math.sqrt(5)))
-    return torch.stack((rho * torch.cos(phi), rho * torch.sin(phi), z), dim=-1)
+    return torch.stack((rho * torch.cos(phi), rho * torch.sin(phi), z), dim=-1).to(dtype)
+
+
+def random_rotations(count: int, seed: int = 0, include_identity: bool = True) -> torch.Tensor:
+    """``(count, 3, 3)`` float64 rotations, uniform on SO(3) (unit quaternions from a normal
+    distribution); the first is the identity when ``include_identity``."""
+    if count < 1:
+        raise ValueError(f"count: need at least one pose, got {count}")
+    g = torch.Generator().manual_seed(seed)
+    q = torch.randn(count, 4, generator=g, dtype=torch.float64)
+    q = q / torch.linalg.vector_norm(q, dim=-1, keepdim=True)
+    if include_identity:
+        q[0] = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
+    w, x, y, z = q.unbind(-1)
+    rot = torch.stack(
+        (
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
+        ),
+        dim=-1,
+    )
+    return rot.reshape(count, 3, 3)

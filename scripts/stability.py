@@ -31,8 +31,7 @@ from nesp_s2l2.eval.stability import (
     singular_directions,
 )
 from nesp_s2l2.fields.heads import HEAD_NAMES
-from nesp_s2l2.io.atomic import write_text_atomic
-from nesp_s2l2.train.checkpoints import write_json
+from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 
 EPSILONS = (1e-2, 1e-4, 1e-6)
 
@@ -119,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     text = "\n".join(lines) + "\n"
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "stability.md", text)
-    write_json(out / "stability.json", report)
+    write_json_atomic(out / "stability.json", report)
     print(text)
     bad_s2l2 = [
         g

@@ -36,8 +36,7 @@ from nesp_s2l2.experiments.world_pose import (
     train_on_pose,
     write_pose_dataset_config,
 )
-from nesp_s2l2.io.atomic import write_text_atomic
-from nesp_s2l2.train.checkpoints import write_json
+from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 
 DEFAULT_FIELD_POSES = "0,0,0;0,0,22.5;35,0,0;20,-30,50"
 
@@ -147,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_direction:
         cfg = DirectionOnlyConfig(steps=steps)
         result = run_direction_only_poses(heads, poses, seeds, cfg)
-        write_json(out / "direction_only.json", result)
+        write_json_atomic(out / "direction_only.json", result)
         table = direction_only_table(result)
         write_text_atomic(out / "direction_only.md", table)
         plot_direction_only(result, out / "world_pose_direction.png")
@@ -173,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"[world_pose] pose {k} {pose} {head}: s0 PSNR {m['s0_psnr']:.2f} dB, "
                 f"band RMSE {m['band_rmse']}, J {m['jump_score']}, Jex {m['jump_excess']}"
             )
-    write_json(out / "field_poses.json", {"poses": field_poses, "results": results})
+    write_json_atomic(out / "field_poses.json", {"poses": field_poses, "results": results})
     ftable = field_pose_table(results)
     write_text_atomic(out / "field_poses.md", ftable)
     plot_field_poses(results, field_poses, out / "world_pose_field.png")

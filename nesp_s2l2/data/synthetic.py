@@ -19,29 +19,15 @@ import math
 
 import torch
 
+from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.sky import rayleigh_sky
 
-__all__ = ["look_at", "analytic_scene", "analytic_stokes"]
+__all__ = ["analytic_scene", "analytic_stokes"]
 
 _ALBEDO = torch.tensor([0.8, 0.5, 0.3])
 _SKY_TINT = torch.tensor([0.35, 0.45, 0.6])
-
-
-def look_at(position: torch.Tensor, target: torch.Tensor, up=(0.0, 0.0, 1.0)) -> torch.Tensor:
-    """OpenGL camera-to-world ``(4, 4)``: columns right, up, back, position."""
-    position = torch.as_tensor(position, dtype=torch.float64)
-    back = torch.nn.functional.normalize(
-        position - torch.as_tensor(target, dtype=torch.float64), dim=0
-    )
-    right = torch.nn.functional.normalize(
-        torch.linalg.cross(torch.tensor(up, dtype=torch.float64), back), dim=0
-    )
-    cam_up = torch.linalg.cross(back, right)
-    c2w = torch.eye(4, dtype=torch.float64)
-    c2w[:3, 0], c2w[:3, 1], c2w[:3, 2], c2w[:3, 3] = right, cam_up, back, position
-    return c2w
 
 
 def analytic_stokes(

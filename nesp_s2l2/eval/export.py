@@ -21,10 +21,10 @@ import torch
 from nesp_s2l2 import viz
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.eval.views import evaluate_views, render_view
+from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 from nesp_s2l2.s2l2 import to_s2l2
-from nesp_s2l2.train.checkpoints import write_json
 
 __all__ = ["write_view", "render_split", "orbit_views", "render_orbit"]
 
@@ -96,7 +96,7 @@ def render_split(
     if all(v.stokes is not None for v in views):
         metrics = evaluate_views(model, views, chunk, band_degrees, device, on_view=write)
         metrics.update({"head": head, "split": split, "views": len(views)})
-        write_json(out_dir / "metrics.json", metrics)
+        write_json_atomic(out_dir / "metrics.json", metrics)
         return metrics
     for view in views:
         write(view, render_view(model, view, chunk, device))
@@ -118,7 +118,7 @@ def _closest_point_to_axes(views: list[View]) -> torch.Tensor:
 def orbit_views(reference: list[View], count: int, up=(0.0, 0.0, 1.0)) -> list[View]:
     """``count`` cameras on a horizontal circle around the point the ``reference`` cameras
     look at, at their mean distance and height, same image size and field of view."""
-    from nesp_s2l2.data.synthetic import look_at
+    from nesp_s2l2.data.poses import look_at
 
     if count < 1:
         raise ValueError(f"orbit: need at least 1 view, got {count}")

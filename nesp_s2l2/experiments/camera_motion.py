@@ -31,9 +31,8 @@ from nesp_s2l2.eval.camera_motion import (
     vertical_steps,
 )
 from nesp_s2l2.eval.views import render_view
-from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 from nesp_s2l2.model import PolarRadianceModel
-from nesp_s2l2.train.checkpoints import write_json
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.runs import train_or_reuse
 from nesp_s2l2.train.trainer import load_run
@@ -152,7 +151,7 @@ def run_camera_motion(runs: dict[str, str], out: Path) -> str:
     table = records_table(records)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "camera_motion.md", table)
-    write_json(out / "camera_motion.json", {"runs": runs, "records": records})
+    write_json_atomic(out / "camera_motion.json", {"runs": runs, "records": records})
     camera_motion_figure(variants, renders, out / "camera_motion.png")
     return table
 

@@ -34,12 +34,11 @@ from torch import nn
 from nesp_s2l2.fields.encodings import PositionalEncoding
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.frames import camera_frame
+from nesp_s2l2.rotations import spherical_fibonacci
 from nesp_s2l2.sky import rayleigh_sky
 
 __all__ = [
     "DirectionOnlyConfig",
-    "random_rotations",
-    "fibonacci_sphere",
     "band_directions",
     "BatchedMLP",
     "DirectionField",
@@ -79,45 +78,6 @@ class DirectionOnlyConfig:
     dtype: torch.dtype = torch.float32
 
 
-def random_rotations(count: int, seed: int = 0, include_identity: bool = True) -> torch.Tensor:
-    """``(count, 3, 3)`` float64 rotations, uniform on SO(3) (unit quaternions from a normal
-    distribution); the first is the identity when ``include_identity``."""
-    if count < 1:
-        raise ValueError(f"count: need at least one pose, got {count}")
-    g = torch.Generator().manual_seed(seed)
-    q = torch.randn(count, 4, generator=g, dtype=torch.float64)
-    q = q / torch.linalg.vector_norm(q, dim=-1, keepdim=True)
-    if include_identity:
-        q[0] = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
-    w, x, y, z = q.unbind(-1)
-    rot = torch.stack(
-        (
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
-        ),
-        dim=-1,
-    )
-    return rot.reshape(count, 3, 3)
-
-
-def fibonacci_sphere(count: int, dtype: torch.dtype = torch.float64) -> torch.Tensor:
-    """``(count, 3)`` unit vectors of a spherical Fibonacci grid (none exactly at ±ẑ)."""
-    if count < 1:
-        raise ValueError(f"count: must be positive, got {count}")
-    i = torch.arange(count, dtype=torch.float64) + 0.5
-    z = 1.0 - 2.0 * i / count
-    phi = i * math.pi * (3.0 - math.sqrt(5.0))
-    r = torch.sqrt((1.0 - z * z).clamp_min(0.0))
-    return torch.stack((r * torch.cos(phi), r * torch.sin(phi), z), dim=-1).to(dtype)
-
-
 def band_directions(
     name: str, count: int, band_degrees: float, seed: int = 0, dtype: torch.dtype = torch.float64
 ) -> torch.Tensor:
@@ -125,7 +85,7 @@ def band_directions(
     set: ``"duff_plane"`` (the world xy-plane), ``"poles"`` (±ẑ, half at each), or the whole
     ``"sphere"`` (Fibonacci grid)."""
     if name == "sphere":
-        return fibonacci_sphere(count, dtype)
+        return spherical_fibonacci(count, dtype)
     if not 0 < band_degrees < 90:
         raise ValueError(f"band_degrees: must be in (0, 90), got {band_degrees}")
     g = torch.Generator().manual_seed(seed)
@@ -239,7 +199,7 @@ def fit_direction_only(
     dt = cfg.dtype
     sun0 = torch.nn.functional.normalize(torch.tensor(cfg.sun, dtype=torch.float64), dim=0)
     # Training set: pose-0 directions/ups rotated by each pose.
-    z0 = fibonacci_sphere(cfg.train_dirs)
+    z0 = spherical_fibonacci(cfg.train_dirs)
     up0 = _random_up(cfg.train_dirs, 1)
     z = torch.einsum("bij,nj->bni", rot, z0)
     up = torch.einsum("bij,nj->bni", rot, up0)

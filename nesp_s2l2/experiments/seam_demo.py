@@ -25,8 +25,7 @@ from nesp_s2l2.eval.report import metrics_table
 from nesp_s2l2.eval.seam import pick_view
 from nesp_s2l2.eval.views import render_view
 from nesp_s2l2.experiments.seam_figure import seam_figure
-from nesp_s2l2.io.atomic import write_text_atomic
-from nesp_s2l2.train.checkpoints import write_json
+from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
 from nesp_s2l2.train.runs import run_is_finished
@@ -99,7 +98,7 @@ def run_rf_demo(
         renders[head] = render_view(model, view, cfg.eval.chunk, device)
     print()
     print(metrics_table(results))
-    write_json(out / "summary.json", results)
+    write_json_atomic(out / "summary.json", results)
     write_text_atomic(out / "summary.md", metrics_table(results, markdown=True) + "\n")
     fig_path = out / "rf_demo.png"
     seam_figure(

@@ -61,7 +61,7 @@ import yaml
 from nesp_s2l2.eval.flops import count_step_flops
 from nesp_s2l2.eval.pareto import pareto_front, select_within
 from nesp_s2l2.fields.heads import HEAD_NAMES
-from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 
 __all__ = [
     "SceneSpec",
@@ -360,12 +360,6 @@ def _load_scene(spec: SweepSpec, name: str, config) -> Any:
     return prepare_dataset(config.data)
 
 
-def _write_json_atomic(path: Path, data: Any) -> None:
-    from nesp_s2l2.train.checkpoints import write_json
-
-    write_json(path, data)
-
-
 def _row(point: SweepPoint, config, metrics: dict, flops: dict) -> dict:
     m, t = config.model, config.train
     secs = float(metrics.get("train_seconds") or 0.0)
@@ -424,7 +418,7 @@ def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> di
     idx = torch.randperm(len(rays), generator=g)[: spec.flops_rays]
     flops = count_step_flops(run.model, rays.index(idx))
     row = _row(point, config, run.metrics, flops)
-    _write_json_atomic(run_dir / "point.json", row)
+    write_json_atomic(run_dir / "point.json", row)
     return row
 
 
@@ -682,7 +676,7 @@ def finish_sweep(spec: SweepSpec, out: Path, points: list[SweepPoint]) -> list[d
     rows = read_results(out, points)
     write_results_csv(rows, out / "results.csv")
     selection = select_defaults(rows, spec.select_tolerance_db)
-    _write_json_atomic(out / "selection.json", selection)
+    write_json_atomic(out / "selection.json", selection)
     write_text_atomic(out / "summary.md", summary_markdown(spec, rows, selection))
     if rows:
         plot_pareto(rows, out / "pareto.png", selection)

@@ -29,11 +29,11 @@ from nesp_s2l2.experiments.direction_only import (
     EVAL_SETS,
     DirectionOnlyConfig,
     fit_direction_only,
-    random_rotations,
 )
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
 from nesp_s2l2.io.commands import console_script
+from nesp_s2l2.rotations import random_rotations
 
 __all__ = [
     "mean_std",

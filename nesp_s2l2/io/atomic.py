@@ -7,6 +7,7 @@ half-written file behind: either the old file (or none) or the complete new one.
 from __future__ import annotations
 
 import json
+import math
 import os
 import uuid
 from collections.abc import Iterator
@@ -42,9 +43,22 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     return Path(path)
 
 
+def _finite_or_none(value: Any) -> Any:
+    """``value`` with every non-finite float (nested in dicts, lists, tuples) made None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
 def write_json_atomic(path: str | os.PathLike[str], obj: Any, indent: int | None = 2) -> Path:
-    """Write ``obj`` as JSON to ``path`` atomically; returns the path."""
-    return write_text_atomic(path, json.dumps(obj, indent=indent) + "\n")
+    """Write ``obj`` as strict JSON to ``path`` atomically (NaN and ±inf become null, which
+    JSON has no other spelling for); returns the path."""
+    text = json.dumps(_finite_or_none(obj), indent=indent, allow_nan=False)
+    return write_text_atomic(path, text + "\n")
 
 
 def save_figure_atomic(fig: Any, path: str | os.PathLike[str], dpi: int = 100) -> Path:

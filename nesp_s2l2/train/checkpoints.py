@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from nesp_s2l2.io.atomic import atomic_path, write_json_atomic
+from nesp_s2l2.io.atomic import atomic_path
 
-__all__ = ["save_checkpoint", "load_checkpoint", "checkpoint_path", "write_json"]
+__all__ = ["save_checkpoint", "load_checkpoint", "checkpoint_path"]
 
 
 def checkpoint_path(run_dir: str | os.PathLike) -> Path:
@@ -30,18 +29,3 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint not found: {path}")
     return torch.load(path, map_location=map_location, weights_only=False)
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
-
-
-def write_json(path: str | os.PathLike, data: dict) -> None:
-    """Write JSON atomically; non-finite floats become null."""
-    write_json_atomic(path, _clean(data))

@@ -34,13 +34,13 @@ from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.eval.views import evaluate_views
+from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.model import PolarRadianceModel, build_model
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
     load_checkpoint,
     save_checkpoint,
-    write_json,
 )
 from nesp_s2l2.train.config import (
     DataConfig,
@@ -443,7 +443,7 @@ class Trainer:
             )
             for cb in self.callbacks:
                 metrics.update(cb.metrics())
-            write_json(self.run_dir / "metrics.json", metrics)
+            write_json_atomic(self.run_dir / "metrics.json", metrics)
         if self.distributed:
             torch.distributed.barrier()
         return metrics

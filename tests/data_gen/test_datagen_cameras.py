@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from data_gen.cameras import euler_xyz_matrix, look_at, mitsuba_to_world, place_cameras
+from data_gen.cameras import euler_xyz_matrix, mitsuba_to_world, place_cameras
 from data_gen.config import parse_config
 from data_gen.dataset import apply_overrides
+from nesp_s2l2.data.poses import look_at
 
 
 def test_look_at_is_opengl():

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from data_gen.cameras import euler_xyz_matrix, look_at
+from data_gen.cameras import euler_xyz_matrix
 from data_gen.config import parse_config
 from data_gen.render import ViewRenderer
+from nesp_s2l2.data.poses import look_at
 
 pytestmark = pytest.mark.mitsuba
 

@@ -12,8 +12,8 @@ import math
 import pytest
 import torch
 
+from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import view_rays
-from nesp_s2l2.data.synthetic import look_at
 from nesp_s2l2.data.types import View
 from nesp_s2l2.eval.camera_motion import (
     horizon_jump_score,

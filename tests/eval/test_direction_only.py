@@ -11,11 +11,10 @@ from nesp_s2l2.experiments.direction_only import (
     DirectionOnlyConfig,
     _observation,
     band_directions,
-    fibonacci_sphere,
     fit_direction_only,
-    random_rotations,
 )
 from nesp_s2l2.experiments.world_pose import mean_std, write_pose_dataset_config
+from nesp_s2l2.rotations import random_rotations, spherical_fibonacci
 
 
 def test_rotations_are_proper_and_start_with_identity():
@@ -33,7 +32,7 @@ def test_band_sets_lie_in_their_bands():
     p = band_directions("poles", 500, 2.0)
     assert float(p[:, 2].abs().min()) >= math.cos(math.radians(2.0))
     assert (p[:, 2] > 0).sum() == 250
-    f = fibonacci_sphere(1000)
+    f = spherical_fibonacci(1000)
     assert abs(float(f.mean(0).norm())) < 1e-3  # evenly spread
 
 
@@ -41,7 +40,7 @@ def test_rotated_experiment_has_the_rotated_ground_truth():
     # Stokes in the observation frames are scalars under a common rotation of directions,
     # frames' up vectors and sun: pose R sees exactly the same numbers as pose 0.
     r = random_rotations(3, seed=5)[1:]
-    z0 = fibonacci_sphere(64)
+    z0 = spherical_fibonacci(64)
     up0 = torch.nn.functional.normalize(torch.randn(64, 3, dtype=torch.float64), dim=-1)
     sun0 = torch.nn.functional.normalize(torch.tensor([0.3, 0.5, 0.6], dtype=torch.float64), dim=0)
     _, t0 = _observation(z0, up0, sun0, 0.8)

@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
+from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import pixel_directions
-from nesp_s2l2.data.synthetic import look_at
 from nesp_s2l2.eval.metrics import MetricAccumulator, psnr
 from nesp_s2l2.frames import camera_frame
 from nesp_s2l2.sky import rayleigh_sky
