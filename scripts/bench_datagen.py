@@ -24,7 +24,6 @@ from pathlib import Path
 from nesp_s2l2.io.atomic import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 VARIANTS = {"scalar": "scalar_spectral_polarized", "llvm": "llvm_ad_spectral_polarized"}
 
