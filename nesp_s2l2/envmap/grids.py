@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import torch
 
-from nesp_s2l2.frames import camera_frame, theta_phi_frame
+from nesp_s2l2.frames import camera_frame, duff_frame, theta_phi_frame
 
 __all__ = [
     "FORMATS",
@@ -187,8 +187,6 @@ def frame_field(field: str, z: torch.Tensor) -> torch.Tensor:
     Returns:
         ``(..., 3, 3)`` frames (columns x, y, z).
     """
-    from nesp_s2l2.frames import duff_frame
-
     if field in ("equirect", "theta_phi"):
         return theta_phi_frame(z, validate=False)
     if field == "duff":

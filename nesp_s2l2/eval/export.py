@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from nesp_s2l2 import viz
+from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.eval.views import evaluate_views, render_view
 from nesp_s2l2.io.atomic import write_json_atomic
@@ -118,8 +119,6 @@ def _closest_point_to_axes(views: list[View]) -> torch.Tensor:
 def orbit_views(reference: list[View], count: int, up=(0.0, 0.0, 1.0)) -> list[View]:
     """``count`` cameras on a horizontal circle around the point the ``reference`` cameras
     look at, at their mean distance and height, same image size and field of view."""
-    from nesp_s2l2.data.poses import look_at
-
     if count < 1:
         raise ValueError(f"orbit: need at least 1 view, got {count}")
     target = _closest_point_to_axes(reference)
