@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -25,18 +24,13 @@ METHOD_LABELS = {
 }
 
 
-def shared_dir() -> Path:
-    """``$NESP_SHARED`` or ``<repo>/../shared``."""
-    env = os.environ.get("NESP_SHARED")
-    path = Path(env) if env else REPO.parent / "shared"
-    if not path.is_dir():
-        raise SystemExit(f"shared folder not found at {path} (set NESP_SHARED)")
-    return path
+#: The PSH Sponza cubemap vendored as test data (BSD-3; provenance in its README.md).
+SPONZA_PATTERN = REPO / "tests" / "assets" / "psh_envmaps" / "sponza_64_s%d.exr"
 
 
 def sponza() -> np.ndarray:
     """The PSH Sponza cubemap ``(6, 64, 64, 3, 4)``."""
-    return load_polarsh(shared_dir() / "data" / "psh_envmaps" / "sponza_64_s%d.exr")
+    return load_polarsh(SPONZA_PATTERN)
 
 
 def rmse(a: Any, b: Any, mask: Any | None = None) -> float:

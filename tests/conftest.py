@@ -1,8 +1,8 @@
 """Shared pytest fixtures.
 
-``shared_dir``: the project's shared folder (``$NESP_SHARED`` if set, else ``<repo>/../shared``),
-holding the paper, conventions and the PSH Sponza environment map. Tests that need it skip
-with a clear reason when it is absent.
+``repo_root``: the repository root. Test data lives inside the repository under
+``tests/assets/`` (each folder with its licence and provenance), so a fresh clone needs
+nothing from outside it.
 
 With ``CI`` set in the environment (as ``.ci/run`` has it), hypothesis runs derandomized.
 """
@@ -22,24 +22,6 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-def find_shared_dir() -> Path | None:
-    env = os.environ.get("NESP_SHARED")
-    candidates = [Path(env)] if env else []
-    candidates.append(REPO_ROOT.parent / "shared")
-    for c in candidates:
-        if c.is_dir():
-            return c
-    return None
-
-
-@pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    d = find_shared_dir()
-    if d is None:
-        pytest.skip("shared folder not found (set NESP_SHARED or place it at ../shared)")
-    return d
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Fixtures for the environment-map tests: the shared PSH Sponza cubemap."""
+"""Fixtures for the environment-map tests: the PSH Sponza cubemap vendored in tests/assets."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import pytest
 
 from nesp_s2l2.envmap import load_polarsh
 
+#: The PSH Sponza cubemap (BSD-3, provenance in its README.md), one RGB EXR per Stokes component.
+SPONZA_DIR = Path(__file__).resolve().parents[1] / "assets" / "psh_envmaps"
+
 
 @pytest.fixture(scope="session")
-def sponza_pattern(shared_dir: Path) -> str:
-    folder = shared_dir / "data" / "psh_envmaps"
-    if not (folder / "sponza_64_s0.exr").is_file():
-        pytest.skip(f"PSH Sponza cubemap not found in {folder}")
-    return str(folder / "sponza_64_s%d.exr")
+def sponza_pattern() -> str:
+    return str(SPONZA_DIR / "sponza_64_s%d.exr")
 
 
 @pytest.fixture(scope="session")

@@ -57,8 +57,8 @@ def test_load_polarsh_reads_psh_style_files(tmp_path: Path) -> None:
 def test_sponza_loads_as_documented(sponza: np.ndarray) -> None:
     assert sponza.shape == (6, 64, 64, 3, 4) and sponza.dtype == np.float32
     assert not sponza[..., 3].any()
-    assert float(sponza[..., 0].min()) >= 0  # (its README's "half the pixels have s0 = 0"
-    # does not hold for the file: every s0 is positive)
+    assert float(sponza[..., 0].min()) >= 0  # (the zero cells of the cross are not faces:
+    # every face pixel's s0 is positive)
     dop = np.hypot(sponza[..., 1], sponza[..., 2]) / np.maximum(sponza[..., 0], 1e-12)
     assert float(dop[sponza[..., 0] > 0].max()) <= 1 + 1e-4
 
