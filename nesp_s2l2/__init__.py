@@ -2,7 +2,7 @@
 
 Math core (no model, no Mitsuba): :mod:`nesp_s2l2.frames` (frame fields, Stokes rotation),
 :mod:`nesp_s2l2.s2l2` (S2L2 / S2L2Inv), :mod:`nesp_s2l2.stokes` (DoP, AoLP, validity).
-Conventions: ../shared/CONVENTIONS.md — frames are (..., 3, 3) with columns x, y, z, and z is
+Conventions: docs/conventions.md — frames are (..., 3, 3) with columns x, y, z, and z is
 the direction of propagation.
 """
 

@@ -1,6 +1,6 @@
 """Frame fields on the sphere of directions and the Stokes rotation rule.
 
-Conventions (../shared/CONVENTIONS.md):
+Conventions (docs/conventions.md):
 
 - A frame is a ``(..., 3, 3)`` matrix whose COLUMNS are x, y, z; orthonormal, right-handed
   (x × y = z); z is the direction in which light PROPAGATES.

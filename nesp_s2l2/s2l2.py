@@ -1,6 +1,6 @@
 """The S2L2 representation: 12 frame-free reals per Stokes vector (Yi et al., TOG 2025).
 
-This file is THE place where the coefficient convention lives (../shared/CONVENTIONS.md,
+This file is THE place where the coefficient convention lives (docs/conventions.md,
 the PSH/``spherical`` convention). For a Stokes vector s in frame F (columns x, y, z; z the
 propagation direction), with c = s1 + i s2:
 

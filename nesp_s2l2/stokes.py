@@ -1,7 +1,7 @@
 """Stokes-vector quantities: DoP, AoLP, ellipticity, physical-validity projection.
 
 Stokes vectors are ``(..., 4)`` = (s0, s1, s2, s3) in some frame (columns x, y, z;
-CONVENTIONS.md). DoP and ellipticity do not depend on the frame; AoLP is measured from the
+docs/conventions.md). DoP and ellipticity do not depend on the frame; AoLP is measured from the
 frame's x axis towards y, in (−π/2, π/2]. All functions are differentiable with finite
 gradients at zero polarization (safe square roots).
 """

@@ -2,8 +2,8 @@ name: singularity
 description: >-
   Default seam demo: four spheres at camera height inside a horizontally polarizing dome,
   cameras mostly at 0 deg elevation (64x64, 40 train / 2 val / 6 test views).
-# Designed from ../shared/SEAM_DEMO.md: the Duff frame jumps where the propagation direction
-# crosses the world xy-plane (d_z = 0). With the camera at the height of the sphere centres
+# Designed from the prototype (docs/radiance_field.md, "The prototype"): the Duff frame
+# jumps where the propagation direction crosses the world xy-plane (d_z = 0). With the camera at the height of the sphere centres
 # and 0 deg elevation, that is one fixed image row (31|32 at 64x64) through smooth sphere
 # equators and a sky that is strongly (DoP ~ 1) polarized, so the jump is visible across
 # the whole width. Test azimuths avoid multiples of 90 deg (no jump there).

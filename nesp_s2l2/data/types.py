@@ -1,6 +1,6 @@
 """Plain-tensor containers that flow from datasets to samplers, fields and metrics.
 
-Conventions (../shared/CONVENTIONS.md): ``directions`` are camera ray directions d, from the
+Conventions (docs/conventions.md): ``directions`` are camera ray directions d, from the
 camera INTO the scene (unit); light propagates along −d. ``camera_frames`` are Mitsuba's
 camera Stokes frames (columns x, y, z with z = −d, x = normalize(d × up_cam)), exactly the
 frames the dataset's Stokes targets are expressed in. Colour channels C are R, G, B (or one

@@ -1,6 +1,6 @@
 """Polarized environment maps: formats, frame-free spherical resampling, PSH baseline.
 
-Public API (../shared/INTERFACES.md, "Environment maps"):
+Public API (docs/conventions.md, "Interfaces other code relies on"):
 
 - :func:`grid` ``(fmt, res)`` → ``(dirs, frames)`` for ``"equirect"`` and ``"cubemap"``;
   :class:`PerspectiveCamera` for perspective views;

@@ -1,6 +1,6 @@
 """Spherical image formats: per-pixel directions, frame fields, and the inverse maps.
 
-Conventions (../shared/INTERFACES.md, "Environment maps"). World up is +z. ``dirs`` are unit
+Conventions (docs/conventions.md, "Frame fields"). World up is +z. ``dirs`` are unit
 VIEWING directions from the map's centre outward; light propagates along ``-dirs``, so every
 frame has z = ``-dirs``. Images are ``(*grid, C, 4)`` Stokes arrays in the format's frames.
 

@@ -1,6 +1,6 @@
 """Environment maps on disk: the 3×4 cubemap cross, PSH-style files, Stokes EXRs.
 
-Cross layout (INTERFACES.md): a ``(3n, 4n)`` image; row 0 holds the up face in column 1; row 1
+Cross layout (docs/conventions.md): a ``(3n, 4n)`` image; row 0 holds the up face in column 1; row 1
 left, front, right, back; row 2 the down face in column 1. Faces are stored as they are in the
 ``(6, n, n, …)`` cubemap (PSH face order up, left, front, right, back, down), row 0 at the top;
 the six unused cells are zero.

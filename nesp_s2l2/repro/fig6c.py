@@ -17,7 +17,7 @@ Methods (equal weights ½, ½; the target direction is the midpoint w* = R M ẑ
 
 Reported: mean and std over poses of (s1, s2) in the transported frame R M, against the
 parallel-transport reference (1, 0). Analytic: S2L2 gives (cos⁴(δ/4), 0) for every pose
-(CONVENTIONS.md), renormalized S2L2 (cos⁴(δ/4)/cos(δ/2), 0) = (1 + δ⁴/256 + ..., 0).
+(docs/conventions.md), renormalized S2L2 (cos⁴(δ/4)/cos(δ/2), 0) = (1 + δ⁴/256 + ..., 0).
 
 The Mitsuba camera field is the frame Mitsuba's ``stokes`` integrator writes for a camera
 whose up vector is world +y (Mitsuba's default sensor orientation): ``camera_frame(−w, +ŷ)``,

@@ -1,7 +1,7 @@
 """Shared strategies and oracles for the math-core tests (tests/core).
 
 Imported as a plain module (pytest puts this folder on ``sys.path``). Everything here is an
-independent re-statement of CONVENTIONS.md in numpy — the tests compare the library against
+independent re-statement of docs/conventions.md in numpy — the tests compare the library against
 it, never against itself.
 """
 
@@ -20,7 +20,7 @@ FEW = settings(max_examples=12, deadline=None, suppress_health_check=[HealthChec
 SQRT_HALF = math.sqrt(0.5)
 
 #: Directions where frame fields are singular or special: the θφ poles (exactly and 1e-9
-#: away), the Duff plane z = 0 at several azimuths, and the CONVENTIONS check vector.
+#: away), the Duff plane z = 0 at several azimuths, and the Duff check vector.
 SPECIAL_DIRECTIONS = [
     (0.0, 0.0, 1.0),
     (0.0, 0.0, -1.0),
@@ -84,7 +84,7 @@ def m_vector(frame: np.ndarray) -> np.ndarray:
 
 
 def rotate_rule(stokes: np.ndarray, psi: float) -> np.ndarray:
-    """CONVENTIONS: Stokes in G = F·Rz(ψ) from Stokes in F."""
+    """docs/conventions.md: Stokes in G = F·Rz(ψ) from Stokes in F."""
     s0, s1, s2, s3 = stokes
     c, s = math.cos(2 * psi), math.sin(2 * psi)
     return np.array([s0, c * s1 + s * s2, -s * s1 + c * s2, s3])

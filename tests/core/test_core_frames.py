@@ -1,4 +1,4 @@
-"""Frame fields and the Stokes rotation rule (CONVENTIONS.md "Frames", "Frame fields").
+"""Frame fields and the Stokes rotation rule (docs/conventions.md, "Frame fields").
 
 Oracles: the spherical-angle formula of the θφ frame, the Duff formula re-typed in numpy
 and Mitsuba's own ``coordinate_system`` / ``mueller`` (scalar variant, float32; accessed as

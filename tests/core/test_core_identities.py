@@ -1,4 +1,4 @@
-"""Every identity of CONVENTIONS.md as a property test (float64, numpy in/out).
+"""Every identity of docs/conventions.md as a property test (float64, numpy in/out).
 
 Left inverse, frame independence, norm, the Gram formula (and antipodal orthogonality,
 |(m1·m̄2)²| = cos⁴(β/2)), rotation invariance through ONE orthogonal 12×12 D(R) built by least
@@ -48,7 +48,7 @@ def test_left_inverse(s, frame):
 def test_frame_independence(s, frame, psi):
     """The same physical vector written in F and in G = F·Rz(ψ) has one S2L2 vector."""
     other = frame @ rz(psi)
-    s_other = rotate_rule(s, psi)  # the CONVENTIONS rule, not the library's rotate_stokes
+    s_other = rotate_rule(s, psi)  # the docs/conventions.md rule, not the library's rotate_stokes
     np.testing.assert_allclose(to_s2l2(s_other, other), to_s2l2(s, frame), atol=TOL)
     # ... and reading the parameters back in G gives the G-frame Stokes vector.
     np.testing.assert_allclose(from_s2l2(to_s2l2(s, frame), other), s_other, atol=TOL)

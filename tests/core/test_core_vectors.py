@@ -1,4 +1,4 @@
-"""Test vectors of CONVENTIONS.md and the spin-2 harmonics against independent oracles.
+"""Test vectors of docs/conventions.md and the spin-2 harmonics against independent oracles.
 
 Oracles: the closed-form θφ expressions of ₂Y₂ₘ, and moble's ``spherical`` package
 (test-only), whose ``sYlm(s, R)`` takes the rotation as a unit QUATERNION. The frame → quaternion

@@ -1,4 +1,4 @@
-"""Physical checks of the Stokes frame written to the dataset (CONVENTIONS.md, Mitsuba camera
+"""Physical checks of the Stokes frame written to the dataset (docs/conventions.md, Mitsuba camera
 frame: z = −d, x = normalize(d × up_cam), y = z × x; AoLP from x towards y).
 
 1. A mirror reflects unpolarized light with the E-field preferentially perpendicular to the

@@ -1,4 +1,4 @@
-"""Grid conventions of the spherical formats (INTERFACES.md, "Environment maps")."""
+"""Grid conventions of the spherical formats (docs/conventions.md, "Frame fields")."""
 
 from __future__ import annotations
 
