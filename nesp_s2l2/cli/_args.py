@@ -14,3 +14,13 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value
+
+
+def positive_int_list(text: str) -> list[int]:
+    """argparse ``type=``: comma-separated integers ≥ 1 (``"4,8,16"``)."""
+    values = [v.strip() for v in text.split(",")]
+    if not all(values):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated positive integers, got {text!r}"
+        )
+    return [positive_int(v) for v in values]
