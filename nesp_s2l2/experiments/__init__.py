@@ -1,0 +1,1 @@
+"""Experiments: the paper's figures and the project's studies, built on the library."""
