@@ -1,12 +1,10 @@
+#!/usr/bin/env python3
 """Fig. 12(b): gradient statistics at cubemap face boundaries vs one pixel away.
 
-For every edge pixel of every face, the "gradient" towards its neighbour across the seam
-(boundary) and, for comparison, the same difference one pixel inside the face (away); the
-Frobenius norm over colour channels and components; the standard deviation of those norms
-over all boundary pixels. Quantities: s0; s1:2 in the cubemap frame field (the per-face
-Mitsuba camera frames); the S2L2 parameters r1:10; and S2L2 mapped back to s1:2 (both pixels
-read in the edge pixel's frame — possible because S2L2 is frame-free). A continuous quantity
-has similar statistics at the boundary and one pixel away.
+Standard deviations of the gradient norm across the face seams and one pixel inside, for s0,
+s1:2 in the cube frames, the S2L2 parameters and S2L2 read back as s1:2
+(nesp_s2l2.experiments.envmap.fig12), on the Sponza map, the Mitsuba-rendered cube (64²,
+128 spp, rendered into results/envmap/mitsuba on first use) and the analytic Rayleigh sky.
 
     python scripts/envmap_fig12.py
 
@@ -15,53 +13,38 @@ Writes results/envmap/fig12.{json,md} and docs/figures/envmap_fig12.png.
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
-import matplotlib
+from data_gen.envmap_render import load_or_render
+from nesp_s2l2.cli._args import sponza_cubemap
+from nesp_s2l2.envmap import sky_map
+from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.experiments.envmap.fig12 import plot_fig12, run_fig12
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from envmap_common import RESULTS, markdown_table, save_figure, sponza, write_results  # noqa: E402
-from envmap_mitsuba import load_or_render  # noqa: E402
-
-from nesp_s2l2.envmap import sky_map  # noqa: E402
-from nesp_s2l2.envmap.analysis import seam_gradient_stats  # noqa: E402
-
-LABELS = {"s0": "s0", "s12": "s1:2 (cube frame)", "r": "S2L2 r1:10", "s12_s2l2": "S2L2 → s1:2"}
+REPO = Path(__file__).resolve().parents[1]
 
 
-def main() -> int:
-    mits, _, _ = load_or_render(RESULTS / "mitsuba", 64, 128)
-    sources = {"Sponza": sponza(), "Mitsuba": mits, "Rayleigh sky": sky_map("cubemap", 64)}
-    payload, rows = {}, []
-    for sname, cube in sources.items():
-        stats = seam_gradient_stats(cube)
-        payload[sname] = stats
-        for key, label in LABELS.items():
-            at, away = stats[key]
-            rows.append([sname, label, at, away, at / away if away else float("nan")])
-    table = markdown_table(["map", "quantity", "std at boundary", "std 1 px away", "ratio"], rows)
-    write_results("fig12", payload, f"Gradient-norm standard deviations:\n\n{table}")
-
-    fig, axes = plt.subplots(1, len(sources), figsize=(12, 3.4))
-    for ax, (sname, stats) in zip(axes, payload.items(), strict=True):
-        x = np.arange(len(LABELS))
-        at = [stats[k][0] for k in LABELS]
-        away = [stats[k][1] for k in LABELS]
-        ax.bar(x - 0.2, at, 0.4, label="boundary", color="tab:red")
-        ax.bar(x + 0.2, away, 0.4, label="1 px away", color="tab:blue")
-        ax.set_xticks(x, list(LABELS.values()), fontsize=7, rotation=15)
-        ax.set_title(sname, fontsize=9)
-        ax.set_ylabel("std of gradient norm", fontsize=8)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    save_figure(fig, "envmap_fig12")
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--sponza",
+        type=sponza_cubemap,
+        default=str(REPO / SPONZA_PATTERN),
+        metavar="PATTERN",
+        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
+    )
+    args = parser.parse_args(argv)
+    cube, _, _ = load_or_render(REPO / "results/envmap/mitsuba", 64, 128)
+    sources = {"Sponza": args.sponza, "Mitsuba": cube, "Rayleigh sky": sky_map("cubemap", 64)}
+    result = run_fig12(sources)
+    print(result.text)
+    fig = plot_fig12(result)
+    write_outputs("fig12", result, fig, REPO / "results/envmap", REPO / "docs/figures")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

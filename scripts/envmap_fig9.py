@@ -1,164 +1,52 @@
+#!/usr/bin/env python3
 """Fig. 9: cubemap → equirect. Top-row check (Sponza + synthetic) and polarizer RMSE (9(c)).
 
-(1) Top row (paper Fig. 9(b), purple box): the Sponza up face's centre is s0 = (4, 4, 5),
-s1 = (−4, −4, −5). After conversion the equirect's top row must turn (s1, s2) through two full
-cycles with norm (4, 4, 5): S2L2 gives 3.999, 3.999, 4.999 in the paper, renormalized S2L2
-(4.000, 4.000, 5.000); interpolating in the θφ frame collapses towards 0. Also on a synthetic
-cube whose up face is uniformly s1 = (−4, −4, −5).
-
-(2) Fig. 9(c): intensity behind a longitudinally aligned linear polarizer, ½(s0 + s1) in the
-equirect's θφ frames, from the resampled map against the exact analytic Rayleigh sky.
+The top row of the equirect made from the Sponza cube must keep ‖(s1, s2)‖ = (4, 4, 5) and
+turn twice (S2L2: 3.9993, 3.9993, 4.9991 at 128 rows; renormalized 4.0000, 4.0000, 5.0000);
+Fig. 9(c) compares the polarizer intensity ½(s0 + s1) of the resampled Rayleigh sky with the
+exact one (nesp_s2l2.experiments.envmap.fig9).
 
     python scripts/envmap_fig9.py [--res 128]
 
-Writes results/envmap/fig9.{json,md} and docs/figures/envmap_fig9_*.png.
+Writes results/envmap/fig9.{json,md} and docs/figures/envmap_fig9.png.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
-import sys
+from pathlib import Path
 
-import matplotlib
+from nesp_s2l2.cli._args import positive_int, sponza_cubemap
+from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.experiments.envmap.fig9 import plot_fig9, run_fig9
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
-from envmap_common import (  # noqa: E402
-    markdown_table,
-    rmse,
-    save_figure,
-    signed_image,
-    sponza,
-    timed,
-    write_results,
-)
-
-from nesp_s2l2.envmap import polarizer_intensity, resample, sky_map  # noqa: E402
-from nesp_s2l2.envmap.sources import uniform_up_cube  # noqa: E402
-
-TOP_ROW_METHODS = (
-    ("frame", {}, "θφ frame (dst)"),
-    ("frame", {"frame_field": "duff"}, "Duff frame"),
-    ("s2l2", {}, "S2L2"),
-    ("s2l2_renorm", {}, "S2L2 renorm."),
-)
-FIG9C_METHODS = (
-    ("frame", {}, "θφ frame (dst)"),
-    ("frame", {"frame_field": "src"}, "cubemap frame (src)"),
-    ("frame", {"frame_field": "duff"}, "Duff frame"),
-    ("s2l2", {}, "S2L2"),
-    ("s2l2_renorm", {}, "S2L2 renorm."),
-    ("psh", {"order": 8}, "PSH L=8"),
-)
-
-
-def top_row_stats(eq: np.ndarray) -> dict:
-    top = eq[0]  # (W, C, 4)
-    norm = np.hypot(top[..., 1], top[..., 2])
-    angle = np.unwrap(np.arctan2(top[:, -1, 2], top[:, -1, 1]))
-    closing = np.angle(np.exp(1j * (angle[0] - angle[-1])))
-    turns = (angle[-1] - angle[0] + closing) / (2 * math.pi)
-    return {
-        "norm_mean": [round(float(v), 4) for v in norm.mean(0)],
-        "norm_min": [round(float(v), 4) for v in norm.min(0)],
-        "turns": round(float(turns), 3),
-    }
-
-
-def _triple(values: list[float]) -> str:
-    return "(" + ", ".join(f"{v:.4f}" for v in values) + ")"
+REPO = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--res", type=int, default=128, help="equirect height (width 2·res)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--res",
+        type=positive_int,
+        default=128,
+        help="equirect height, width 2·res (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--sponza",
+        type=sponza_cubemap,
+        default=str(REPO / SPONZA_PATTERN),
+        metavar="PATTERN",
+        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
+    )
     args = parser.parse_args(argv)
-    res = args.res
-
-    payload: dict = {"res": res, "top_row": {}, "fig9c": {}}
-    rows = []
-    sources = {"Sponza (PSH data)": sponza(), "synthetic up face": uniform_up_cube(64).numpy()}
-    equirects = {}
-    for sname, cube in sources.items():
-        for method, kw, label in TOP_ROW_METHODS:
-            eq = np.asarray(resample(cube, "cubemap", "equirect", res, method, **kw))
-            st = top_row_stats(eq)
-            payload["top_row"][f"{sname} / {label}"] = st
-            rows.append(
-                [sname, label, _triple(st["norm_mean"]), _triple(st["norm_min"]), st["turns"]]
-            )
-            if sname.startswith("Sponza"):
-                equirects[label] = eq
-    table1 = markdown_table(
-        ["source", "method", "top-row ‖(s1,s2)‖ mean (R,G,B)", "min", "turns"], rows
-    )
-
-    # Fig. 9(c): polarizer intensity against the exact sky.
-    src = sky_map("cubemap", 64)
-    exact = sky_map("equirect", res).numpy()
-    exact_pol = polarizer_intensity(exact)  # (H, W, C)
-    rows2, images = [], {}
-    for method, kw, label in FIG9C_METHODS:
-        out, sec = timed(lambda m=method, k=kw: resample(src, "cubemap", "equirect", res, m, **k))
-        out = out.numpy()
-        pol = polarizer_intensity(out)
-        err = {
-            "polarizer_rmse": rmse(pol, exact_pol),
-            "s12_rmse": rmse(out[..., 1:3], exact[..., 1:3]),
-            "polar_caps_rmse": rmse(pol[: res // 8], exact_pol[: res // 8]),
-            "seconds": sec,
-        }
-        payload["fig9c"][label] = err
-        rows2.append(
-            [label, err["polarizer_rmse"], err["polar_caps_rmse"], err["s12_rmse"], f"{sec:.2f}"]
-        )
-        images[label] = pol
-    table2 = markdown_table(
-        ["method", "polarizer RMSE", "top 1/8 rows", "(s1,s2) RMSE", "time (s)"], rows2
-    )
-    write_results(
-        "fig9",
-        payload,
-        f"Top row of the equirect ({res}x{2 * res}) from the 64² cubemap:\n\n{table1}\n\n"
-        f"Fig. 9(c), Rayleigh sky (cube 64² → equirect {res}x{2 * res}), polarizer "
-        f"½(s0 + s1) in the θφ frame against the exact sky:\n\n{table2}",
-    )
-
-    # Figure: Sponza s1, s2 (channel G) for θφ frame vs S2L2, the top row, and 9(c).
-    fig, axes = plt.subplots(3, 3, figsize=(11, 7.2))
-    for r, label in enumerate(("θφ frame (dst)", "S2L2")):
-        eq = equirects[label]
-        for c, k in enumerate((1, 2)):
-            signed_image(axes[r, c], eq[..., 1, k], 0.25, f"Sponza {label}: s{k} (G, ±0.25)")
-        ax = axes[r, 2]
-        ax.plot(eq[0, :, 2, 1], label="s1 (B)")
-        ax.plot(eq[0, :, 2, 2], label="s2 (B)")
-        ax.plot(np.hypot(eq[0, :, 2, 1], eq[0, :, 2, 2]), "k--", label="norm")
-        ax.set_ylim(-5.5, 5.5)
-        ax.set_title(f"top row, {label}", fontsize=8)
-        ax.legend(fontsize=6, loc="lower right")
-    scale = float(np.abs(exact_pol[..., 2]).max())
-    axes[2, 0].imshow(exact_pol[..., 2], cmap="magma", vmin=0, vmax=scale)
-    axes[2, 0].set_title("9(c) exact polarizer intensity, sky (B)", fontsize=8)
-    for c, label in ((1, "θφ frame (dst)"), (2, "S2L2")):
-        e = payload["fig9c"][label]["polarizer_rmse"]
-        signed_image(
-            axes[2, c],
-            (images[label] - exact_pol)[..., 2],
-            0.02,
-            f"error (B), {label}, RMSE {e:.2e} (±0.02)",
-        )
-    for ax in axes[2, :1]:
-        ax.set_xticks([])
-        ax.set_yticks([])
-    fig.tight_layout()
-    save_figure(fig, "envmap_fig9")
+    result = run_fig9(args.sponza, args.res)
+    print(result.text)
+    fig = plot_fig9(result)
+    write_outputs("fig9", result, fig, REPO / "results/envmap", REPO / "docs/figures")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
+from nesp_s2l2.experiments.envmap.common import load_sponza
+
 
 def positive_int(text: str) -> int:
     """argparse ``type=``: an integer ≥ 1, with an error that repeats the bad value."""
@@ -24,3 +28,13 @@ def positive_int_list(text: str) -> list[int]:
             f"expected comma-separated positive integers, got {text!r}"
         )
     return [positive_int(v) for v in values]
+
+
+def sponza_cubemap(pattern: str) -> np.ndarray:
+    """argparse ``type=``: the PSH Sponza cubemap ``(6, 64, 64, 3, 4)`` read from a ``%d``
+    pattern (:func:`~nesp_s2l2.experiments.envmap.common.load_sponza`); a missing file is a
+    usage error naming it."""
+    try:
+        return load_sponza(pattern)
+    except (FileNotFoundError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -2,26 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from data_gen.envmap_render import render_cubemap
 from nesp_s2l2.envmap.analysis import seam_step_ratio
 
 pytest.importorskip("mitsuba")
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _script():
-    path = REPO / "scripts" / "envmap_mitsuba.py"
-    spec = importlib.util.spec_from_file_location("envmap_mitsuba", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["envmap_mitsuba"] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.slow
@@ -33,7 +20,7 @@ def test_rendered_cube_is_continuous_across_seams() -> None:
     (they would not if a face were mirrored or transposed, i.e. our image orientation did
     not match Mitsuba's), while the per-face camera-frame (s1, s2) jump.
     """
-    cube, _ = _script().render_cubemap(32, 16)
+    cube, _ = render_cubemap(32, 16)
     assert cube.shape == (6, 32, 32, 3, 4)
     ratio = seam_step_ratio(cube)
     flipped = seam_step_ratio(np.ascontiguousarray(cube[:, :, ::-1]))["s0"]

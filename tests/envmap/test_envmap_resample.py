@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import torch
@@ -18,18 +16,13 @@ from nesp_s2l2.envmap import (
 from nesp_s2l2.envmap.analysis import seam_step_ratio
 from nesp_s2l2.envmap.sampling import bilinear_neighbours
 from nesp_s2l2.envmap.sources import uniform_up_cube
+from nesp_s2l2.experiments.envmap.fig9 import top_row
 from nesp_s2l2.s2l2 import interpolate
 
 
 def _top_row(cube, method: str, **kw) -> tuple[np.ndarray, float]:
     """Norm of (s1, s2) along the equirect top row ``(W, C)`` and its turns around 0."""
-    eq = np.asarray(resample(np.asarray(cube), "cubemap", "equirect", 128, method, **kw))
-    top = eq[0]
-    norm = np.hypot(top[..., 1], top[..., 2])
-    angle = np.unwrap(np.arctan2(top[:, -1, 2], top[:, -1, 1]))
-    step = np.angle(np.exp(1j * (angle[0] - angle[-1])))  # closing step back to column 0
-    turns = (angle[-1] - angle[0] + step) / (2 * math.pi)
-    return norm, turns
+    return top_row(np.asarray(resample(np.asarray(cube), "cubemap", "equirect", 128, method, **kw)))
 
 
 def _check_top_row(cube) -> None:

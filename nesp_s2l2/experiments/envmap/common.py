@@ -129,10 +129,14 @@ def write_outputs(
     figures_dir: str | Path,
     dpi: int = 110,
 ) -> list[Path]:
-    """Write ``results_dir/<name>.{json,md}`` and ``figures_dir/envmap_<name>.png`` atomically."""
+    """Write ``results_dir/<name>.{json,md}`` and ``figures_dir/envmap_<name>.png`` atomically,
+    printing each path."""
     results_dir, figures_dir = Path(results_dir), Path(figures_dir)
-    return [
+    paths = [
         write_json_atomic(results_dir / f"{name}.json", result.payload),
         write_text_atomic(results_dir / f"{name}.md", result.text + "\n"),
         save_figure_atomic(fig, figures_dir / f"envmap_{name}.png", dpi=dpi),
     ]
+    for path in paths:
+        print(f"wrote {path}")
+    return paths
