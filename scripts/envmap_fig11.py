@@ -17,8 +17,8 @@ import argparse
 from pathlib import Path
 
 from data_gen.envmap_render import load_or_render
-from nesp_s2l2.cli._args import positive_int, sponza_cubemap
-from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.cli._args import add_sponza_argument, positive_int
+from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig11 import plot_fig11, run_fig11
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,13 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--res", type=positive_int, default=128, help="equirect height (default: %(default)s)"
     )
-    parser.add_argument(
-        "--sponza",
-        type=sponza_cubemap,
-        default=str(REPO / SPONZA_PATTERN),
-        metavar="PATTERN",
-        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
-    )
+    add_sponza_argument(parser, REPO)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     cube, cameras, renders = load_or_render(REPO / "results/envmap/mitsuba", 64, 128)

@@ -17,9 +17,9 @@ import argparse
 from pathlib import Path
 
 from data_gen.envmap_render import load_or_render
-from nesp_s2l2.cli._args import sponza_cubemap
+from nesp_s2l2.cli._args import add_sponza_argument
 from nesp_s2l2.envmap import sky_map
-from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig12 import plot_fig12, run_fig12
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,13 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument(
-        "--sponza",
-        type=sponza_cubemap,
-        default=str(REPO / SPONZA_PATTERN),
-        metavar="PATTERN",
-        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
-    )
+    add_sponza_argument(parser, REPO)
     args = parser.parse_args(argv)
     cube, _, _ = load_or_render(REPO / "results/envmap/mitsuba", 64, 128)
     sources = {"Sponza": args.sponza, "Mitsuba": cube, "Rayleigh sky": sky_map("cubemap", 64)}

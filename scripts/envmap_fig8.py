@@ -17,8 +17,8 @@ import argparse
 from pathlib import Path
 
 from data_gen.envmap_render import load_or_render
-from nesp_s2l2.cli._args import sponza_cubemap
-from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.cli._args import add_sponza_argument
+from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig8 import plot_fig8, run_fig8
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,13 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument(
-        "--sponza",
-        type=sponza_cubemap,
-        default=str(REPO / SPONZA_PATTERN),
-        metavar="PATTERN",
-        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
-    )
+    add_sponza_argument(parser, REPO)
     args = parser.parse_args(argv)
     rendered, _, _ = load_or_render(REPO / "results/envmap/mitsuba", 128, 64)
     result = run_fig8({"Sponza 64²": args.sponza, "Mitsuba 128²": rendered}, "Mitsuba 128²")

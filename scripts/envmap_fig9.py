@@ -16,8 +16,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from nesp_s2l2.cli._args import positive_int, sponza_cubemap
-from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, write_outputs
+from nesp_s2l2.cli._args import add_sponza_argument, positive_int
+from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig9 import plot_fig9, run_fig9
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,13 +33,7 @@ def main(argv: list[str] | None = None) -> int:
         default=128,
         help="equirect height, width 2·res (default: %(default)s)",
     )
-    parser.add_argument(
-        "--sponza",
-        type=sponza_cubemap,
-        default=str(REPO / SPONZA_PATTERN),
-        metavar="PATTERN",
-        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
-    )
+    add_sponza_argument(parser, REPO)
     args = parser.parse_args(argv)
     result = run_fig9(args.sponza, args.res)
     print(result.text)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
-from nesp_s2l2.experiments.envmap.common import load_sponza
+from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, load_sponza
 
 
 def positive_int(text: str) -> int:
@@ -38,3 +39,15 @@ def sponza_cubemap(pattern: str) -> np.ndarray:
         return load_sponza(pattern)
     except (FileNotFoundError, ValueError) as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_sponza_argument(parser: argparse.ArgumentParser, repo: str | Path) -> None:
+    """``--sponza PATTERN`` (read by :func:`sponza_cubemap`); default: the copy vendored in the
+    repository at ``repo``."""
+    parser.add_argument(
+        "--sponza",
+        type=sponza_cubemap,
+        default=str(Path(repo) / SPONZA_PATTERN),
+        metavar="PATTERN",
+        help="the PSH Sponza cubemap files, %%d = 0..3 (default: %(default)s)",
+    )
