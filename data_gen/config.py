@@ -15,6 +15,8 @@ optional; see ``docs/datagen.md`` and the shipped presets for examples):
                geometry keys, emitter, background}]
 ``scene_bbox`` [[xmin, ymin, zmin], [xmax, ymax, zmax]] (default: union of the non-background
                objects' boxes)
+``capture``    kind: stokes | dofp, sensor, exposure, full_well, read_noise, bits, seed
+               (the camera model, :mod:`data_gen.capture`)
 
 This module has no Mitsuba import; :mod:`data_gen.scene` turns a config into a scene dict.
 """
@@ -30,6 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from data_gen.capture import CaptureConfig
 
 __all__ = [
     "ConfigError",
@@ -243,6 +247,7 @@ class DatasetConfig:
     emitters: list[Emitter] = field(default_factory=list)
     objects: list[SceneObject] = field(default_factory=list)
     scene_bbox: list[list[float]] | None = None
+    capture: CaptureConfig = field(default_factory=CaptureConfig)
     source: str = "<dict>"
 
     def to_dict(self) -> dict[str, Any]:
@@ -419,6 +424,9 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
         _build(ctx, f"cameras.groups[{i}]", CameraGroup, g) for i, g in enumerate(groups_raw)
     ]
     world_pose = _build(ctx, "world_pose", WorldPose, data.get("world_pose"))
+    capture = _build(ctx, "capture", CaptureConfig, data.get("capture"))
+    for key, msg in capture.problems():
+        raise ctx.error(f"capture.{key}", msg)
 
     materials: dict[str, Material] = {}
     mats_raw = data.get("materials") or {}
@@ -520,6 +528,9 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
         if g.radius is not None:
             _check_positive(ctx, f"{w}.radius", g.radius)
     world_pose.euler_xyz_deg = _vector(ctx, "world_pose.euler_xyz_deg", world_pose.euler_xyz_deg, 3)
+    size_problem = capture.size_problem(r.width, r.height or r.width)
+    if size_problem:
+        raise ctx.error("capture.sensor", size_problem)
     bbox = data.get("scene_bbox")
     if bbox is not None:
         if not isinstance(bbox, list) or len(bbox) != 2:
@@ -537,6 +548,7 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
         emitters=emitters,
         objects=objects,
         scene_bbox=bbox,
+        capture=capture,
         source=source,
     )
 

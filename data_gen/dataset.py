@@ -4,6 +4,8 @@ Output layout (``<out>/``)::
 
     transforms.json          Blender-style cameras + metadata; each frame has its "split"
     train/train_000.exr      one EXR per view: S0.R … S3.B (Mitsuba camera frame) + R, G, B
+    train/train_000_raw.png  capture.kind dofp only: the simulated raw sensor mosaic
+                             (16-bit, data_gen.capture; frames' "raw_file_path")
     val/…, test/…
     previews/<view>.png      s0 | DoP | AoLP | s1/s0 | s2/s0 (nesp_s2l2.viz.stokes_panel)
     dataset_config.yaml      the resolved config
@@ -35,9 +37,11 @@ import numpy as np
 import yaml
 
 from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
+from data_gen.capture import capture_metadata, simulate_dofp
 from data_gen.config import DatasetConfig
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
+from nesp_s2l2.io.raw import write_raw_png
 from nesp_s2l2.viz import save_stokes_panel
 
 __all__ = [
@@ -144,6 +148,8 @@ def _fingerprint(cfg: DatasetConfig) -> str:
     data = cfg.to_dict()
     data.pop("source", None)
     data["render"].pop("variant", None)  # any variant renders the same images
+    if data["capture"]["kind"] == "stokes":
+        data.pop("capture")  # the fingerprint of datasets made before the camera model
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -235,6 +241,10 @@ def generate(
     width = int(cfg.render.width)
     height = int(cfg.render.height or cfg.render.width)
     spp = int(cfg.render.spp)
+    dofp = cfg.capture.kind == "dofp"
+    problem = cfg.capture.size_problem(width, height)
+    if problem:
+        raise ValueError(f"{cfg.source}: capture: {problem}")
     world_rotation = euler_xyz_matrix(cfg.world_pose.euler_xyz_deg)
     cameras = place_cameras(cfg.cameras, world_rotation, seed=cfg.render.seed)
     names = _view_names(cameras)
@@ -272,6 +282,10 @@ def generate(
         t0 = time.perf_counter()
         stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
         render_seconds += time.perf_counter() - t0
+        if dofp:  # before the EXR: a view counts as done (resume) once its EXR exists
+            rng = np.random.default_rng([cfg.capture.seed, i])
+            raw, _ = simulate_dofp(stokes, cfg.capture, rng)
+            write_raw_png(out / cam.split / f"{name}_raw.png", raw, cfg.capture.bits)
         write_stokes_exr(
             out / cam.split / f"{name}.exr",
             stokes,
@@ -293,6 +307,7 @@ def generate(
             "azimuth_deg": round(cam.azimuth_deg, 6),
             "elevation_deg": round(cam.elevation_deg, 6),
             "seed": cfg.render.seed * 100003 + i,
+            **({"raw_file_path": f"{cam.split}/{name}_raw.png"} if dofp else {}),
         }
         for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
     ]
@@ -307,6 +322,7 @@ def generate(
         "camera_convention": "opengl",
         "stokes_frame": "mitsuba_camera",
         "channels": list(COLOURS),
+        "capture": capture_metadata(cfg.capture) if dofp else {"kind": cfg.capture.kind},
         "scene": cfg.name,
         "description": cfg.description,
         "scene_bbox": np.asarray(bbox).tolist(),

@@ -1,8 +1,9 @@
 """Readers for polarimetric multi-view datasets on disk → :class:`PolarDataset`.
 
-Two layouts (both Blender/NeRF style: ``camera_angle_x`` = horizontal field of view in
-radians, per-frame ``file_path`` relative to the folder, with or without ``.exr``, and a 4×4
-OpenGL ``transform_matrix`` = camera-to-world):
+Two layouts (both Blender/NeRF style: per-frame ``file_path`` relative to the folder, with or
+without ``.exr``, and a 4×4 ``transform_matrix`` = camera-to-world; cameras in Blender,
+instant-ngp or nerfstudio spelling, :mod:`nesp_s2l2.data.transforms`: ``camera_angle_x`` or
+``fl_x, fl_y, cx, cy``, ``camera_model: OPENCV`` distortion, OpenGL or OpenCV axes):
 
 - **ours** (``nesp-datagen``): one ``transforms.json`` whose frames carry ``"split"``
   (``train`` / ``val`` / ``test``), plus ``stokes_frame``, ``channels``, ``scene_bbox`` and
@@ -15,6 +16,15 @@ OpenGL ``transform_matrix`` = camera-to-world):
 
 Stokes images must be in the Mitsuba camera frame (``stokes_frame: "mitsuba_camera"``, the
 default when a file does not say).
+
+Raw polarization-camera mosaics: a frame image ending in ``.png`` / ``.tif`` is a DoFP raw
+mosaic (:mod:`nesp_s2l2.data.dofp`), demosaiced into (s0, s1, s2) with a mask (s3 never
+observed, saturated pixels masked). The sensor comes from the ``raw_pattern`` argument or the
+file's ``capture.sensor``; the scale from ``capture.white_level`` / ``capture.exposure``
+(written by ``nesp-datagen`` with ``capture.kind: dofp``, whose frames name their raw mosaic in
+``raw_file_path``: ``load_dataset(root, image_key="raw_file_path")``) or the dtype maximum.
+A frame's ``mask_path`` (nerfstudio) is a grey PNG (0 = not observed, applied to every
+component) or an ``.npy`` bool array ``(H, W, C, 4)``; it is combined with the raw mask.
 """
 
 from __future__ import annotations
@@ -28,8 +38,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from nesp_s2l2.data.transforms import frame_intrinsics, frame_pose, frame_size
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.exr import read_stokes_exr_with_channels
+from nesp_s2l2.io.raw import RAW_SUFFIXES
 
 __all__ = ["load_dataset", "SPLITS", "STOKES_FRAME", "MONO"]
 
@@ -46,8 +58,6 @@ def _read_json(path: Path) -> dict[str, Any]:
         raise ValueError(f"{path}: malformed JSON ({exc})") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("frames"), list):
         raise ValueError(f"{path}: expected an object with a 'frames' list")
-    if "camera_angle_x" not in doc:
-        raise ValueError(f"{path}: missing 'camera_angle_x' (horizontal field of view, radians)")
     return doc
 
 
@@ -104,6 +114,54 @@ def _read_view_image(
     return stokes, names
 
 
+def _read_raw_view(
+    root: Path, rel: str, doc: dict[str, Any], path: Path, raw_pattern: str | None
+) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """(Stokes (H, W, C, 4), channel names, mask) of a raw DoFP mosaic frame image."""
+    from nesp_s2l2.data.dofp import pattern_channels, raw_image_to_stokes
+
+    capture = doc.get("capture") or {}
+    pattern = raw_pattern or capture.get("sensor")
+    if pattern is None:
+        raise ValueError(
+            f"{path}: {rel!r} is a raw mosaic but the sensor is unknown: pass raw_pattern= "
+            "(e.g. 'IMX250MZR') or set capture.sensor in the file"
+        )
+    stokes, mask = raw_image_to_stokes(
+        root / rel,
+        pattern,
+        white_level=capture.get("white_level"),
+        exposure=float(capture.get("exposure", 1.0)),
+    )
+    return stokes, pattern_channels(pattern), mask
+
+
+def _read_mask_file(root: Path, rel: str, shape: tuple[int, ...], source: Path) -> np.ndarray:
+    """A frame's ``mask_path`` → bool ``shape`` (H, W, C, 4) array; errors name the file."""
+    file = root / rel
+    if not file.is_file():
+        raise FileNotFoundError(f"{source}: mask_path {rel!r} not found under {root}")
+    if file.suffix.lower() == ".npy":
+        mask = np.load(file)
+        if mask.dtype != np.bool_ or mask.shape != shape:
+            raise ValueError(
+                f"{file}: a .npy mask must be bool shaped like its Stokes image {shape} "
+                f"(H, W, C, 4), got {mask.dtype} {mask.shape}"
+            )
+        return mask
+    import imageio.v3 as iio
+
+    grey = np.asarray(iio.imread(file))
+    if grey.ndim == 3:
+        grey = grey[..., 0]
+    if grey.shape != shape[:2]:
+        raise ValueError(
+            f"{file}: mask is {grey.shape[1]}x{grey.shape[0]} pixels, its image "
+            f"{shape[1]}x{shape[0]}"
+        )
+    return np.broadcast_to((grey > 0)[:, :, None, None], shape).copy()
+
+
 def _estimate_bbox(c2ws: list[torch.Tensor]) -> torch.Tensor:
     """A box around the point closest to all optical axes (for files without scene_bbox)."""
     centres = torch.stack([c[:3, 3] for c in c2ws])
@@ -134,13 +192,19 @@ def load_dataset(
     load_images: bool = True,
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
+    image_key: str = "file_path",
+    raw_pattern: str | None = None,
 ) -> PolarDataset:
     """Read a dataset folder (our ``transforms.json`` or per-split ``transforms_<split>.json``).
 
     Args:
         root: dataset folder (or the path of its ``transforms.json``).
         channels: colour channels to read, in order (default: all, R, G, B order for RGB).
-        load_images: read the EXRs (False: cameras only, ``View.stokes`` is None).
+        load_images: read the images (False: cameras only, ``View.stokes`` is None).
+        image_key: the frame key naming each view's image: ``file_path`` (default), or e.g.
+            ``raw_file_path`` for the simulated raw mosaics of a ``capture.kind: dofp`` set.
+        raw_pattern: DoFP sensor of raw mosaic images (default: the file's
+            ``capture.sensor``); see the module docstring.
         scene_bbox: ``(2, 3)`` override of the world box that contains the content; default
             the file's ``scene_bbox``, else a box estimated from the cameras.
         dtype: dtype of the Stokes images (poses are float64).
@@ -194,38 +258,55 @@ def load_dataset(
     splits: dict[str, list[View]] = {}
     channel_names: list[str] | None = list(channels) if channels is not None else None
     for split, path, doc, fr in frames:
-        for key in ("file_path", "transform_matrix"):
-            if key not in fr:
-                raise ValueError(f"{path}: a frame lacks {key!r}")
-        c2w = torch.as_tensor(np.asarray(fr["transform_matrix"], dtype=np.float64))
-        if tuple(c2w.shape) != (4, 4):
-            raise ValueError(f"{path}: transform_matrix of {fr['file_path']!r} is not 4x4")
-        fov_x = float(fr.get("camera_angle_x", doc["camera_angle_x"]))
-        width = fr.get("w", doc.get("w"))
-        height = fr.get("h", doc.get("h"))
-        stokes = None
+        if image_key not in fr:
+            raise ValueError(f"{path}: a frame lacks {image_key!r}")
+        rel = str(fr[image_key])
+        c2w = frame_pose(path, doc, fr)
+        size = frame_size(path, doc, fr)
+        stokes = mask = None
         if load_images:
-            image, names = _read_view_image(root, fr["file_path"], channel_names)
+            if Path(rel).suffix.lower() in RAW_SUFFIXES:
+                image, names, mask_np = _read_raw_view(root, rel, doc, path, raw_pattern)
+                if channel_names is not None and names != channel_names:
+                    missing = [c for c in channel_names if c not in names]
+                    if missing:
+                        raise ValueError(f"{path}: channels {missing} not in {rel!r} ({names})")
+                    pick = [names.index(c) for c in channel_names]
+                    image, mask_np, names = image[:, :, pick], mask_np[:, :, pick], channel_names
+            else:
+                image, names = _read_view_image(root, rel, channel_names)
+                mask_np = None
             if channel_names is None:
                 channel_names = names
             elif names != channel_names:
+                raise ValueError(f"{path}: {rel!r} has channels {names}, others {channel_names}")
+            if size is not None and size != (image.shape[1], image.shape[0]):
                 raise ValueError(
-                    f"{path}: {fr['file_path']!r} has channels {names}, others {channel_names}"
+                    f"{path}: {rel!r} is {image.shape[1]}x{image.shape[0]} pixels, "
+                    f"the JSON says {size[0]}x{size[1]}"
                 )
-            if width is not None and (int(width), int(height)) != (image.shape[1], image.shape[0]):
-                raise ValueError(
-                    f"{path}: {fr['file_path']!r} is {image.shape[1]}x{image.shape[0]} pixels, "
-                    f"the JSON says {width}x{height}"
-                )
-            height, width = image.shape[:2]
+            size = (image.shape[1], image.shape[0])
+            if fr.get("mask_path") is not None:
+                from_file = _read_mask_file(root, str(fr["mask_path"]), image.shape, path)
+                mask_np = from_file if mask_np is None else mask_np & from_file
             stokes = torch.from_numpy(np.ascontiguousarray(image)).to(dtype)
-        if width is None or height is None:
+            mask = None if mask_np is None else torch.from_numpy(np.ascontiguousarray(mask_np))
+        if size is None:
             raise ValueError(f"{path}: no 'w'/'h' and images not loaded: size unknown")
-        name = Path(fr["file_path"]).name
-        name = name[:-4] if name.lower().endswith(".exr") else name
+        intrinsics, fov_x = frame_intrinsics(path, doc, fr, *size)
+        name = Path(rel).name
+        for suffix in (".exr", *RAW_SUFFIXES):
+            name = name[: -len(suffix)] if name.lower().endswith(suffix) else name
         splits.setdefault(split, []).append(
             View(
-                name=name, c2w=c2w, width=int(width), height=int(height), fov_x=fov_x, stokes=stokes
+                name=name,
+                c2w=c2w,
+                width=size[0],
+                height=size[1],
+                fov_x=fov_x,
+                stokes=stokes,
+                intrinsics=intrinsics,
+                mask=mask,
             )
         )
     if channel_names is None:

@@ -5,10 +5,16 @@ camera INTO the scene (unit); light propagates along −d. ``camera_frames`` are
 camera Stokes frames (columns x, y, z with z = −d, x = normalize(d × up_cam)), exactly the
 frames the dataset's Stokes targets are expressed in. Colour channels C are R, G, B (or one
 per wavelength) in the order of the dataset's ``channels`` list.
+
+Masks (``(H, W, C, 4)`` per view, ``(N, C, 4)`` per ray, bool, True = observed) say which
+Stokes components of a target carry information: a division-of-focal-plane polarization
+camera never observes s3, and a saturated pixel observes nothing (:mod:`nesp_s2l2.data.dofp`).
+None means everything is observed.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import torch
@@ -23,12 +29,14 @@ class RayBundle:
         directions: ``(N, 3)`` unit camera ray directions d (into the scene).
         camera_frames: ``(N, 3, 3)`` Mitsuba camera frames (z = −d) of the rays.
         stokes: ``(N, C, 4)`` target Stokes vectors in ``camera_frames``, or None.
+        mask: ``(N, C, 4)`` bool, True where ``stokes`` is observed, or None (all observed).
     """
 
     origins: torch.Tensor
     directions: torch.Tensor
     camera_frames: torch.Tensor
     stokes: torch.Tensor | None = None
+    mask: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.origins.shape[0])
@@ -40,6 +48,7 @@ class RayBundle:
             self.directions[idx],
             self.camera_frames[idx],
             None if self.stokes is None else self.stokes[idx],
+            None if self.mask is None else self.mask[idx],
         )
 
     def to(self, device: torch.device | str, dtype: torch.dtype | None = None) -> RayBundle:
@@ -47,8 +56,56 @@ class RayBundle:
             return None if t is None else t.to(device=device, dtype=dtype or t.dtype)
 
         return RayBundle(
-            move(self.origins), move(self.directions), move(self.camera_frames), move(self.stokes)
+            move(self.origins),
+            move(self.directions),
+            move(self.camera_frames),
+            move(self.stokes),
+            None if self.mask is None else self.mask.to(device=device),
         )
+
+
+@dataclass
+class Intrinsics:
+    """Pinhole camera intrinsics in pixels, with OpenCV's lens distortion.
+
+    COLMAP / nerfstudio conventions: pixel (row, col) has its centre at image coordinates
+    (u, v) = (col + 0.5, row + 0.5) (the image's top-left corner is (0, 0)); its normalized
+    distorted coordinates are x_d = (u − cx) / fl_x (right), y_d = (v − cy) / fl_y (DOWN).
+    OpenCV's model maps undistorted (x, y) to them: with r² = x² + y², radial
+    1 + k1 r² + k2 r⁴ + k3 r⁶,
+    x_d = x · radial + 2 p1 x y + p2 (r² + 2 x²),  y_d = y · radial + p1 (r² + 2 y²) + 2 p2 x y.
+    The camera ray through (x, y) is (x, −y, −1) in OpenGL camera axes.
+    """
+
+    fl_x: float
+    fl_y: float
+    cx: float
+    cy: float
+    k1: float = 0.0
+    k2: float = 0.0
+    k3: float = 0.0
+    p1: float = 0.0
+    p2: float = 0.0
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, fov_x: float) -> Intrinsics:
+        """Square pixels, principal point at the image centre, horizontal field of view
+        ``fov_x`` radians (Mitsuba's perspective sensor; Blender's ``camera_angle_x``)."""
+        focal = 0.5 * width / math.tan(0.5 * fov_x)
+        return cls(focal, focal, 0.5 * width, 0.5 * height)
+
+    @property
+    def distortion(self) -> tuple[float, float, float, float, float]:
+        """(k1, k2, k3, p1, p2)."""
+        return (self.k1, self.k2, self.k3, self.p1, self.p2)
+
+    @property
+    def distorted(self) -> bool:
+        return any(c != 0.0 for c in self.distortion)
+
+    def fov_x(self, width: int) -> float:
+        """Horizontal field of view (radians) of an undistorted, centred ``width``-pixel image."""
+        return 2.0 * math.atan(0.5 * width / self.fl_x)
 
 
 @dataclass
@@ -63,6 +120,9 @@ class View:
         fov_x: horizontal field of view in radians.
         stokes: ``(H, W, C, 4)`` Stokes image in the Mitsuba camera frame, row 0 at the top,
             or None for a camera without an image (e.g. a render path).
+        intrinsics: focal lengths, principal point and distortion; None = square pixels,
+            centred principal point, ``fov_x`` (:meth:`camera_intrinsics`).
+        mask: ``(H, W, C, 4)`` bool, True where ``stokes`` is observed, or None (all observed).
     """
 
     name: str
@@ -71,6 +131,31 @@ class View:
     height: int
     fov_x: float
     stokes: torch.Tensor | None = None
+    intrinsics: Intrinsics | None = None
+    mask: torch.Tensor | None = None
+
+    def __post_init__(self) -> None:
+        if self.mask is None:
+            return
+        shape = tuple(self.mask.shape)
+        expected = (
+            (self.height, self.width, None, 4) if self.stokes is None else tuple(self.stokes.shape)
+        )
+        if (
+            self.mask.dtype != torch.bool
+            or len(shape) != 4
+            or any(e is not None and e != m for e, m in zip(expected, shape, strict=True))
+        ):
+            raise ValueError(
+                f"view {self.name!r}: mask must be a bool tensor shaped like its Stokes image "
+                f"{expected} (H, W, C, 4), got {self.mask.dtype} {shape}"
+            )
+
+    def camera_intrinsics(self) -> Intrinsics:
+        """``intrinsics``, or the centred pinhole of ``fov_x`` when it is None."""
+        if self.intrinsics is not None:
+            return self.intrinsics
+        return Intrinsics.from_fov(self.width, self.height, self.fov_x)
 
 
 @dataclass
