@@ -10,7 +10,8 @@ mono or IMX250MYR colour; layouts and angle convention in :mod:`nesp_s2l2.data.d
 2. mean photo-electrons = exposure · full_well · I_θ (``exposure`` 1 fills the well at
    I_θ = 1 in render units), Poisson shot noise, clipped at the full-well capacity;
 3. Gaussian read noise (``read_noise`` electrons), gain full_well → 2^bits − 1 DN, rounding
-   to integers, clipping to [0, 2^bits − 1] (ADC saturation).
+   to integers, clipping to [0, 2^bits − 1]; a full well reads 2^bits − 1 (saturation is
+   always the top code, so a reader can find it: ``raw >= white_level``).
 
 The raw mosaic is written as a 16-bit PNG with the ``bits``-bit value shifted left by
 16 − bits (the SDKs' MSB alignment; :mod:`nesp_s2l2.io.raw`), white level
@@ -126,6 +127,6 @@ def simulate_dofp(
     well_full = electrons >= cfg.full_well
     electrons += rng.normal(0.0, cfg.read_noise, electrons.shape) if cfg.read_noise else 0.0
     top = 2**cfg.bits - 1
-    dn = np.rint(electrons * (top / cfg.full_well))
-    saturated = well_full | (dn >= top)
-    return np.clip(dn, 0, top).astype(np.uint16), saturated
+    dn = np.clip(np.rint(electrons * (top / cfg.full_well)), 0, top)
+    dn[well_full] = top  # a full well reads full scale (the ADC range ends at the full well)
+    return dn.astype(np.uint16), dn >= top
