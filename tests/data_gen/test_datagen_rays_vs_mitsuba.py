@@ -1,8 +1,11 @@
 """The loader's rays are Mitsuba's own: checked against ``sensor.sample_ray`` to 1e-5.
 
-Full chain: config → generate (poses written to transforms.json) → load_dataset → view_rays,
-compared pixel by pixel with the Mitsuba sensor placed at the pose each view was rendered
-from. Pixel (row, col) ↔ film sample ((col + 0.5) / W, (row + 0.5) / H), row 0 at the top.
+Full chain: config → generate (poses and nerfstudio-style fl_x, fl_y, cx, cy written to
+transforms.json) → load_dataset → view_rays, compared pixel by pixel with the Mitsuba sensor
+placed at the pose each view was rendered from. Pixel (row, col) ↔ film sample
+((col + 0.5) / W, (row + 0.5) / H), row 0 at the top. The Stokes frame the loader builds from
+the camera axes is the one Mitsuba's ``stokes`` integrator rotates its output into
+(stokes.cpp: target basis x = d × (sensor to_world · (0, 1, 0)), z = −d), also to 1e-5.
 """
 
 from __future__ import annotations
@@ -71,6 +74,15 @@ def test_rays_match_sample_ray(tmp_path, make_config):
                 np.testing.assert_allclose(o, centre, atol=1e-12)
                 expected_o = o + near / float(d @ forward) * d
                 np.testing.assert_allclose(np.array(ray.o), expected_o, atol=1e-5)
+                # Mitsuba's camera Stokes frame of this ray
+                vertical = np.array(sensor.world_transform() @ mi.ScalarVector3f(0.0, 1.0, 0.0))
+                x_mi = np.cross(np.array(ray.d), vertical)
+                x_mi /= np.linalg.norm(x_mi)
+                frame = rays.camera_frames[i].numpy()
+                np.testing.assert_allclose(frame[:, 0], x_mi, atol=1e-5)
+                np.testing.assert_allclose(frame[:, 2], -np.array(ray.d), atol=1e-5)
+                np.testing.assert_allclose(frame[:, 1], np.cross(-np.array(ray.d), x_mi), atol=1e-5)
+        assert view.intrinsics is not None  # read from fl_x, fl_y, cx, cy
         # the sensor's up vector is the frame's reference (x = d x up)
         up = np.array(sensor.world_transform() @ mi.ScalarVector3f(0.0, 1.0, 0.0))
         np.testing.assert_allclose(up, view.c2w[:3, 1].numpy(), atol=1e-6)
