@@ -11,6 +11,7 @@ from pathlib import Path
 import yaml
 
 from data_gen.config import ConfigError, load_config
+from nesp_s2l2.io.config import config_yaml
 
 __all__ = ["main", "PRESET_DIR", "list_presets", "resolve_config"]
 
@@ -61,12 +62,21 @@ def _parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             f"presets (configs/data/; pass the name or a path):\n{lines or '  (none)'}\n\n"
+            "overrides: key.sub=value pairs after the options, values parsed as YAML (the "
+            "syntax of nesp-train), applied in order, then the convenience flags; e.g.\n"
+            "  nesp-datagen --config tiny --out data/t render.spp=64 "
+            "'world_pose.euler_xyz_deg=[0, 0, 90]'\n"
+            "--res/--spp/--seed/--variant/--world-pose/--views stand for render.width+height, "
+            "render.spp, render.seed,\nrender.variant, world_pose.euler_xyz_deg, "
+            "cameras.groups. Unknown keys are errors.\n\n"
             "example: nesp-datagen --config tiny --out data/tiny"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--config", required=True, help="YAML config file or preset name")
-    parser.add_argument("--out", required=True, help="output folder (refused if not empty)")
+    parser.add_argument(
+        "--out", help="output folder (refused if not empty; required unless --show-config)"
+    )
     parser.add_argument(
         "--views", type=int, help="number of TRAIN views (spread over the train camera groups)"
     )
@@ -99,11 +109,20 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--show-config",
+        action="store_true",
+        help="print the resolved config (YAML, overrides applied) and exit",
+    )
+    parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_intermixed_args(argv)
+    if args.out is None and not args.show_config:
+        parser.error("the following arguments are required: --out")
     try:
         from data_gen.dataset import apply_overrides, generate, parse_shard
 
@@ -113,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         elif int(os.environ.get("WORLD_SIZE", "1")) > 1 and "RANK" in os.environ:
             shard = parse_shard(f"{os.environ['RANK']}/{os.environ['WORLD_SIZE']}")
 
-        cfg = load_config(resolve_config(args.config))
+        cfg = load_config(resolve_config(args.config), args.overrides)
         pose = None
         if args.world_pose is not None:
             try:
@@ -131,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
             variant=args.variant,
             world_pose=pose,
         )
+        if args.show_config:
+            print(config_yaml(cfg.to_yaml_dict()), end="")
+            return 0
         result = generate(
             cfg,
             args.out,

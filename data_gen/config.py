@@ -16,6 +16,13 @@ optional; see ``docs/datagen.md`` and the shipped presets for examples):
 ``scene_bbox`` [[xmin, ymin, zmin], [xmax, ymax, zmax]] (default: union of the non-background
                objects' boxes)
 
+Loading, ``key.sub=value`` overrides and the type checks are :mod:`nesp_s2l2.io.config`
+(OmegaConf structured configs; a new section is one more dataclass field of
+:class:`DatasetConfig`). Two things stay hand-written: the ``{type: ..., params}`` plugin
+specs of materials and emitters, whose parameters depend on the type (``MATERIAL_PARAMS``,
+``EMITTER_PARAMS``), and the per-shape keys of objects (``SHAPES``); range checks are
+:meth:`DatasetConfig.validate`.
+
 This module has no Mitsuba import; :mod:`data_gen.scene` turns a config into a scene dict.
 """
 
@@ -23,13 +30,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import types
-import typing
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from nesp_s2l2.io.config import (
+    NOT_A_KEY,
+    OVERRIDES_SOURCE,
+    ConfigError,
+    apply_dotlist,
+    build,
+    load,
+    to_plain,
+)
 
 __all__ = [
     "ConfigError",
@@ -44,15 +58,12 @@ __all__ = [
     "DatasetConfig",
     "load_config",
     "parse_config",
+    "with_overrides",
     "MATERIAL_PARAMS",
     "EMITTER_PARAMS",
     "SHAPES",
     "PLACEMENTS",
 ]
-
-
-class ConfigError(ValueError):
-    """A config problem; the message names the file and the key."""
 
 
 PLACEMENTS = ("orbit", "upper_hemisphere", "full_sphere")
@@ -243,311 +254,272 @@ class DatasetConfig:
     emitters: list[Emitter] = field(default_factory=list)
     objects: list[SceneObject] = field(default_factory=list)
     scene_bbox: list[list[float]] | None = None
-    source: str = "<dict>"
+    source: str = field(default="<dict>", metadata=NOT_A_KEY)  # where it was read from
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved config as plain data (written next to the dataset)."""
-        return _plain(self)
+        return dataclasses.asdict(self)
+
+    def to_yaml_dict(self) -> dict[str, Any]:
+        """The resolved config in its YAML form (``{type: ..., params}`` plugin specs, only
+        each shape's keys): :func:`parse_config` reads it back into an equal config."""
+        data = to_plain(self)
+        data["materials"] = {n: {"type": m.type, **m.params} for n, m in self.materials.items()}
+        data["emitters"] = [{"type": e.type, **e.params} for e in self.emitters]
+        data["objects"] = [
+            {k: v for k, v in o.items() if k in _OBJECT_COMMON or k in SHAPES[o["shape"]]}
+            for o in data["objects"]
+        ]
+        return data
+
+    def validate(self) -> None:
+        """Range checks that the field types cannot express (errors name key and source)."""
+        r, cameras = self.render, self.cameras
+        for key in ("width", "spp"):
+            _check_positive(self.source, f"render.{key}", getattr(r, key))
+        if r.height is not None:
+            _check_positive(self.source, "render.height", r.height)
+        if r.max_depth != -1 and r.max_depth < 1:
+            raise _error(self.source, "render.max_depth", f"must be >= 1 or -1, got {r.max_depth}")
+        if not 0 < r.fov_deg < 180:
+            raise _error(self.source, "render.fov_deg", f"must be in (0, 180), got {r.fov_deg}")
+        if r.variant != "auto" and not r.variant.endswith("_polarized"):
+            raise _error(
+                self.source,
+                "render.variant",
+                f"need 'auto' or a *_polarized variant, got {r.variant!r}",
+            )
+        _check_length(self.source, "cameras.target", cameras.target, 3)
+        _check_length(self.source, "cameras.up", cameras.up, 3)
+        _check_positive(self.source, "cameras.radius", cameras.radius)
+        if not cameras.groups:
+            raise _error(self.source, "cameras.groups", "need a non-empty list of camera groups")
+        for i, g in enumerate(cameras.groups):
+            _check_camera_group(self.source, f"cameras.groups[{i}]", g)
+        _check_length(self.source, "world_pose.euler_xyz_deg", self.world_pose.euler_xyz_deg, 3)
+        if not self.objects:
+            raise _error(self.source, "objects", "need a non-empty list of objects")
+        for i, obj in enumerate(self.objects):
+            _check_object(self.source, f"objects[{i}]", obj, self.materials)
+        names = [o.name for o in self.objects]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise _error(self.source, "objects", f"duplicate object names {dupes}")
+        if self.scene_bbox is not None:
+            bbox = self.scene_bbox
+            if len(bbox) != 2:
+                raise _error(
+                    self.source, "scene_bbox", "expected [[xmin, ymin, zmin], [xmax, ymax, zmax]]"
+                )
+            for i, corner in enumerate(bbox):
+                _check_length(self.source, f"scene_bbox[{i}]", corner, 3)
+            if any(hi <= lo for lo, hi in zip(*bbox, strict=True)):
+                raise _error(self.source, "scene_bbox", f"max corner must exceed min, got {bbox}")
+        _check_finite(self.source, "", self)
 
 
-def _plain(value: Any) -> Any:
-    if dataclasses.is_dataclass(value):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
+def _error(source: str, where: str, msg: str) -> ConfigError:
+    return ConfigError(f"{source}: {where}: {msg}")
 
 
-class _Ctx:
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def error(self, where: str, msg: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {where}: {msg}")
-
-
-def _number(ctx: _Ctx, where: str, value: Any, integer: bool = False) -> float | int:
+def _number(source: str, where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ctx.error(where, f"expected a number, got {value!r}")
-    if integer:
-        if float(value) != int(value):
-            raise ctx.error(where, f"expected an integer, got {value!r}")
-        return int(value)
+        raise _error(source, where, f"expected a number, got {value!r}")
     if not math.isfinite(float(value)):
-        raise ctx.error(where, f"expected a finite number, got {value!r}")
+        raise _error(source, where, f"expected a finite number, got {value!r}")
     return float(value)
 
 
-def _vector(ctx: _Ctx, where: str, value: Any, n: int) -> list[float]:
+def _vector(source: str, where: str, value: Any, n: int) -> list[float]:
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise ctx.error(where, f"expected a list of {n} numbers, got {value!r}")
-    return [float(_number(ctx, f"{where}[{i}]", v)) for i, v in enumerate(value)]
+        raise _error(source, where, f"expected a list of {n} numbers, got {value!r}")
+    return [_number(source, f"{where}[{i}]", v) for i, v in enumerate(value)]
 
 
-def _color(ctx: _Ctx, where: str, value: Any) -> float | list[float]:
+def _color(source: str, where: str, value: Any) -> float | list[float]:
+    """A colour: a number or [r, g, b], all >= 0."""
     if isinstance(value, (list, tuple)):
-        rgb = _vector(ctx, where, value, 3)
-        if min(rgb) < 0:
-            raise ctx.error(where, f"colour values must be >= 0, got {rgb}")
-        return rgb
-    v = float(_number(ctx, where, value))
-    if v < 0:
-        raise ctx.error(where, f"must be >= 0, got {v}")
-    return v
+        color = _vector(source, where, value, 3)
+        if min(color) < 0:
+            raise _error(source, where, f"colour values must be >= 0, got {color}")
+        return color
+    if _number(source, where, value) < 0:
+        raise _error(source, where, f"must be >= 0, got {value}")
+    return float(value)
 
 
-def _convert(ctx: _Ctx, where: str, tp: Any, value: Any) -> Any:
-    """Convert ``value`` to the annotated dataclass field type ``tp``."""
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
-            return None
-        return _convert(ctx, where, args[0], value)
-    if tp is Any:
-        return value
-    if dataclasses.is_dataclass(tp):
-        return _build(ctx, where, tp, value)
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ctx.error(where, f"expected true or false, got {value!r}")
-        return value
-    if tp is int:
-        return _number(ctx, where, value, integer=True)
-    if tp is float:
-        return _number(ctx, where, value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ctx.error(where, f"expected a string, got {value!r}")
-        return value
-    if origin is list:
-        (item,) = typing.get_args(tp)
-        if not isinstance(value, list):
-            raise ctx.error(where, f"expected a list, got {value!r}")
-        return [_convert(ctx, f"{where}[{i}]", item, v) for i, v in enumerate(value)]
-    raise ctx.error(where, f"unsupported field type {tp}")  # pragma: no cover
+def _check_length(source: str, where: str, value: list[float], n: int) -> None:
+    if len(value) != n:
+        raise _error(source, where, f"expected a list of {n} numbers, got {value!r}")
 
 
-def _build(ctx: _Ctx, where: str, cls: type, data: Any, skip: tuple[str, ...] = ()) -> Any:
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ctx.error(where, f"expected a mapping, got {type(data).__name__} {data!r}")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.name not in skip]
-    for key in data:
-        if key not in names:
-            raise ctx.error(f"{where}.{key}" if where else key, f"unknown key (allowed: {names})")
-    kwargs = {
-        key: _convert(ctx, f"{where}.{key}" if where else key, hints[key], value)
-        for key, value in data.items()
-    }
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:
-        raise ctx.error(where or "<top>", str(exc)) from exc
+def _check_positive(source: str, where: str, value: float) -> None:
+    if value <= 0:
+        raise _error(source, where, f"must be > 0, got {value}")
 
 
-def _typed_plugin(ctx, where: str, kind: str, table: dict, spec: Any, base: Path):
+def _check_finite(source: str, where: str, value: Any) -> None:
+    """Every float of a config dataclass tree is finite (no .inf / .nan)."""
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            _check_finite(source, f"{where}.{f.name}" if where else f.name, getattr(value, f.name))
+    elif isinstance(value, (list, dict)):
+        items = value.items() if isinstance(value, dict) else enumerate(value)
+        for k, v in items:
+            _check_finite(source, f"{where}.{k}" if isinstance(value, dict) else f"{where}[{k}]", v)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise _error(source, where, f"expected a finite number, got {value!r}")
+
+
+def _check_camera_group(source: str, w: str, g: CameraGroup) -> None:
+    if g.split not in SPLIT_NAMES:
+        raise _error(source, f"{w}.split", f"must be one of {SPLIT_NAMES}, got {g.split!r}")
+    if g.placement not in PLACEMENTS:
+        raise _error(
+            source, f"{w}.placement", f"unknown placement {g.placement!r} (known: {PLACEMENTS})"
+        )
+    if g.azimuths_deg is not None and g.placement != "orbit":
+        raise _error(source, f"{w}.azimuths_deg", "only for placement 'orbit'")
+    if g.count < 1:
+        raise _error(source, f"{w}.count", f"must be >= 1, got {g.count}")
+    if not -90 < g.elevation_deg < 90:
+        raise _error(source, f"{w}.elevation_deg", f"must be in (-90, 90), got {g.elevation_deg}")
+    if not 0 <= g.min_elevation_deg < g.max_elevation_deg < 90:
+        raise _error(source, f"{w}.min_elevation_deg", "need 0 <= min < max < 90 degrees")
+    if g.radius is not None:
+        _check_positive(source, f"{w}.radius", g.radius)
+
+
+def _check_object(source: str, w: str, obj: SceneObject, materials: dict[str, Material]) -> None:
+    _check_length(source, f"{w}.center", obj.center, 3)
+    _check_length(source, f"{w}.euler_xyz_deg", obj.euler_xyz_deg, 3)
+    if obj.size is not None:
+        _check_length(source, f"{w}.size", obj.size, 3 if obj.shape == "box" else 2)
+    for key in ("radius", "length", "major_radius", "minor_radius", "scale"):
+        _check_positive(source, f"{w}.{key}", getattr(obj, key))
+    if obj.material is not None and obj.material not in materials:
+        raise _error(
+            source,
+            f"{w}.material",
+            f"unknown material {obj.material!r} (defined: {sorted(materials)})",
+        )
+    if obj.emitter is not None:
+        _color(source, f"{w}.emitter.radiance", obj.emitter.radiance)
+    if obj.shape == "mesh":
+        path = Path(obj.filename or "")
+        if not obj.filename or path.suffix.lower() not in (".obj", ".ply"):
+            raise _error(source, f"{w}.filename", f"a mesh needs an .obj or .ply file, got {path}")
+        if not path.is_file():
+            raise _error(source, f"{w}.filename", f"file not found: {path}")
+
+
+def _typed_plugin(source: str, where: str, kind: str, table: dict, spec: Any, base: Path):
     """A ``{type: ..., params...}`` mapping checked against ``table`` (type → parameter
     schema): returns (type, typed params); errors name ``where`` and the known types."""
     if not isinstance(spec, dict) or "type" not in spec:
-        raise ctx.error(where, "expected a mapping with a 'type'")
+        raise _error(source, where, "expected a mapping with a 'type'")
     spec = dict(spec)
     ptype = spec.pop("type")
     if ptype not in table:
-        raise ctx.error(f"{where}.type", f"unknown {kind} {ptype!r} (known: {sorted(table)})")
-    return ptype, _typed_params(ctx, where, table[ptype], spec, base)
-
-
-def _typed_params(
-    ctx: _Ctx, where: str, schema: dict[str, str], data: dict[str, Any], base: Path
-) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        if key not in schema:
-            raise ctx.error(f"{where}.{key}", f"unknown key (allowed: {sorted(schema)})")
-        kind = schema[key]
+        raise _error(source, f"{where}.type", f"unknown {kind} {ptype!r} (known: {sorted(table)})")
+    schema = table[ptype]
+    params: dict[str, Any] = {}
+    for key, value in spec.items():
         w = f"{where}.{key}"
-        if kind == "color":
-            out[key] = _color(ctx, w, value)
-        elif kind == "float":
-            out[key] = float(_number(ctx, w, value))
-        elif kind == "vec3":
-            out[key] = _vector(ctx, w, value, 3)
-        elif kind == "ior":
-            out[key] = value if isinstance(value, str) else float(_number(ctx, w, value))
-        elif kind == "bool":
-            out[key] = _convert(ctx, w, bool, value)
-        elif kind == "path":
-            path = (base / _convert(ctx, w, str, value)).resolve()
+        if key not in schema:
+            raise _error(source, w, f"unknown key (allowed: {sorted(schema)})")
+        kind_ = schema[key]
+        if kind_ == "color":
+            params[key] = _color(source, w, value)
+        elif kind_ == "float":
+            params[key] = _number(source, w, value)
+        elif kind_ == "vec3":
+            params[key] = _vector(source, w, value, 3)
+        elif kind_ == "ior":
+            params[key] = value if isinstance(value, str) else _number(source, w, value)
+        elif not isinstance(value, bool if kind_ == "bool" else str):
+            raise _error(source, w, f"expected {kind_}, got {value!r}")
+        elif kind_ == "path":
+            path = (base / value).resolve()
             if not path.is_file():
-                raise ctx.error(w, f"file not found: {path}")
-            out[key] = str(path)
+                raise _error(source, w, f"file not found: {path}")
+            params[key] = str(path)
         else:
-            out[key] = _convert(ctx, w, str, value)
-    return out
+            params[key] = value
+    return ptype, params
 
 
-def _check_positive(ctx: _Ctx, where: str, value: float, strict: bool = True) -> None:
-    if value <= 0 if strict else value < 0:
-        raise ctx.error(where, f"must be {'>' if strict else '>='} 0, got {value}")
-
-
-def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None) -> DatasetConfig:
-    """Validate a config mapping (as read from YAML) into a :class:`DatasetConfig`."""
-    ctx = _Ctx(source)
-    base = base_dir or Path.cwd()
-    if not isinstance(data, dict):
-        raise ctx.error("<top>", f"expected a mapping of sections, got {type(data).__name__}")
-    top = [f.name for f in dataclasses.fields(DatasetConfig) if f.name != "source"]
-    for key in data:
-        if key not in top:
-            raise ctx.error(key, f"unknown key (allowed: {top})")
-    if "name" not in data:
-        raise ctx.error("name", "missing (the dataset's name)")
-    name = _convert(ctx, "name", str, data["name"])
-    render = _build(ctx, "render", RenderSettings, data.get("render"))
-    cameras_raw = dict(data.get("cameras") or {})
-    groups_raw = cameras_raw.pop("groups", None)
-    cameras = _build(ctx, "cameras", CameraSettings, cameras_raw, skip=("groups",))
-    if not isinstance(groups_raw, list) or not groups_raw:
-        raise ctx.error("cameras.groups", "need a non-empty list of camera groups")
-    cameras.groups = [
-        _build(ctx, f"cameras.groups[{i}]", CameraGroup, g) for i, g in enumerate(groups_raw)
-    ]
-    world_pose = _build(ctx, "world_pose", WorldPose, data.get("world_pose"))
-
-    materials: dict[str, Material] = {}
-    mats_raw = data.get("materials") or {}
-    if not isinstance(mats_raw, dict):
-        raise ctx.error("materials", "expected a mapping name -> {type: ..., ...}")
-    for mname, spec in mats_raw.items():
-        mtype, params = _typed_plugin(
-            ctx, f"materials.{mname}", "material", MATERIAL_PARAMS, spec, base
-        )
-        materials[str(mname)] = Material(str(mname), mtype, params)
-
-    emitters: list[Emitter] = []
-    for i, spec in enumerate(data.get("emitters") or []):
-        etype, params = _typed_plugin(ctx, f"emitters[{i}]", "emitter", EMITTER_PARAMS, spec, base)
-        emitters.append(Emitter(etype, params))
-
-    objects: list[SceneObject] = []
-    objs_raw = data.get("objects")
-    if not isinstance(objs_raw, list) or not objs_raw:
-        raise ctx.error("objects", "need a non-empty list of objects")
-    for i, spec in enumerate(objs_raw):
+def _check_object_keys(source: str, objects: Any) -> None:
+    """Each object names a known shape and only that shape's keys (``SHAPES``)."""
+    for i, spec in enumerate(objects if isinstance(objects, list) else []):
         w = f"objects[{i}]"
         if not isinstance(spec, dict) or "shape" not in spec:
-            raise ctx.error(w, "expected a mapping with a 'shape'")
+            raise _error(source, w, "expected a mapping with a 'shape'")
         shape = spec["shape"]
         if shape not in SHAPES:
-            raise ctx.error(f"{w}.shape", f"unknown shape {shape!r} (known: {sorted(SHAPES)})")
+            raise _error(source, f"{w}.shape", f"unknown shape {shape!r} (known: {sorted(SHAPES)})")
         allowed = set(SHAPES[shape]) | set(_OBJECT_COMMON)
         for key in spec:
             if key not in allowed:
-                raise ctx.error(
-                    f"{w}.{key}", f"unknown key for shape {shape!r} (allowed: {sorted(allowed)})"
+                raise _error(
+                    source,
+                    f"{w}.{key}",
+                    f"unknown key for shape {shape!r} (allowed: {sorted(allowed)})",
                 )
-        obj = _build(ctx, w, SceneObject, spec)
-        obj.name = obj.name or f"{shape}_{i}"
-        for key in ("center",):
-            obj.center = _vector(ctx, f"{w}.{key}", obj.center, 3)
-        obj.euler_xyz_deg = _vector(ctx, f"{w}.euler_xyz_deg", obj.euler_xyz_deg, 3)
-        if obj.size is not None:
-            obj.size = _vector(ctx, f"{w}.size", obj.size, 3 if shape == "box" else 2)
-        for key in ("radius", "length", "major_radius", "minor_radius", "scale"):
-            _check_positive(ctx, f"{w}.{key}", getattr(obj, key))
-        if obj.material is not None and obj.material not in materials:
-            raise ctx.error(
-                f"{w}.material", f"unknown material {obj.material!r} (defined: {sorted(materials)})"
-            )
-        if obj.emitter is not None:
-            obj.emitter.radiance = _color(ctx, f"{w}.emitter.radiance", obj.emitter.radiance)
-        if shape == "mesh":
-            if not obj.filename:
-                raise ctx.error(f"{w}.filename", "a mesh needs a filename (.obj or .ply)")
-            path = (base / obj.filename).resolve()
-            if path.suffix.lower() not in (".obj", ".ply"):
-                raise ctx.error(f"{w}.filename", f"expected an .obj or .ply file, got {path}")
-            if not path.is_file():
-                raise ctx.error(f"{w}.filename", f"file not found: {path}")
-            obj.filename = str(path)
-        objects.append(obj)
-    names = [o.name for o in objects]
-    dupes = sorted({n for n in names if names.count(n) > 1})
-    if dupes:
-        raise ctx.error("objects", f"duplicate object names {dupes}")
 
-    # Settings checks.
-    r = render
-    for key in ("width", "spp"):
-        _check_positive(ctx, f"render.{key}", getattr(r, key))
-    if r.height is not None:
-        _check_positive(ctx, "render.height", r.height)
-    if r.max_depth != -1 and r.max_depth < 1:
-        raise ctx.error("render.max_depth", f"must be >= 1 or -1 (unlimited), got {r.max_depth}")
-    if not 0 < r.fov_deg < 180:
-        raise ctx.error("render.fov_deg", f"must be in (0, 180), got {r.fov_deg}")
-    if r.variant != "auto" and not r.variant.endswith("_polarized"):
-        raise ctx.error(
-            "render.variant", f"need 'auto' or a *_polarized variant, got {r.variant!r}"
+
+def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None) -> DatasetConfig:
+    """Validate a config mapping (as read from YAML) into a :class:`DatasetConfig`.
+
+    Relative file names (meshes, env maps) are resolved against ``base_dir`` (default: the
+    current folder).
+    """
+    base = base_dir or Path.cwd()
+    if not isinstance(data, dict):
+        raise _error(source, "<top>", f"expected a mapping of sections, got {type(data).__name__}")
+    if "name" not in data:
+        raise _error(source, "name", "missing (the dataset's name)")
+    mats_raw = data.get("materials") or {}
+    if not isinstance(mats_raw, dict):
+        raise _error(source, "materials", "expected a mapping name -> {type: ..., ...}")
+    materials = {
+        str(name): Material(
+            str(name),
+            *_typed_plugin(source, f"materials.{name}", "material", MATERIAL_PARAMS, spec, base),
         )
-    cameras.target = _vector(ctx, "cameras.target", cameras.target, 3)
-    cameras.up = _vector(ctx, "cameras.up", cameras.up, 3)
-    _check_positive(ctx, "cameras.radius", cameras.radius)
-    for i, g in enumerate(cameras.groups):
-        w = f"cameras.groups[{i}]"
-        if g.split not in SPLIT_NAMES:
-            raise ctx.error(f"{w}.split", f"must be one of {SPLIT_NAMES}, got {g.split!r}")
-        if g.placement not in PLACEMENTS:
-            raise ctx.error(
-                f"{w}.placement", f"unknown placement {g.placement!r} (known: {PLACEMENTS})"
-            )
+        for name, spec in mats_raw.items()
+    }
+    emitters = [
+        Emitter(*_typed_plugin(source, f"emitters[{i}]", "emitter", EMITTER_PARAMS, spec, base))
+        for i, spec in enumerate(data.get("emitters") or [])
+    ]
+    _check_object_keys(source, data.get("objects"))
+    plain = {k: v for k, v in data.items() if k not in ("materials", "emitters")}
+    cfg = build(DatasetConfig, plain, source)
+    cfg.materials, cfg.emitters, cfg.source = materials, emitters, source
+    for i, obj in enumerate(cfg.objects):
+        obj.name = obj.name or f"{obj.shape}_{i}"
+        if obj.shape == "mesh" and obj.filename:
+            obj.filename = str((base / obj.filename).resolve())
+    for g in cfg.cameras.groups:
         if g.azimuths_deg is not None:
-            if g.placement != "orbit":
-                raise ctx.error(f"{w}.azimuths_deg", "only for placement 'orbit'")
             g.count = len(g.azimuths_deg)
-        if g.count < 1:
-            raise ctx.error(f"{w}.count", f"must be >= 1, got {g.count}")
-        if not -90 < g.elevation_deg < 90:
-            raise ctx.error(f"{w}.elevation_deg", f"must be in (-90, 90), got {g.elevation_deg}")
-        if not 0 <= g.min_elevation_deg < g.max_elevation_deg < 90:
-            raise ctx.error(f"{w}.min_elevation_deg", "need 0 <= min < max < 90 degrees")
-        if g.radius is not None:
-            _check_positive(ctx, f"{w}.radius", g.radius)
-    world_pose.euler_xyz_deg = _vector(ctx, "world_pose.euler_xyz_deg", world_pose.euler_xyz_deg, 3)
-    bbox = data.get("scene_bbox")
-    if bbox is not None:
-        if not isinstance(bbox, list) or len(bbox) != 2:
-            raise ctx.error("scene_bbox", "expected [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
-        bbox = [_vector(ctx, f"scene_bbox[{i}]", b, 3) for i, b in enumerate(bbox)]
-        if any(hi <= lo for lo, hi in zip(*bbox, strict=True)):
-            raise ctx.error("scene_bbox", f"max corner must exceed min corner, got {bbox}")
-    return DatasetConfig(
-        name=name,
-        description=_convert(ctx, "description", str, data.get("description", "")),
-        render=render,
-        cameras=cameras,
-        world_pose=world_pose,
-        materials=materials,
-        emitters=emitters,
-        objects=objects,
-        scene_bbox=bbox,
-        source=source,
-    )
+    cfg.validate()
+    return cfg
 
 
-def load_config(path: str | Path) -> DatasetConfig:
-    """Read and validate a YAML config file."""
+def load_config(path: str | Path, overrides: Sequence[str] | None = None) -> DatasetConfig:
+    """Read and validate a YAML config file, with ``key.sub=value`` overrides (relative file
+    names inside it are resolved against its folder)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: malformed YAML: {exc}") from exc
-    return parse_config(data, source=str(path), base_dir=path.parent)
+    return load(path, overrides, lambda data, source: parse_config(data, source, path.parent))
+
+
+def with_overrides(cfg: DatasetConfig, overrides: Sequence[str]) -> DatasetConfig:
+    """A new config: ``cfg`` with ``key.sub=value`` overrides (errors name the key)."""
+    if not overrides:
+        return cfg
+    source = cfg.source
+    if not source.endswith(OVERRIDES_SOURCE):
+        source = f"{source} + {OVERRIDES_SOURCE}"
+    return parse_config(apply_dotlist(cfg.to_yaml_dict(), overrides, source), source)

@@ -20,7 +20,7 @@ resume by construction). Whichever shard finds every view complete when it finis
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import hashlib
 import json
 import math
@@ -35,7 +35,7 @@ import numpy as np
 import yaml
 
 from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
-from data_gen.config import DatasetConfig
+from data_gen.config import DatasetConfig, with_overrides
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.viz import save_stokes_panel
@@ -43,6 +43,7 @@ from nesp_s2l2.viz import save_stokes_panel
 __all__ = [
     "GenerationResult",
     "apply_overrides",
+    "flag_overrides",
     "generate",
     "parse_shard",
     "MANIFEST",
@@ -77,7 +78,7 @@ class GenerationResult:
     complete: bool = True  # every view present and transforms.json written
 
 
-def apply_overrides(
+def flag_overrides(
     cfg: DatasetConfig,
     *,
     views: int | None = None,
@@ -86,27 +87,24 @@ def apply_overrides(
     seed: int | None = None,
     variant: str | None = None,
     world_pose: list[float] | None = None,
-) -> DatasetConfig:
-    """A copy of ``cfg`` with command-line overrides.
+) -> list[str]:
+    """The ``key.sub=value`` overrides that nesp-datagen's convenience flags stand for.
 
     ``views`` is the number of TRAIN views, spread over the train camera groups in
     proportion to their counts (at least one each; explicit azimuth lists are replaced by
-    even spacing from the group's offset). ``res`` sets the width; the height keeps the
-    config's aspect ratio. ``world_pose`` replaces ``world_pose.euler_xyz_deg`` (degrees).
+    even spacing from the group's offset; with fewer views than train groups the last
+    groups are dropped): one ``cameras.groups=[...]`` override. ``res`` sets
+    ``render.width``; ``render.height`` keeps the config's aspect ratio. ``spp``, ``seed``,
+    ``variant`` set ``render.*``; ``world_pose`` sets ``world_pose.euler_xyz_deg`` (degrees).
     """
-    cfg = copy.deepcopy(cfg)
+    out: list[str] = []
     if views is not None:
         if views < 1:
             raise ValueError(f"--views: need at least 1 train view, got {views}")
         groups = [g for g in cfg.cameras.groups if g.split == "train"]
         if not groups:
             raise ValueError(f"{cfg.source}: --views given but the config has no train cameras")
-        if views < len(groups):
-            groups = groups[:views]
-            keep = {id(g) for g in groups}  # identity: two groups may be equal dataclasses
-            cfg.cameras.groups = [
-                g for g in cfg.cameras.groups if g.split != "train" or id(g) in keep
-            ]
+        groups = groups[:views]
         total = sum(g.count for g in groups)
         counts = [max(1, math.floor(views * g.count / total)) for g in groups]
         order = sorted(range(len(groups)), key=lambda i: -groups[i].count)
@@ -117,27 +115,39 @@ def apply_overrides(
         while sum(counts) > views:
             j = max(range(len(counts)), key=lambda k: counts[k])
             counts[j] -= 1
-        for g, n in zip(groups, counts, strict=True):
-            g.count, g.azimuths_deg = n, None
+        new = {
+            id(g): {"count": n, "azimuths_deg": None} for g, n in zip(groups, counts, strict=True)
+        }
+        kept = [  # identity: two groups may be equal dataclasses
+            {**dataclasses.asdict(g), **new.get(id(g), {})}
+            for g in cfg.cameras.groups
+            if g.split != "train" or id(g) in new
+        ]
+        out.append(f"cameras.groups={json.dumps(kept)}")
     if res is not None:
         if res < 1:
             raise ValueError(f"--res: width must be positive, got {res}")
         h = cfg.render.height or cfg.render.width
-        cfg.render.height = max(1, round(res * h / cfg.render.width))
-        cfg.render.width = res
+        out += [f"render.width={res}", f"render.height={max(1, round(res * h / cfg.render.width))}"]
     if spp is not None:
         if spp < 1:
             raise ValueError(f"--spp: must be positive, got {spp}")
-        cfg.render.spp = spp
+        out.append(f"render.spp={spp}")
     if seed is not None:
-        cfg.render.seed = seed
+        out.append(f"render.seed={seed}")
     if variant is not None:
-        cfg.render.variant = variant
+        out.append(f"render.variant={json.dumps(variant)}")
     if world_pose is not None:
         if len(world_pose) != 3:
             raise ValueError(f"--world-pose: need 3 Euler angles in degrees, got {world_pose}")
-        cfg.world_pose.euler_xyz_deg = [float(a) for a in world_pose]
-    return cfg
+        out.append(f"world_pose.euler_xyz_deg={json.dumps([float(a) for a in world_pose])}")
+    return out
+
+
+def apply_overrides(cfg: DatasetConfig, **flags: Any) -> DatasetConfig:
+    """A copy of ``cfg`` with nesp-datagen's convenience flags applied (:func:`flag_overrides`:
+    ``views``, ``res``, ``spp``, ``seed``, ``variant``, ``world_pose``)."""
+    return with_overrides(cfg, flag_overrides(cfg, **flags))
 
 
 def _fingerprint(cfg: DatasetConfig) -> str:

@@ -32,9 +32,9 @@ from nesp_s2l2.eval.world_pose import (
     generate_pose_dataset,
     plot_direction_only,
     plot_field_poses,
+    pose_dataset_overrides,
     run_direction_only_poses,
     train_on_pose,
-    write_pose_dataset_config,
 )
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.train.checkpoints import write_json
@@ -161,8 +161,12 @@ def main(argv: list[str] | None = None) -> int:
     t1 = time.perf_counter()
     results: dict[str, list[dict]] = {h: [] for h in field_heads}
     for k, pose in enumerate(field_poses):
-        cfg_path = write_pose_dataset_config(data_config, pose, out / "data" / f"pose_{k}.yaml")
-        data_root = generate_pose_dataset(cfg_path, out / "data" / f"pose_{k}", datagen_args)
+        data_root = generate_pose_dataset(
+            data_config,
+            out / "data" / f"pose_{k}",
+            datagen_args,
+            pose_dataset_overrides(data_config, pose),
+        )
         for head in field_heads:
             m = train_on_pose(
                 args.experiment, data_root, head, out / "runs" / f"{head}_{k}", overrides

@@ -5,6 +5,7 @@ Examples::
     nesp-train --config configs/experiments/tiny.yaml --out runs/tiny
     nesp-train --config configs/experiments/demo.yaml --out runs/demo_duff model.head=duff
     nesp-train --out runs/demo_duff --resume            # continue after Ctrl-C
+    nesp-train --config configs/experiments/tiny.yaml --show-config train.lr=1e-3
     torchrun --nproc_per_node=2 --no-python nesp-train --config ... --out ...
 """
 
@@ -14,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from nesp_s2l2.io.config import config_yaml
 from nesp_s2l2.train.config import load_config
 
 
@@ -28,26 +30,36 @@ def build_parser() -> argparse.ArgumentParser:
             "Ctrl-C saves the last checkpoint; continue with --resume."
         ),
         epilog=(
-            "Overrides: key.sub=value pairs after the options, values parsed as YAML, e.g. "
-            "model.head=duff train.steps=500 train.max_seconds=60 sampler.num_samples=64. "
-            "Unknown keys are errors. Data-parallel: run under torchrun (gloo on CPU)."
+            "Overrides: key.sub=value pairs, values parsed as YAML (1e-3 is a float), e.g. "
+            "model.head=duff train.steps=500 train.max_seconds=60 sampler.num_samples=64 "
+            "(the syntax of nesp-datagen). Unknown keys are errors. Data-parallel: run under "
+            "torchrun (gloo on CPU)."
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument(
         "--config", help="experiment YAML (default with --resume: <out>/config.yaml)"
     )
-    parser.add_argument("--out", required=True, help="run folder to write")
+    parser.add_argument("--out", help="run folder to write (required unless --show-config)")
     parser.add_argument(
         "--resume", action="store_true", help="continue from <out>/checkpoints/last.pt"
     )
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    parser.add_argument(
+        "--show-config",
+        action="store_true",
+        help="print the resolved config (YAML, overrides applied; what <out>/config.yaml "
+        "would hold) and exit",
+    )
     parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_intermixed_args(argv)
+    if args.out is None and not args.show_config:
+        parser.error("the following arguments are required: --out")
     config_path = args.config
     if config_path is None:
         if not args.resume:
@@ -59,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"nesp-train: error: {exc}", file=sys.stderr)
         return 2
+    if args.show_config:
+        print(config_yaml(config), end="")
+        return 0
     from nesp_s2l2.train.trainer import Trainer
 
     try:

@@ -22,8 +22,8 @@ plus the point's ``key.sub=value`` overrides (the same syntax as ``nesp-train``)
     select_head: s2l2                  # head the default-model rule is applied to
     select_tolerance_db: 0.2           # "within 0.2 dB s0 PSNR of the best"
 
-Unknown keys are errors naming the key and the file; every point's experiment config is
-built (and so validated) before anything is trained.
+Unknown keys are errors naming the key and the file (:mod:`nesp_s2l2.io.config`); every
+point's experiment config is built (and so validated) before anything is trained.
 
 Outputs in the sweep folder::
 
@@ -42,7 +42,6 @@ training continues from its checkpoint.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import hashlib
 import io
 import itertools
@@ -56,12 +55,12 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import yaml
 
 from nesp_s2l2.eval.flops import count_step_flops
 from nesp_s2l2.eval.pareto import pareto_front, select_within
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.config import NOT_A_KEY, ConfigError, build, config_yaml, load
 
 __all__ = [
     "SceneSpec",
@@ -102,7 +101,54 @@ class SweepSpec:
     flops_rays: int = 1024
     select_head: str = "s2l2"
     select_tolerance_db: float = 0.2
-    source: str = "<dict>"  # where the spec was read from (not a YAML key)
+    source: str = field(default="<dict>", metadata=NOT_A_KEY)  # where the spec was read from
+
+    def validate(self) -> None:
+        """Checks that the field types cannot express; errors name the key and the source."""
+
+        def bad(key: str, why: str) -> ValueError:
+            return ConfigError(f"{self.source}: {key}: {why}")
+
+        if not self.name:
+            raise bad("name", "expected a non-empty string")
+        if not self.heads:
+            raise bad("heads", "at least one head is needed")
+        for i, h in enumerate(self.heads):
+            if h not in HEAD_NAMES:
+                raise bad(f"heads[{i}]", f"{h!r}: expected one of {', '.join(HEAD_NAMES)}")
+        if len(set(self.heads)) != len(self.heads):
+            raise bad("heads", f"duplicates in {self.heads}")
+        if not self.scenes:
+            raise bad("scenes", "expected a non-empty mapping")
+        for name, scene in self.scenes.items():
+            if scene.source not in SCENE_SOURCES:
+                raise bad(
+                    f"scenes.{name}.source",
+                    f"{scene.source!r}: expected one of {', '.join(SCENE_SOURCES)}",
+                )
+            for h in scene.heads or []:
+                if h not in self.heads:
+                    raise bad(f"scenes.{name}.heads", f"{h!r} is not in heads")
+            if scene.size < 4:
+                raise bad(f"scenes.{name}.size", f"expected an int >= 4, got {scene.size}")
+        for key, values in self.grid.items():
+            if not values:
+                raise bad(f"grid.{key}", "expected a non-empty list")
+            if key in ("model.head", "train.seed"):
+                raise bad(f"grid.{key}", "use the 'heads' / 'seeds' keys instead")
+        for i, point in enumerate(self.points):
+            for key in ("heads", "scenes"):
+                names = point.get(key, [])
+                if not (isinstance(names, list) and all(isinstance(v, str) for v in names)):
+                    raise bad(f"points[{i}].{key}", "expected a list of names")
+        if not self.seeds:
+            raise bad("seeds", "at least one seed is needed")
+        if self.flops_rays < 1:
+            raise bad("flops_rays", f"expected a positive int, got {self.flops_rays}")
+        if self.select_head not in self.heads:
+            raise bad("select_head", f"{self.select_head!r}: not among heads {self.heads}")
+        if self.select_tolerance_db < 0:
+            raise bad("select_tolerance_db", f"expected >= 0, got {self.select_tolerance_db}")
 
 
 # Columns of results.csv, in order. Config values first, then measurements.
@@ -143,146 +189,18 @@ RESULT_COLUMNS = [
     "overrides",
 ]
 
-_SPEC_KEYS = {f.name for f in dataclasses.fields(SweepSpec)} - {"source"}
-
-
-def _fail(source: str, msg: str) -> ValueError:
-    return ValueError(f"{source}: {msg}")
-
-
-def _check_keys(source: str, where: str, values: dict, known: set[str]) -> None:
-    for key in values:
-        if key not in known:
-            raise _fail(
-                source,
-                f"unknown key {where + str(key)!r} (known keys under "
-                f"{where.rstrip('.') or 'the top level'}: {', '.join(sorted(known))})",
-            )
-
-
-def _list_of(source: str, key: str, value: Any, item: type) -> list:
-    if not isinstance(value, list):
-        raise _fail(source, f"{key}: expected a list, got {value!r}")
-    for i, v in enumerate(value):
-        ok = isinstance(v, item) and not (item is int and isinstance(v, bool))
-        if item is float:
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-        if not ok:
-            raise _fail(source, f"{key}[{i}]: expected {item.__name__}, got {v!r}")
-    return list(value)
-
 
 def parse_sweep_spec(values: Any, source: str = "<dict>") -> SweepSpec:
     """Validate a spec mapping into a :class:`SweepSpec` (errors name the key and source)."""
-    if not isinstance(values, dict):
-        raise _fail(source, f"expected a mapping at the top level, got {type(values).__name__}")
-    _check_keys(source, "", values, _SPEC_KEYS)
-    spec = SweepSpec(source=source)
-    if "name" in values:
-        if not isinstance(values["name"], str) or not values["name"]:
-            raise _fail(source, f"name: expected a non-empty string, got {values['name']!r}")
-        spec.name = values["name"]
-    if "base_config" in values:
-        if not isinstance(values["base_config"], str):
-            raise _fail(source, f"base_config: expected a path, got {values['base_config']!r}")
-        spec.base_config = values["base_config"]
-    if "heads" in values:
-        spec.heads = _list_of(source, "heads", values["heads"], str)
-    if not spec.heads:
-        raise _fail(source, "heads: at least one head is needed")
-    for i, h in enumerate(spec.heads):
-        if h not in HEAD_NAMES:
-            raise _fail(source, f"heads[{i}] = {h!r}: expected one of {', '.join(HEAD_NAMES)}")
-    if len(set(spec.heads)) != len(spec.heads):
-        raise _fail(source, f"heads: duplicates in {spec.heads}")
-    if "overrides" in values:
-        spec.overrides = _list_of(source, "overrides", values["overrides"], str)
-    if "scenes" in values:
-        scenes = values["scenes"]
-        if not isinstance(scenes, dict) or not scenes:
-            raise _fail(source, f"scenes: expected a non-empty mapping, got {scenes!r}")
-        known = {f.name for f in dataclasses.fields(SceneSpec)}
-        spec.scenes = {}
-        for name, sv in scenes.items():
-            sv = {} if sv is None else sv
-            if not isinstance(sv, dict):
-                raise _fail(source, f"scenes.{name}: expected a mapping, got {sv!r}")
-            _check_keys(source, f"scenes.{name}.", sv, known)
-            scene = SceneSpec()
-            if "source" in sv:
-                if sv["source"] not in SCENE_SOURCES:
-                    raise _fail(
-                        source,
-                        f"scenes.{name}.source = {sv['source']!r}: expected one of "
-                        f"{', '.join(SCENE_SOURCES)}",
-                    )
-                scene.source = sv["source"]
-            if "overrides" in sv:
-                scene.overrides = _list_of(source, f"scenes.{name}.overrides", sv["overrides"], str)
-            if "heads" in sv:
-                scene.heads = _list_of(source, f"scenes.{name}.heads", sv["heads"], str)
-                for h in scene.heads:
-                    if h not in spec.heads:
-                        raise _fail(source, f"scenes.{name}.heads: {h!r} is not in heads")
-            if "size" in sv:
-                if (
-                    not isinstance(sv["size"], int)
-                    or isinstance(sv["size"], bool)
-                    or sv["size"] < 4
-                ):
-                    raise _fail(source, f"scenes.{name}.size: expected an int >= 4")
-                scene.size = sv["size"]
-            spec.scenes[str(name)] = scene
-    if "grid" in values:
-        grid = values["grid"] or {}
-        if not isinstance(grid, dict):
-            raise _fail(source, f"grid: expected a mapping key → list of values, got {grid!r}")
-        for key, vals in grid.items():
-            if not isinstance(vals, list) or not vals:
-                raise _fail(source, f"grid.{key}: expected a non-empty list, got {vals!r}")
-            if key in ("model.head", "train.seed"):
-                raise _fail(source, f"grid.{key}: use the 'heads' / 'seeds' keys instead")
-        spec.grid = {str(k): list(v) for k, v in grid.items()}
-    if "points" in values:
-        pts = values["points"] or []
-        if not isinstance(pts, list) or not all(isinstance(p, dict) for p in pts):
-            raise _fail(source, f"points: expected a list of mappings, got {pts!r}")
-        for i, pt in enumerate(pts):
-            for key in ("heads", "scenes"):
-                if key in pt and not (
-                    isinstance(pt[key], list) and all(isinstance(v, str) for v in pt[key])
-                ):
-                    raise _fail(source, f"points[{i}].{key}: expected a list of names")
-        spec.points = [dict(p) for p in pts]
-    if "seeds" in values:
-        spec.seeds = _list_of(source, "seeds", values["seeds"], int)
-        if not spec.seeds:
-            raise _fail(source, "seeds: at least one seed is needed")
-    if "flops_rays" in values:
-        v = values["flops_rays"]
-        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-            raise _fail(source, f"flops_rays: expected a positive int, got {v!r}")
-        spec.flops_rays = v
-    if "select_head" in values:
-        spec.select_head = values["select_head"]
-    if spec.select_head not in spec.heads:
-        raise _fail(source, f"select_head = {spec.select_head!r}: not among heads {spec.heads}")
-    if "select_tolerance_db" in values:
-        v = values["select_tolerance_db"]
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
-            raise _fail(source, f"select_tolerance_db: expected a number >= 0, got {v!r}")
-        spec.select_tolerance_db = float(v)
+    spec = build(SweepSpec, values, source)
+    spec.source = source
+    spec.validate()
     return spec
 
 
 def load_sweep_spec(path: str | os.PathLike) -> SweepSpec:
     """Read and validate a sweep spec YAML."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sweep spec not found: {path}")
-    with open(path) as fh:
-        values = yaml.safe_load(fh)
-    return parse_sweep_spec(values if values is not None else {}, str(path))
+    return load(path, None, parse_sweep_spec)
 
 
 @dataclass
@@ -651,8 +569,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     points = expand_points(spec)
     configs = {p.point_id: _point_config(spec, p) for p in points}  # validate all first
-    spec_dict = {k: v for k, v in dataclasses.asdict(spec).items() if k != "source"}
-    write_text_atomic(out / "spec.yaml", yaml.safe_dump(spec_dict, sort_keys=False))
+    write_text_atomic(out / "spec.yaml", config_yaml(spec))
     todo = [p for p in points if not (out / "points" / p.point_id / "point.json").is_file()]
     if max_points is not None:
         todo = todo[:max_points]

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import yaml
 
 from nesp_s2l2.eval.direction_only import (
     EVAL_SETS,
@@ -33,14 +32,15 @@ from nesp_s2l2.eval.direction_only import (
     random_rotations,
 )
 from nesp_s2l2.fields.heads import singular_set
-from nesp_s2l2.io.atomic import save_figure_atomic, write_text_atomic
+from nesp_s2l2.io.atomic import save_figure_atomic
+from nesp_s2l2.io.config import read_yaml
 
 __all__ = [
     "mean_std",
     "run_direction_only_poses",
     "direction_only_table",
     "plot_direction_only",
-    "write_pose_dataset_config",
+    "pose_dataset_overrides",
     "generate_pose_dataset",
     "train_on_pose",
     "field_pose_table",
@@ -172,28 +172,16 @@ def plot_direction_only(result: dict, path: str | os.PathLike) -> Path:
 
 
 # ------------------------------------------------------------------ full training
-def write_pose_dataset_config(
-    base_config: str | os.PathLike, euler_xyz_deg: list[float], path: str | os.PathLike
-) -> Path:
-    """Copy a ``nesp-datagen`` YAML with ``world_pose.euler_xyz_deg`` replaced (atomically).
-
-    Relative file paths inside the config (meshes, env maps) are resolved by nesp-datagen
-    against the new file's folder; the shipped presets use none.
-    """
-    base_config = Path(base_config)
-    with open(base_config) as fh:
-        values = yaml.safe_load(fh) or {}
-    if not isinstance(values, dict):
-        raise ValueError(f"{base_config}: expected a mapping at the top level")
+def pose_dataset_overrides(base_config: str | os.PathLike, euler_xyz_deg: list[float]) -> list[str]:
+    """The ``nesp-datagen`` overrides that render ``base_config`` under a world pose:
+    ``world_pose.euler_xyz_deg`` replaced and ``_pose`` appended to the dataset's name."""
     if len(euler_xyz_deg) != 3:
         raise ValueError(f"euler_xyz_deg: expected 3 angles, got {euler_xyz_deg}")
-    values["world_pose"] = {"euler_xyz_deg": [float(a) for a in euler_xyz_deg]}
-    values["name"] = f"{values.get('name', base_config.stem)}_pose"
-    return write_text_atomic(
-        path,
-        f"# {base_config} under world pose {list(euler_xyz_deg)} (written by world_pose)\n"
-        + yaml.safe_dump(values, sort_keys=False),
-    )
+    name = read_yaml(base_config).get("name", Path(base_config).stem)
+    return [
+        f"world_pose.euler_xyz_deg={json.dumps([float(a) for a in euler_xyz_deg])}",
+        f"name={json.dumps(f'{name}_pose')}",
+    ]
 
 
 def _datagen() -> list[str]:
@@ -207,17 +195,21 @@ def _datagen() -> list[str]:
 
 
 def generate_pose_dataset(
-    config_path: str | os.PathLike, out_dir: str | os.PathLike, extra_args: list[str] = ()
+    config_path: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    extra_args: list[str] = (),
+    overrides: list[str] = (),
 ) -> Path:
-    """Render the dataset with ``nesp-datagen`` unless ``out_dir`` already holds one
-    (``--resume`` finishes a partly rendered one)."""
+    """Render the dataset with ``nesp-datagen --config config_path ... overrides`` (e.g.
+    :func:`pose_dataset_overrides`) unless ``out_dir`` already holds one (``--resume``
+    finishes a partly rendered one)."""
     out_dir = Path(out_dir)
     if (out_dir / "transforms.json").is_file() or any(out_dir.glob("transforms_*.json")):
         return out_dir
     cmd = [*_datagen(), "--config", str(config_path), "--out", str(out_dir), "--quiet", *extra_args]
     if out_dir.exists() and any(out_dir.iterdir()):
         cmd.append("--resume")
-    subprocess.run(cmd, check=True)
+    subprocess.run([*cmd, *overrides], check=True)
     return out_dir
 
 

@@ -1,24 +1,23 @@
 """Experiment configuration: YAML → typed dataclasses, with ``key.sub=value`` overrides.
 
-One dataclass per concern; each field's comment is the meaning of that YAML key. Unknown keys
-raise ``ValueError`` naming the key and the file (or "command line" for overrides); values
-are checked against the field types. Relative ``data.root`` / ``data.generate`` paths are
-resolved against the current working directory (run the tools from the repository root).
+One dataclass per concern; each field's comment is the meaning of that YAML key. Loading,
+overrides and type checks are :mod:`nesp_s2l2.io.config` (OmegaConf structured configs):
+unknown keys and bad values raise ``ValueError`` naming the key and the file (or
+"<file> + command-line overrides"); range checks are :meth:`ExperimentConfig.validate`.
+Relative ``data.root`` / ``data.generate`` paths are resolved against the current working
+directory (run the tools from the repository root).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
-import types
-import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import yaml
-
 from nesp_s2l2.fields.heads import HEAD_NAMES
+from nesp_s2l2.io.atomic import write_text_atomic
+from nesp_s2l2.io.config import apply_dotlist, build, config_yaml, load
 
 __all__ = [
     "DataConfig",
@@ -136,81 +135,13 @@ class ExperimentConfig:
             bad("train.device", dev, "expected auto, cpu, cuda or cuda:N")
 
 
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", str(tp))
-
-
-def _coerce(value: Any, tp: Any, key: str, source: str) -> Any:
-    """Check/convert a YAML value to the annotated type ``tp``."""
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        args = typing.get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _coerce(value, arg, key, source)
-            except ValueError as exc:
-                errors.append(str(exc))
-        raise ValueError(errors[0] if errors else f"{source}: {key}: bad value {value!r}")
-    if origin is list:
-        (item,) = typing.get_args(tp)
-        if not isinstance(value, list):
-            raise ValueError(f"{source}: {key}: expected a list, got {value!r}")
-        return [_coerce(v, item, f"{key}[{i}]", source) for i, v in enumerate(value)]
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-    elif tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-    elif tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-    elif tp is str:
-        if isinstance(value, str):
-            return value
-    else:
-        raise ValueError(f"{source}: {key}: unsupported field type {tp}")
-    raise ValueError(f"{source}: {key}: expected {_type_name(tp)}, got {value!r}")
-
-
-def _build(cls: type, values: Any, prefix: str, source: str) -> Any:
-    if values is None:
-        values = {}
-    if not isinstance(values, dict):
-        raise ValueError(f"{source}: {prefix or 'top level'}: expected a mapping, got {values!r}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    for key in values:
-        if key not in names:
-            full = f"{prefix}{key}"
-            raise ValueError(
-                f"{source}: unknown key {full!r} (known keys under "
-                f"{prefix.rstrip('.') or 'the top level'}: {', '.join(sorted(names))})"
-            )
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in values:
-            continue
-        tp = hints[f.name]
-        key = f"{prefix}{f.name}"
-        if dataclasses.is_dataclass(tp):
-            kwargs[f.name] = _build(tp, values[f.name], f"{key}.", source)
-        else:
-            kwargs[f.name] = _coerce(values[f.name], tp, key, source)
-    return cls(**kwargs)
-
-
 def config_to_dict(config: ExperimentConfig) -> dict:
     return dataclasses.asdict(config)
 
 
 def config_from_dict(values: dict, source: str = "config") -> ExperimentConfig:
-    config = _build(ExperimentConfig, values, "", source)
+    """Check a config mapping (as read from YAML) against the schema, then :meth:`validate`."""
+    config = build(ExperimentConfig, values, source)
     config.validate(source)
     return config
 
@@ -220,42 +151,14 @@ def apply_overrides(values: dict, overrides: list[str], source: str = "command l
 
     Unknown keys are caught when the result is built (:func:`config_from_dict`).
     """
-    values = yaml.safe_load(yaml.safe_dump(values)) or {}
-    for item in overrides:
-        if "=" not in item:
-            raise ValueError(f"{source}: override {item!r} is not of the form key.sub=value")
-        key, raw = item.split("=", 1)
-        parts = key.strip().split(".")
-        if not all(parts):
-            raise ValueError(f"{source}: override {item!r}: empty key component")
-        node = values
-        for p in parts[:-1]:
-            child = node.setdefault(p, {})
-            if not isinstance(child, dict):
-                raise ValueError(f"{source}: override {item!r}: {p!r} is not a section")
-            node = child
-        node[parts[-1]] = yaml.safe_load(raw) if raw.strip() else None
-    return values
+    return apply_dotlist(values, overrides, source)
 
 
 def load_config(path: str | os.PathLike, overrides: list[str] | None = None) -> ExperimentConfig:
     """Read an experiment YAML, apply overrides, validate; errors name the key and file."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"config file not found: {path}")
-    with open(path) as fh:
-        values = yaml.safe_load(fh) or {}
-    if not isinstance(values, dict):
-        raise ValueError(f"{path}: expected a mapping at the top level")
-    config_from_dict(values, str(path))  # unknown keys of the file are blamed on the file
-    if overrides:
-        values = apply_overrides(values, overrides)
-        return config_from_dict(values, f"{path} + command-line overrides")
-    return config_from_dict(values, str(path))
+    return load(path, overrides, config_from_dict)
 
 
 def save_config(config: ExperimentConfig, path: str | os.PathLike) -> None:
     """Write the resolved config as YAML, atomically."""
-    from nesp_s2l2.io.atomic import write_text_atomic
-
-    write_text_atomic(path, yaml.safe_dump(config_to_dict(config), sort_keys=False))
+    write_text_atomic(path, config_yaml(config))

@@ -79,3 +79,100 @@ def test_defaults_and_types(make_config):
     assert cfg.objects[0].name == "sphere_0"
     assert cfg.materials["metal"].params == {"material": "Al"}
     assert cfg.to_dict()["cameras"]["groups"][0]["count"] == 2
+
+
+def test_dotlist_overrides_reach_every_section():
+    tiny = PRESET_DIR / "tiny.yaml"
+    base = load_config(tiny)
+    cfg = load_config(
+        tiny,
+        [
+            "render.spp=64",
+            "render.fov_deg=4.5e1",
+            "cameras.groups[1].count=5",
+            "materials.gold.material=Ag",
+            "emitters[0].radiance=[1, 2, 3]",
+            "objects[0].radius=0.25",
+            "world_pose.euler_xyz_deg=[0, 0, 90]",
+        ],
+    )
+    assert (cfg.render.spp, cfg.render.fov_deg, cfg.cameras.groups[1].count) == (64, 45.0, 5)
+    assert cfg.materials["gold"].params == {"material": "Ag"}
+    assert cfg.emitters[0].params == {"radiance": [1.0, 2.0, 3.0]}
+    assert cfg.objects[0].radius == 0.25 and cfg.world_pose.euler_xyz_deg == [0.0, 0.0, 90.0]
+    assert (base.render.spp, base.cameras.groups[1].count) == (16, 2)  # from the file
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("render.spp=abc", "render.spp: expected int, got 'abc'"),
+        ("cameras.groups[2].count=1.5", "cameras.groups[2].count: expected int, got 1.5"),
+        ("render.sppp=3", "unknown key 'render.sppp' (known keys under render: fov_deg"),
+        ("materials.gold.roughness=0.1", "materials.gold.roughness: unknown key"),
+        ("render.spp=0", "render.spp: must be > 0, got 0"),
+        ("render.spp", "override 'render.spp' is not of the form key.sub=value"),
+    ],
+)
+def test_override_errors_name_the_key(override, message):
+    tiny = PRESET_DIR / "tiny.yaml"
+    with pytest.raises(ConfigError) as info:
+        load_config(tiny, [override])
+    text = str(info.value)
+    assert text.startswith(f"{tiny} + command-line overrides: ") and message in text, text
+    assert "\n" not in text
+
+
+def test_type_error_inside_a_list_of_sections_names_the_index(tmp_path, make_config):
+    data = make_config()
+    data["cameras"]["groups"].append({"split": "test", "count": "three"})
+    path = _write(tmp_path, data)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value) == f"{path}: cameras.groups[1].count: expected int, got 'three'"
+
+
+def _cli(argv, capsys):
+    from data_gen.cli import main
+
+    rc = main(argv)
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
+
+
+def test_cli_flags_are_aliases_of_the_dotlist(capsys):
+    rc, by_flags, err = _cli(
+        ["--config", "tiny", "--show-config", "--spp", "64", "--res", "12", "--seed", "3"],
+        capsys,
+    )
+    assert rc == 0 and err == ""
+    dotlist = ["render.spp=64", "render.width=12", "render.height=12", "render.seed=3"]
+    rc, by_keys, _ = _cli(["--config", "tiny", "--show-config", *dotlist], capsys)
+    assert rc == 0 and by_keys == by_flags
+    rc, posed, _ = _cli(["--config", "tiny", "--show-config", "--world-pose", "0,0,90"], capsys)
+    assert yaml.safe_load(posed)["world_pose"] == {"euler_xyz_deg": [0.0, 0.0, 90.0]}
+
+
+def test_cli_show_config_round_trips(tmp_path, capsys):
+    argv = ["--config", "tiny", "--show-config", "--views", "3", "materials.gold.material=Ag"]
+    rc, out, err = _cli(argv, capsys)
+    assert rc == 0 and err == ""
+    shown = tmp_path / "shown.yaml"
+    shown.write_text(out)
+    again = load_config(shown)
+    assert sum(g.count for g in again.cameras.groups if g.split == "train") == 3
+    assert again.materials["gold"].params == {"material": "Ag"}
+    want = load_config(PRESET_DIR / "tiny.yaml", ["materials.gold.material=Ag"])
+    assert [g.count for g in want.cameras.groups] == [4, 2, 1, 2]
+    for group, count in zip(want.cameras.groups[:2], (2, 1), strict=True):  # 3 of 4 + 2
+        group.count = count
+    again.source = want.source
+    assert again == want
+
+
+def test_cli_malformed_yaml_is_one_line_with_file_and_line(tmp_path, capsys):
+    path = _write(tmp_path, "name: x\nrender:\n  spp: 4\n   width: 8\n")
+    rc, out, err = _cli(["--config", str(path), "--out", str(tmp_path / "d")], capsys)
+    assert rc == 2 and out == ""
+    assert err.startswith(f"nesp-datagen: error: {path}:4: malformed YAML:"), err
+    assert err.count("\n") == 1 and "Traceback" not in err

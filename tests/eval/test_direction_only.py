@@ -15,7 +15,7 @@ from nesp_s2l2.eval.direction_only import (
     fit_direction_only,
     random_rotations,
 )
-from nesp_s2l2.eval.world_pose import mean_std, write_pose_dataset_config
+from nesp_s2l2.eval.world_pose import mean_std, pose_dataset_overrides
 
 
 def test_rotations_are_proper_and_start_with_identity():
@@ -69,14 +69,14 @@ def test_s2l2_is_pose_insensitive_and_the_duff_head_fails_on_its_plane():
         assert mean_std(band)[1] > mean_std(s2l2_band)[1]
 
 
-def test_pose_dataset_config_changes_only_the_world_pose(tmp_path):
-    import yaml
+def test_pose_dataset_overrides_change_only_the_world_pose():
+    from data_gen.config import load_config
 
     src = "configs/data/tiny.yaml"
-    out = write_pose_dataset_config(src, [10.0, -20.0, 30.0], tmp_path / "p.yaml")
-    a = yaml.safe_load(open(src))
-    b = yaml.safe_load(open(out))
-    assert b.pop("world_pose") == {"euler_xyz_deg": [10.0, -20.0, 30.0]}
-    a.pop("world_pose", None)
-    assert b.pop("name") == f"{a.pop('name')}_pose"
-    assert a == b
+    base = load_config(src)
+    posed = load_config(src, pose_dataset_overrides(src, [10.0, -20.0, 30.0]))
+    assert posed.world_pose.euler_xyz_deg == [10.0, -20.0, 30.0]
+    assert base.world_pose.euler_xyz_deg == [0.0, 0.0, 0.0]
+    assert posed.name == f"{base.name}_pose"
+    posed.world_pose, posed.name, posed.source = base.world_pose, base.name, base.source
+    assert posed == base

@@ -47,6 +47,23 @@ def test_unknown_keys_name_the_key_and_the_file(tmp_path):
         parse_sweep_spec({"heads": ["duff"]}, "t")
 
 
+def test_spec_types_and_section_semantics(tmp_path):
+    path = tmp_path / "spec.yaml"
+    path.write_text("select_tolerance_db: 1e-1\nscenes:\n  a: {source: analytic}\n  b:\n")
+    spec = load_sweep_spec(path)
+    assert spec.select_tolerance_db == 0.1  # a float, though YAML 1.1 would read a string
+    # A mapping of entries replaces the default {"default": ...} (no merge); null = defaults.
+    assert list(spec.scenes) == ["a", "b"] and spec.scenes["b"].size == 32
+    assert spec.source == str(path) and spec.heads == ["s2l2", "duff"]
+    with pytest.raises(ValueError) as info:
+        parse_sweep_spec({"scenes": {"a": {"size": "big"}}}, "t.yaml")
+    assert str(info.value) == "t.yaml: scenes.a.size: expected int, got 'big'"
+    with pytest.raises(ValueError, match=r"t\.yaml: seeds\[1\]: expected int, got 'x'"):
+        parse_sweep_spec({"seeds": [0, "x"]}, "t.yaml")
+    with pytest.raises(ValueError, match=r"t\.yaml: unknown key 'source'"):
+        parse_sweep_spec({"source": "elsewhere"}, "t.yaml")  # set by code, not a YAML key
+
+
 def test_shipped_specs_validate_every_point():
     from nesp_s2l2.eval.sweep import _point_config
 

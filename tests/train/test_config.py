@@ -46,3 +46,81 @@ def test_overrides_and_round_trip(tmp_path):
         load_config(p, ["train.steps"])
     save_config(c, tmp_path / "resolved.yaml")
     assert load_config(tmp_path / "resolved.yaml") == c
+
+
+def test_dotlist_values_are_yaml_with_exponent_floats(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("train:\n  lr_final: 1e-4\n")  # YAML 1.1 (PyYAML) reads this as a string
+    c = load_config(p, ["train.lr=1e-2", "train.max_seconds=2.5e1", "model.width=32"])
+    assert type(c.train.lr) is float and c.train.lr == 0.01
+    assert c.train.lr_final == 1e-4 and c.train.max_seconds == 25.0
+    assert type(c.model.width) is int and c.model.width == 32
+    assert load_config(p).train.lr == ExperimentConfig().train.lr  # the file is untouched
+
+
+def test_type_errors_are_one_line_naming_key_and_source(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("train:\n  lr: abc\n")
+    with pytest.raises(ValueError) as info:
+        load_config(p)
+    assert str(info.value) == f"{p}: train.lr: expected float, got 'abc'"
+    p.write_text("name: x\n")
+    with pytest.raises(ValueError) as info:
+        load_config(p, ["train.loss_weights=[1, 2, x, 1]"])
+    assert str(info.value) == (
+        f"{p} + command-line overrides: train.loss_weights[2]: expected float, got 'x'"
+    )
+    with pytest.raises(ValueError) as info:
+        load_config(p, ["model.depth=null"])
+    assert "model.depth: expected int, got None" in str(info.value)
+
+
+def test_unknown_key_lists_the_known_keys(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("sampler:\n  num_sample: 8\n")
+    with pytest.raises(ValueError) as info:
+        load_config(p)
+    message = str(info.value)
+    assert message.startswith(f"{p}: unknown key 'sampler.num_sample'") and "\n" not in message
+    assert "known keys under sampler:" in message and "num_samples" in message
+
+
+def test_null_section_keeps_defaults(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("name: n\nmodel:\ntrain:\n  steps: 7\n")
+    c = load_config(p)
+    assert c.model == ExperimentConfig().model and c.train.steps == 7
+
+
+def _cli(argv, capsys):
+    from nesp_s2l2.cli.train import main
+
+    rc = main(argv)
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
+
+
+def test_cli_malformed_yaml_is_one_line_with_file_and_line(tmp_path, capsys):
+    p = tmp_path / "broken.yaml"
+    p.write_text("name: x\ntrain:\n  steps: 3\n  lr: [1e-3\n")
+    rc, out, err = _cli(["--config", str(p), "--out", str(tmp_path / "run")], capsys)
+    assert rc == 2 and out == ""
+    assert err.startswith(f"nesp-train: error: {p}:5: malformed YAML:"), err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_cli_show_config_round_trips(tmp_path, capsys):
+    src = REPO / "configs" / "experiments" / "tiny.yaml"
+    overrides = ["train.lr=1e-2", "model.head=duff", "model.skip=null"]
+    rc, out, err = _cli(["--config", str(src), "--show-config", *overrides], capsys)
+    assert rc == 0 and err == ""
+    shown = tmp_path / "shown.yaml"
+    shown.write_text(out)
+    want = load_config(src, overrides)
+    assert want.train.lr == 0.01 and want.model.head == "duff"
+    assert load_config(shown) == want
+    save_config(want, tmp_path / "config.yaml")  # what a run folder holds: the same text
+    assert (tmp_path / "config.yaml").read_text() == out
+    rc, _, err = _cli(["--config", str(src), "--show-config", "train.lr=abc"], capsys)
+    assert rc == 2 and "command-line overrides: train.lr: expected float, got 'abc'" in err
