@@ -477,8 +477,6 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
     base = base_dir or Path.cwd()
     if not isinstance(data, dict):
         raise _error(source, "<top>", f"expected a mapping of sections, got {type(data).__name__}")
-    if "name" not in data:
-        raise _error(source, "name", "missing (the dataset's name)")
     mats_raw = data.get("materials") or {}
     if not isinstance(mats_raw, dict):
         raise _error(source, "materials", "expected a mapping name -> {type: ..., ...}")
@@ -517,9 +515,7 @@ def load_config(path: str | Path, overrides: Sequence[str] | None = None) -> Dat
 
 def with_overrides(cfg: DatasetConfig, overrides: Sequence[str]) -> DatasetConfig:
     """A new config: ``cfg`` with ``key.sub=value`` overrides (errors name the key)."""
-    if not overrides:
-        return cfg
     source = cfg.source
-    if not source.endswith(OVERRIDES_SOURCE):
+    if overrides and not source.endswith(OVERRIDES_SOURCE):
         source = f"{source} + {OVERRIDES_SOURCE}"
     return parse_config(apply_dotlist(cfg.to_yaml_dict(), overrides, source), source)
