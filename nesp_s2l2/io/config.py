@@ -24,7 +24,9 @@ interpolation.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import os
 import re
 import types
@@ -116,7 +118,7 @@ def apply_dotlist(
 def build(schema: type[T], values: Any, source: str) -> T:
     """Check ``values`` (plain data, as read from YAML) against the dataclass ``schema``
     and return the typed instance; :class:`ConfigError` names ``source`` and the key."""
-    node = OmegaConf.structured(schema)
+    node = _structured(schema)
     _merge(node, schema, values, "", source)
     try:
         return OmegaConf.to_object(node)
@@ -137,11 +139,14 @@ def load(
     the overrides introduce are blamed on "<path> + command-line overrides".
     """
     values = read_yaml(path)
-    config = parse(values, str(path))
     if not overrides:
-        return config
-    merged = apply_dotlist(values, overrides, f"{path} + {OVERRIDES_SOURCE}")
-    return parse(merged, f"{path} + {OVERRIDES_SOURCE}")
+        return parse(values, str(path))
+    source = f"{path} + {OVERRIDES_SOURCE}"
+    try:
+        return parse(apply_dotlist(values, overrides, source), source)
+    except ConfigError:
+        parse(values, str(path))  # raises if the file itself is bad
+        raise
 
 
 def to_plain(config: Any) -> Any:
@@ -197,8 +202,19 @@ def _is_section(tp: Any) -> bool:
     return dataclasses.is_dataclass(tp) and isinstance(tp, type)
 
 
+@functools.cache
+def _schema_node(cls: type) -> DictConfig:
+    return OmegaConf.structured(cls)
+
+
+def _structured(cls: type) -> DictConfig:
+    """A fresh structured node of ``cls`` holding its defaults (a copy: building one from
+    the dataclass takes OmegaConf several times longer)."""
+    return copy.deepcopy(_schema_node(cls))
+
+
 def _section(cls: type, values: Any, where: str, source: str) -> DictConfig:
-    node = OmegaConf.structured(cls)
+    node = _structured(cls)
     _merge(node, cls, values, where, source)
     return node
 
@@ -213,6 +229,7 @@ def _merge(node: DictConfig, cls: type, values: Any, where: str, source: str) ->
         raise ConfigError(f"{source}: {where or 'top level'}: expected a mapping, got {values!r}")
     hints = typing.get_type_hints(cls)
     known = [f.name for f in dataclasses.fields(cls) if f.metadata.get("config_key", True)]
+    leaves: dict[str, Any] = {}  # plain values, merged at once (one OmegaConf call is slow)
     for key, value in values.items():
         full = f"{where}.{key}" if where else str(key)
         if key not in known:
@@ -228,7 +245,7 @@ def _merge(node: DictConfig, cls: type, values: Any, where: str, source: str) ->
             _assign(node, key, None, hints[key], full, source)
         elif _is_section(tp):
             if node[key] is None:
-                node[key] = OmegaConf.structured(tp)
+                node[key] = _structured(tp)
             _merge(node[key], tp, value, full, source)
         elif origin is list and args and _is_section(args[0]):
             if not isinstance(value, list):
@@ -244,7 +261,14 @@ def _merge(node: DictConfig, cls: type, values: Any, where: str, source: str) ->
                 else:
                     _assign(node[key], name, v, args[1], f"{full}.{name}", source)
         else:
-            _assign(node, key, value, hints[key], full, source)
+            leaves[key] = value
+    if leaves:
+        try:
+            node.merge_with(leaves)
+        except OmegaConfBaseException as exc:
+            for key, value in leaves.items():  # which one: merge them one by one
+                _assign(node, key, value, hints[key], f"{where}.{key}" if where else key, source)
+            raise ConfigError(f"{source}: {where or 'top level'}: {_first_line(exc)}") from None
 
 
 def _assign(node: DictConfig, key: Any, value: Any, tp: Any, full: str, source: str) -> None:
