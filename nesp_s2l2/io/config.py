@@ -43,6 +43,7 @@ __all__ = [
     "ConfigError",
     "ConfigFileNotFound",
     "NOT_A_KEY",
+    "OVERRIDES_SOURCE",
     "read_yaml",
     "apply_dotlist",
     "build",
@@ -135,8 +136,8 @@ def load(
 ) -> T:
     """Read ``path``, apply ``overrides``, and ``parse(values, source)`` into a config.
 
-    The file alone is parsed first, so that its own errors are blamed on the file; errors
-    the overrides introduce are blamed on "<path> + command-line overrides".
+    Errors are blamed on "<path> + command-line overrides" when the overrides bring them
+    in, else on the file (parsed alone once the overridden config has failed).
     """
     values = read_yaml(path)
     if not overrides:
