@@ -62,13 +62,13 @@ def _parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             f"presets (configs/data/; pass the name or a path):\n{lines or '  (none)'}\n\n"
-            "overrides: key.sub=value pairs after the options, values parsed as YAML (the "
-            "syntax of nesp-train), applied in order, then the convenience flags; e.g.\n"
+            "overrides: key.sub=value pairs (anywhere after the command), values parsed as\n"
+            "YAML, the syntax of nesp-train; applied in order, then the convenience flags:\n"
             "  nesp-datagen --config tiny --out data/t render.spp=64 "
             "'world_pose.euler_xyz_deg=[0, 0, 90]'\n"
-            "--res/--spp/--seed/--variant/--world-pose/--views stand for render.width+height, "
-            "render.spp, render.seed,\nrender.variant, world_pose.euler_xyz_deg, "
-            "cameras.groups. Unknown keys are errors.\n\n"
+            "--res, --spp, --seed, --variant, --world-pose, --views stand for render.width and\n"
+            "render.height, render.spp, render.seed, render.variant, world_pose.euler_xyz_deg,\n"
+            "cameras.groups. Unknown keys are errors; --show-config prints the result.\n\n"
             "example: nesp-datagen --config tiny --out data/tiny"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
