@@ -91,17 +91,17 @@ def test_saturation_and_quantization():
 
 
 @pytest.mark.parametrize(
-    ("capture", "key", "message"),
+    ("capture", "pattern"),
     [
-        ({"kind": "film"}, "capture.kind", "unknown capture kind"),
-        ({"kind": "dofp", "sensor": "IMX999"}, "capture.sensor", "unknown sensor"),
-        ({"kind": "dofp", "exposure": 0}, "capture.exposure", "must be > 0"),
-        ({"kind": "dofp", "bits": 20}, "capture.bits", "8..16"),
-        ({"kind": "dofp", "gain": 2}, "capture.gain", "unknown key"),
+        ({"kind": "film"}, r"capture\.kind: .*unknown capture kind"),
+        ({"kind": "dofp", "sensor": "IMX999"}, r"capture\.sensor: .*unknown sensor"),
+        ({"kind": "dofp", "exposure": 0}, r"capture\.exposure: .*must be > 0"),
+        ({"kind": "dofp", "bits": 20}, r"capture\.bits: .*8\.\.16"),
+        ({"kind": "dofp", "gain": 2}, r"unknown key 'capture\.gain'"),
     ],
 )
-def test_capture_config_errors(make_config, capture, key, message):
-    with pytest.raises(ConfigError, match=rf"cam\.yaml: {key}: .*{message}"):
+def test_capture_config_errors(make_config, capture, pattern):
+    with pytest.raises(ConfigError, match=rf"cam\.yaml: {pattern}"):
         parse_config(make_config(capture=capture), "cam.yaml")
 
 
