@@ -27,8 +27,12 @@ import math
 
 import torch
 
+from nesp_s2l2.data.rays import split_rays, view_rays
+from nesp_s2l2.data.synthetic import analytic_scene
+from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.fields.heads import HEAD_NAMES, build_head
 from nesp_s2l2.frames import camera_frame, rotate_stokes
+from nesp_s2l2.model import ModelConfig, SamplerConfig, build_model
 
 __all__ = [
     "SINGULAR_CASES",
@@ -251,21 +255,14 @@ def precision_agreement(
     out Stokes RMSE, relative), ``param_rel_diff`` (‖θ32 − θ64‖ / ‖θ64‖), ``final_loss_32``,
     ``final_loss_64`` and the ``nonfinite`` count of parameters after training.
     """
-    from nesp_s2l2.data.rays import split_rays, view_rays
-    from nesp_s2l2.data.synthetic import analytic_scene
-    from nesp_s2l2.eval.metrics import MetricAccumulator
-    from nesp_s2l2.train.config import ExperimentConfig
-    from nesp_s2l2.train.trainer import model_of
-
     ds = analytic_scene(size=size, train_azimuths=8)
-    cfg = ExperimentConfig()
-    cfg.model.head = head
-    cfg.model.width, cfg.model.depth, cfg.model.skip = 32, 2, None
-    cfg.model.view_width = cfg.model.background_width = 32
-    cfg.sampler.num_samples, cfg.sampler.occupancy = 24, False
+    model_cfg = ModelConfig(
+        head=head, width=32, depth=2, skip=None, view_width=32, background_width=32
+    )
+    sampler_cfg = SamplerConfig(num_samples=24, occupancy=False)
     torch.manual_seed(seed)
-    m32 = model_of(cfg, ds.scene_bbox, 3)
-    m64 = model_of(cfg, ds.scene_bbox, 3)
+    m32 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)
+    m64 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)
     m64.load_state_dict(m32.state_dict())
     m64 = m64.double()
     rays = split_rays(ds, "train")

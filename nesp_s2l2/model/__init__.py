@@ -1,6 +1,14 @@
 """The assembled polarimetric radiance field (sampler → field → compositing → head) with its
 loss and occupancy-grid schedule; see :mod:`nesp_s2l2.model.pipeline`."""
 
+from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.model.pipeline import PolarRadianceModel, build_model, padded_box, stokes_loss
 
-__all__ = ["PolarRadianceModel", "build_model", "padded_box", "stokes_loss"]
+__all__ = [
+    "ModelConfig",
+    "SamplerConfig",
+    "PolarRadianceModel",
+    "build_model",
+    "padded_box",
+    "stokes_loss",
+]

@@ -23,9 +23,9 @@ from torch import nn
 
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
+from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
 from nesp_s2l2.render.volume import accumulate, render_weights, transmittance_before
-from nesp_s2l2.train.config import ModelConfig, SamplerConfig
 
 __all__ = ["PolarRadianceModel", "padded_box", "stokes_loss"]
 

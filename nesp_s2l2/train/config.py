@@ -1,6 +1,8 @@
 """Experiment configuration: YAML → typed dataclasses, with ``key.sub=value`` overrides.
 
-One dataclass per concern; each field's comment is the meaning of that YAML key. Loading,
+One dataclass per concern; each field's comment is the meaning of that YAML key. The model's
+own sections (``model``, ``sampler``) are defined with the model, in
+:mod:`nesp_s2l2.model.config`, and gathered here into :class:`ExperimentConfig`. Loading,
 overrides and type checks are :mod:`nesp_s2l2.io.config` (OmegaConf structured configs):
 unknown keys and bad values raise ``ValueError`` naming the key and the file (or
 "<file> + command-line overrides"); range checks are :meth:`ExperimentConfig.validate`.
@@ -18,6 +20,7 @@ from typing import Any
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.config import apply_dotlist, build, config_yaml, load
+from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 
 __all__ = [
     "DataConfig",
@@ -39,38 +42,6 @@ class DataConfig:
     generate: str | None = None  # nesp-datagen config that creates `root` when it is missing
     train_split: str = "train"  # split the model is fitted to
     eval_split: str = "test"  # split of the final metrics
-
-
-@dataclass
-class ModelConfig:
-    head: str = "s2l2"  # polarimetric head: s2l2, duff, duff_linear, theta_phi
-    pos_frequencies: int = 8  # positional-encoding frequencies L of position
-    dir_frequencies: int = 4  # positional-encoding frequencies L of direction
-    width: int = 64  # trunk hidden width
-    depth: int = 4  # trunk hidden layers
-    skip: int | None = 2  # trunk layer that sees the encoded position again (None: no skip)
-    view_width: int = 64  # hidden width of the view-dependent branch
-    density_bias: float = -3.0  # added to the raw density before softplus (start nearly empty)
-    background: bool = True  # direction-only field for light from outside the box
-    background_width: int = 64
-    background_depth: int = 2
-    background_frequencies: int = 4
-
-
-@dataclass
-class SamplerConfig:
-    num_samples: int = 96  # stratified bins per ray across the scene box
-    warmup_samples: int = 32  # bins per ray until the first occupancy update
-    box_padding: float = 0.05  # the dataset's scene box grown by this share of its size
-    occupancy: bool = True  # skip samples in empty cells of an occupancy grid
-    grid_resolution: int = 48  # occupancy cells per axis
-    grid_threshold: float = 0.01  # opacity of one step below which a cell counts as empty
-    grid_decay: float = 0.95  # running-density decay per update
-    grid_update_every: int = 16  # steps between occupancy updates
-    grid_warmup: int = 128  # steps before the first update (all cells occupied until then)
-    grid_update_fraction: float = 1.0  # share of cells refreshed per update
-    early_stop_eps: float = 0.0  # skip samples the light reaching them is below (0: keep)
-    alpha_threshold: float = 0.0  # skip samples of lower opacity (0: keep)
 
 
 @dataclass
