@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from tqdm import tqdm
 
 from nesp_s2l2.eval.report import FIELD_METRICS
 from nesp_s2l2.experiments.direction_only import (
@@ -34,6 +35,8 @@ from nesp_s2l2.io.atomic import save_figure_atomic
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.io.config import read_yaml
 from nesp_s2l2.rotations import random_rotations
+from nesp_s2l2.train.config import load_config
+from nesp_s2l2.train.runs import train_or_reuse
 
 __all__ = [
     "mean_std",
@@ -75,7 +78,6 @@ def run_direction_only_poses(
     """Per head: metrics over ``poses`` world poses (identical initial networks) and over
     ``seeds`` initializations at the identity pose. Returns a JSON-able dict
     ``{"config", "rotations", "heads": {head: {"poses": {metric: [..]}, "seeds": {...}}}}``."""
-    from tqdm import tqdm
 
     cfg = config or DirectionOnlyConfig()
     rot = random_rotations(poses, pose_seed)
@@ -221,8 +223,6 @@ def train_on_pose(
 ) -> dict:
     """Train ``head`` on one pose's dataset (``experiment`` + overrides) with
     :func:`~nesp_s2l2.train.runs.train_or_reuse`; returns its metrics."""
-    from nesp_s2l2.train.config import load_config
-    from nesp_s2l2.train.runs import train_or_reuse
 
     ov = [
         *overrides,

@@ -65,7 +65,7 @@ def test_spec_types_and_section_semantics(tmp_path):
 
 
 def test_shipped_specs_validate_every_point():
-    from nesp_s2l2.experiments.sweep import _point_config
+    from nesp_s2l2.experiments.sweep.run import _point_config
 
     for name in os.listdir("configs/sweeps"):
         if name.endswith(".yaml"):
