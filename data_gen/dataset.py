@@ -265,7 +265,10 @@ def generate(
         out / MANIFEST,
         json.dumps({"fingerprint": fingerprint, "generator": "nesp-datagen"}, indent=1),
     )
-    write_text_atomic(out / "dataset_config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    # The resolved config in the YAML form nesp-datagen reads (it regenerates this dataset).
+    write_text_atomic(
+        out / "dataset_config.yaml", yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False)
+    )
     for split in {c.split for c in cameras}:
         (out / split).mkdir(exist_ok=True)
     if previews:

@@ -44,6 +44,9 @@ def test_tiny_layout(tiny):
         assert (tiny / "previews" / f"{path.stem}.png").is_file()
         assert np.asarray(frame["transform_matrix"]).shape == (4, 4)
     assert not [p for p in tiny.rglob("*.tmp*")]
+    # The resolved config written beside the data reads back into the same config.
+    again = load_config(tiny / "dataset_config.yaml")
+    assert again.to_yaml_dict() == cfg.to_yaml_dict()
 
 
 def test_tiny_loads_into_rays(tiny):
