@@ -11,6 +11,7 @@ from pathlib import Path
 import yaml
 
 from data_gen.config import ConfigError, load_config
+from nesp_s2l2.cli._args import add_config_arguments, parse_config_args
 from nesp_s2l2.io.config import config_yaml
 
 __all__ = ["main", "PRESET_DIR", "list_presets", "resolve_config"]
@@ -109,20 +110,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument(
-        "--show-config",
-        action="store_true",
-        help="print the resolved config (YAML, overrides applied) and exit",
-    )
-    parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
+    add_config_arguments(parser, "print the resolved config (YAML, overrides applied) and exit")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
-    args = parser.parse_intermixed_args(argv)
-    if args.out is None and not args.show_config:
-        parser.error("the following arguments are required: --out")
+    args = parse_config_args(_parser(), argv)
     try:
         from data_gen.dataset import apply_overrides, generate, parse_shard
 

@@ -1,4 +1,4 @@
-"""argparse value types shared by the command-line tools."""
+"""argparse value types and arguments shared by the command-line tools."""
 
 from __future__ import annotations
 
@@ -8,6 +8,25 @@ from pathlib import Path
 import numpy as np
 
 from nesp_s2l2.experiments.envmap.common import SPONZA_PATTERN, load_sponza
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, show_help: str) -> None:
+    """The config arguments every config-driven tool takes: ``key.sub=value`` overrides
+    (anywhere after the options) and ``--show-config`` (``show_help`` says what it prints);
+    parse with :func:`parse_config_args`."""
+    parser.add_argument("--show-config", action="store_true", help=show_help)
+    parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
+
+
+def parse_config_args(
+    parser: argparse.ArgumentParser, argv: list[str] | None
+) -> argparse.Namespace:
+    """Parse a tool with :func:`add_config_arguments` (overrides may be mixed with options);
+    ``--out`` is required unless ``--show-config``."""
+    args = parser.parse_intermixed_args(argv)
+    if args.out is None and not args.show_config:
+        parser.error("the following arguments are required: --out")
+    return args
 
 
 def positive_int(text: str) -> int:

@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from nesp_s2l2.cli._args import add_config_arguments, parse_config_args
 from nesp_s2l2.eval.report import summary_line
 from nesp_s2l2.io.config import config_yaml
 from nesp_s2l2.train.config import load_config
@@ -52,21 +53,16 @@ def build_parser() -> argparse.ArgumentParser:
         "resume an interrupted one, else train from scratch",
     )
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
-    parser.add_argument(
-        "--show-config",
-        action="store_true",
-        help="print the resolved config (YAML, overrides applied; what <out>/config.yaml "
-        "would hold) and exit",
+    add_config_arguments(
+        parser,
+        "print the resolved config (YAML, overrides applied; what <out>/config.yaml would "
+        "hold) and exit",
     )
-    parser.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_intermixed_args(argv)
-    if args.out is None and not args.show_config:
-        parser.error("the following arguments are required: --out")
+    args = parse_config_args(build_parser(), argv)
     config_path = args.config
     if config_path is None:
         if not args.resume:
