@@ -7,9 +7,13 @@ it, never against itself.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
+from types import ModuleType
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
@@ -18,6 +22,23 @@ PROPERTY = settings(max_examples=40, deadline=None, suppress_health_check=[Healt
 FEW = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 SQRT_HALF = math.sqrt(0.5)
+
+
+def import_oracle(name: str) -> ModuleType:
+    """Import a test-only oracle package (``spherical``, ``quaternionic``: the only checks that
+    catch a swapped or conjugated coefficient convention). Missing, it skips the calling test
+    module locally, but under CI (``CI`` set, as tests/conftest.py reads it) it is an error:
+    those checks must never vanish silently."""
+    try:
+        return importlib.import_module(name)
+    except ImportError as exc:
+        if os.environ.get("CI"):
+            raise ImportError(
+                f"the oracle package {name!r} is missing; under CI it is required "
+                "(pip install -e '.[test]')"
+            ) from exc
+        pytest.skip(f"oracle package {name!r} not installed", allow_module_level=True)
+
 
 #: Directions where frame fields are singular or special: the θφ poles (exactly and 1e-9
 #: away), the Duff plane z = 0 at several azimuths, and the CONVENTIONS check vector.

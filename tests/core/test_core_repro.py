@@ -155,9 +155,18 @@ def test_fig6c_rejects_bad_delta():
         run_fig6c(180.0, 2, 2)
 
 
-def test_fig6c_frame_fields_agree_for_a_pose_without_singularity():
-    """Sanity of the conventional pipeline: for tiny δ every method tends to (1, 0)."""
-    res = run_fig6c(0.01, 20, 10)
+def test_fig6c_every_method_converges_at_second_order_for_small_delta():
+    """Sanity of the conventional pipeline: as δ → 0 every method tends to (1, 0), its error
+    shrinking as δ² (δ ten times smaller: error a hundred times smaller); S2L2 is
+    cos⁴(δ/4) exactly and renormalized S2L2 exact to rounding."""
+    small, large = run_fig6c(0.01, 20, 10), run_fig6c(0.1, 20, 10)
     for method in METHODS:
-        mean = res.mean(method)
-        np.testing.assert_allclose(mean.numpy(), [1.0, 0.0], atol=2e-2)
+        err_small = np.abs(small.mean(method).numpy() - [1.0, 0.0]).max()
+        err_large = np.abs(large.mean(method).numpy() - [1.0, 0.0]).max()
+        assert err_small < 1e-5, (method, err_small)  # measured at most 2.3e-7 (θφ)
+        if method == "s2l2_renorm":
+            assert err_small < 1e-12 and err_large < 1e-12
+        else:
+            assert 70 < err_large / err_small < 140, (method, err_small, err_large)
+        if method == "s2l2":
+            assert err_small == pytest.approx(1 - math.cos(math.radians(0.01) / 4) ** 4)

@@ -13,15 +13,15 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import PROPERTY, quat_to_matrix, quaternions
+from core_helpers import PROPERTY, import_oracle, quat_to_matrix, quaternions
 from hypothesis import given
 from hypothesis import strategies as st
 
 from nesp_s2l2.frames import theta_phi_frame
 from nesp_s2l2.s2l2 import NUM_S2L2, from_s2l2, spin2_harmonics, to_s2l2
 
-spherical = pytest.importorskip("spherical")
-quaternionic = pytest.importorskip("quaternionic")
+spherical = import_oracle("spherical")
+quaternionic = import_oracle("quaternionic")
 
 K = math.sqrt(5 / (4 * math.pi))
 WIGNER = spherical.Wigner(2)
@@ -46,10 +46,12 @@ def _expected(entries: dict[int, float]) -> np.ndarray:
     return r
 
 
-def test_x_hat_frame_is_the_conventions_frame():
-    np.testing.assert_array_equal(X_HAT_FRAME[:, 0], [0, 0, -1])
-    np.testing.assert_array_equal(X_HAT_FRAME[:, 1], [0, 1, 0])
-    np.testing.assert_array_equal(X_HAT_FRAME[:, 2], [1, 0, 0])
+def test_x_hat_frame_is_the_theta_phi_frame_at_x_hat():
+    """The third CONVENTIONS vector's frame (z = x̂, x = −ẑ, y = ŷ, as columns) is the θφ
+    frame at θ = π/2, φ = 0: e_θ = (cosθ cosφ, cosθ sinφ, −sinθ), e_φ = (−sinφ, cosφ, 0)."""
+    np.testing.assert_allclose(theta_phi_frame(np.array([1.0, 0.0, 0.0])), X_HAT_FRAME, atol=1e-15)
+    np.testing.assert_allclose(X_HAT_FRAME.T @ X_HAT_FRAME, np.eye(3), atol=0)
+    assert np.linalg.det(X_HAT_FRAME) == 1.0
 
 
 @pytest.mark.parametrize("frame, stokes, entries", CASES)

@@ -31,15 +31,61 @@ def test_aolp_hue_follows_angle_and_dop_sets_brightness():
     assert half.max() == pytest.approx(128, abs=1)
 
 
-def test_dop_and_components():
-    full = viz.dop_image(_uniform([1, 0, 0, 1]))
-    none = viz.dop_image(_uniform([1, 0, 0, 0]))
-    assert full.mean() > none.mean()
-    pos = viz.component_image(_uniform([1, 0.9, 0, 0]), 1)
-    neg = viz.component_image(_uniform([1, -0.9, 0, 0]), 1)
-    zero = viz.component_image(_uniform([1, 0.0, 0, 0]), 1)
-    assert pos[0, 0, 0] > pos[0, 0, 2] and neg[0, 0, 2] > neg[0, 0, 0]  # red +, blue -
-    assert zero.min() > 230  # white at 0
+# magma at 0, 0.5 and 1 (matplotlib's 256-entry table: entries 0, 128 and 255), as uint8.
+MAGMA = {0.0: (0, 0, 4), 0.5: (183, 55, 121), 1.0: (252, 253, 191)}
+# RdBu_r at −1, 0 and +1 (blue, near-white, red).
+RDBU_R = {-1.0: (5, 48, 97), 0.0: (247, 246, 246), 1.0: (103, 0, 31)}
+
+
+def _pixels(*stokes_per_channel):
+    """A 1 × N image: pixel k has the per-channel Stokes vectors ``stokes_per_channel[k]``."""
+    return np.asarray(stokes_per_channel, dtype=np.float64)[None]  # (1, N, C, 4)
+
+
+def test_dop_colours_are_exact_for_dop_one_half_and_zero():
+    image = viz.dop_image(
+        _pixels(
+            [[1, 0, 0, 1]] * 3,  # circular: DoP 1
+            [[2, 1.2, -1.6, 0]] * 3,  # linear: DoP 1
+            [[1.5, 0.9, 0, 0], [1.0, 0, 0, 0.8], [0.5, 0, 0, 0.4]],  # channel mean DoP 0.5
+            [[4, 0, 2, 0], [1, 0, 0.5, 0], [1, 0, 0.5, 0]],  # DoP 0.5, every channel alike
+            [[1, 0, 0, 0]] * 3,  # unpolarized
+            [[0, 0, 0, 0]] * 3,  # no light: DoP 0 by convention
+        )
+    )
+    expected = [MAGMA[1.0], MAGMA[1.0], MAGMA[0.5], MAGMA[0.5], MAGMA[0.0], MAGMA[0.0]]
+    assert image.dtype == np.uint8 and image.shape == (1, 6, 3)
+    assert [tuple(int(v) for v in px) for px in image[0]] == expected
+    # The third pixel's channels have DoP 0.6, 0.8, 0.8: the panel shows the DoP of the
+    # channel-mean Stokes vector, not the mean of the channels' DoPs.
+
+
+def test_aolp_colours_are_exact():
+    # AoLP 0, 45°, 90°, 135° at DoLP 1 → red, chartreuse, cyan, violet; DoLP ½ → half red.
+    image = viz.aolp_image(
+        _pixels([[1, 1, 0, 0]], [[1, 0, 1, 0]], [[1, -1, 0, 0]], [[1, 0, -1, 0]], [[2, 1, 0, 0]])
+    )
+    assert [tuple(int(v) for v in px) for px in image[0]] == [
+        (255, 0, 0),
+        (128, 255, 0),
+        (0, 255, 255),
+        (128, 0, 255),
+        (128, 0, 0),
+    ]
+
+
+def test_component_colours_are_exact():
+    stokes = _pixels([[2, 2, 0, 0]], [[2, 0, 0, 0]], [[2, -2, 0, 0]], [[0, 0, 0, 0]])
+    image = viz.component_image(stokes, 1)
+    assert [tuple(int(v) for v in px) for px in image[0]] == [
+        RDBU_R[1.0],
+        RDBU_R[0.0],
+        RDBU_R[-1.0],
+        RDBU_R[0.0],
+    ]
+    # unnormalized: s_k itself, the 99th percentile of |s_k| at the ends of the colormap
+    raw = viz.component_image(stokes, 1, normalize=False, scale=2.0)
+    assert tuple(int(v) for v in raw[0, 0]) == RDBU_R[1.0]
     with pytest.raises(ValueError, match="k"):
         viz.component_image(_uniform([1, 0, 0, 0]), 0)
 

@@ -71,12 +71,63 @@ def test_cubemap_field_matches_grid_frames() -> None:
     assert torch.allclose(frame_field("equirect", -dirs), frames, atol=1e-14)
 
 
-def test_cube_faces_tile_the_sphere() -> None:
-    # Pixel centres of different faces never coincide and every face touches four others.
-    dirs, _ = grid("cubemap", 4)
-    flat = dirs.reshape(-1, 3)
-    dist = torch.cdist(flat, flat) + 10 * torch.eye(flat.shape[0], dtype=flat.dtype)
-    assert float(dist.min()) > 0.1
+def _angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.atan2(torch.linalg.cross(a, b, dim=-1).norm(dim=-1), (a * b).sum(-1))
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_cube_faces_meet_at_their_edges(n: int) -> None:
+    """Every edge pixel's nearest pixel on another face is at most as far as its in-face
+    neighbour one row (column) inwards; the pixels of an edge (corners aside: two faces are
+    equally near there) have distinct neighbours along one edge of one face, and each face
+    meets exactly the four faces not opposite it."""
+    dirs, _ = grid("cubemap", n)
+    opposite = {0: 5, 1: 3, 2: 4, 3: 1, 4: 2, 5: 0}
+    for f in range(6):
+        others = [g for g in range(6) if g != f]
+        pool = dirs[others].reshape(-1, 3)
+        edges = [  # (edge pixels, their in-face neighbours one step inwards)
+            (dirs[f, 0], dirs[f, 1]),
+            (dirs[f, -1], dirs[f, -2]),
+            (dirs[f, :, 0], dirs[f, :, 1]),
+            (dirs[f, :, -1], dirs[f, :, -2]),
+        ]
+        met = set()
+        for edge, inward in edges:
+            ang = _angle(edge[:, None, :], pool[None, :, :])  # (n, 5 n²)
+            nearest = ang.min(-1)
+            assert bool((nearest.values <= _angle(edge, inward) + 1e-12).all()), f
+            face, row, col = np.unravel_index(nearest.indices[1:-1].numpy(), (5, n, n))
+            assert len(set(face)) == 1 and len(set(zip(row, col, strict=True))) == n - 2
+            assert set(row) <= {0, n - 1} or set(col) <= {0, n - 1}  # along one edge of it
+            assert len(set(row)) == 1 or len(set(col)) == 1
+            met.add(others[int(face[0])])
+        assert met == set(range(6)) - {f, opposite[f]}, f
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_unfolded_cross_is_continuous(n: int) -> None:
+    """Pixels adjacent in the cross image (up above front, down below it, left | front |
+    right | back in one row, back wrapping round to left) look along adjacent directions:
+    no step between them exceeds the largest in-face step."""
+    dirs, _ = grid("cubemap", n)
+    pitch = max(
+        float(_angle(dirs[:, :, :-1], dirs[:, :, 1:]).max()),
+        float(_angle(dirs[:, :-1], dirs[:, 1:]).max()),
+    )
+    cross = torch.from_numpy(cube_to_cross(dirs.numpy()))  # (3n, 4n, 3), zeros off the faces
+    filled = cross.norm(dim=-1) > 0
+    steps = []
+    for axis in (0, 1):
+        m = cross.shape[axis] - 1
+        both = filled.narrow(axis, 0, m) & filled.narrow(axis, 1, m)
+        steps.append(_angle(cross.narrow(axis, 0, m)[both], cross.narrow(axis, 1, m)[both]))
+    steps.append(_angle(cross[n : 2 * n, -1], cross[n : 2 * n, 0]))  # back's right → left
+    horizontal = n * (4 * n - 1) + 2 * n * (n - 1)  # the middle row band, up and down
+    vertical = n * (3 * n - 1) + 3 * n * (n - 1)  # the middle column band, left/right/back
+    assert [len(s) for s in steps] == [vertical, horizontal, n]
+    for s in steps:
+        assert float(s.max()) <= pitch + 1e-12
 
 
 @pytest.mark.parametrize("fmt,res", [("equirect", 7), ("cubemap", 5), ("cubemap", 32)])
@@ -105,12 +156,21 @@ def test_perspective_camera_grid() -> None:
     dirs, frames = cam.grid()
     assert dirs.shape == (6, 8, 3)
     _check_frames(dirs, frames)
-    # Horizontal field of view: angle between the outer pixel edges ≈ 60°.
-    f, right, up = cam.basis()
+    # Pixel centres sit at tangents (2(j + ½)/W − 1)·tan(fov/2) to the right and
+    # (1 − 2(i + ½)/H)·tan(fov/2)·H/W up (square pixels, fov along the width).
+    f = torch.tensor([1.0, 1.0, 0.2], dtype=torch.float64) / math.sqrt(2.04)
+    right = torch.tensor([1.0, -1.0, 0.0], dtype=torch.float64) / math.sqrt(2)  # f × ẑ
+    up = torch.linalg.cross(right, f, dim=-1)
+    along = dirs @ f
     half = math.tan(math.radians(30))
-    edge_l, edge_r = f - half * right, f + half * right
-    cos = float(edge_l @ edge_r / (edge_l.norm() * edge_r.norm()))
-    assert math.degrees(math.acos(cos)) == pytest.approx(60, abs=1e-9)
+    cols = (2 * (torch.arange(8, dtype=torch.float64) + 0.5) / 8 - 1) * half
+    rows = (1 - 2 * (torch.arange(6, dtype=torch.float64) + 0.5) / 6) * half * 6 / 8
+    torch.testing.assert_close(dirs @ right / along, cols.expand(6, 8), rtol=0, atol=1e-12)
+    torch.testing.assert_close(dirs @ up / along, rows[:, None].expand(6, 8), rtol=0, atol=1e-12)
+    torch.testing.assert_close(frames, camera_frame(dirs, up.expand_as(dirs)), rtol=0, atol=1e-12)
+    # ... so the outer pixel edges span the 60° field of view.
+    edge = math.degrees(2 * math.atan(float(cols[-1]) + half / 8))
+    assert edge == pytest.approx(60, abs=1e-9)
     assert float(dirs[0, 0] @ up) > 0 and float(dirs[0, 0] @ right) < 0
     with pytest.raises(ValueError, match="up"):
         PerspectiveCamera(forward=(0.0, 0.0, 1.0), up=(0.0, 0.0, 2.0))

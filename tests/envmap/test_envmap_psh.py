@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 import torch
+from core_helpers import import_oracle
 
 from nesp_s2l2.envmap import grid, pixel_solid_angles, psh, resample, sky_map
 from nesp_s2l2.frames import theta_phi_frame
 from nesp_s2l2.s2l2 import spin2_harmonics
 
-spherical = pytest.importorskip("spherical")
-quaternionic = pytest.importorskip("quaternionic")
+spherical = import_oracle("spherical")
+quaternionic = import_oracle("quaternionic")
 
 
 def _random_frames(n: int, seed: int = 0) -> torch.Tensor:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 
 import pytest
@@ -113,6 +114,20 @@ def test_micro_sweep_writes_results_and_skips_finished_points(tmp_path):
         for key in REQUIRED:
             assert key in r
         assert float(r["flops_per_ray"]) > 0 and float(r["train_seconds"]) > 0
+    by_head = {r["head"]: r for r in rows}
+    for head, r in by_head.items():  # each row holds its own run's metrics
+        run = json.loads((out / "points" / r["point_id"] / "metrics.json").read_text())
+        assert run["head"] == head
+        for key in ("s0_psnr", "stokes_psnr", "jump_score", "parameters", "train_seconds"):
+            assert r[key] == run[key], (head, key)
+    # The rows differ by head, as the heads do: S2L2 has 12 outputs per channel, Duff 4, so
+    # the view branch's and the background's last layers (width 8 + bias) differ by
+    # 3 · 8 outputs each ...
+    assert by_head["s2l2"]["parameters"] - by_head["duff"]["parameters"] == 2 * 24 * (8 + 1)
+    # ... and the Duff head's camera-frame (s1, s2) jump where the test views' rays cross
+    # the world xy-plane (its frame flips there; the network is continuous), S2L2's do not.
+    assert by_head["duff"]["jump_score"] > 5.0, by_head["duff"]["jump_score"]
+    assert by_head["s2l2"]["jump_score"] < 2.0, by_head["s2l2"]["jump_score"]
     assert (out / "pareto.png").stat().st_size > 1000
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("points/*/point.json")}
     rows2 = run_sweep(spec, out, progress=False)

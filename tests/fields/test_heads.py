@@ -124,3 +124,51 @@ def test_compositing_in_s2l2_space_equals_compositing_stokes():
         * head.to_camera(lin, z[:, None].expand(n, s, 3), frames[:, None].expand(n, s, 3, 3))
     ).sum(1)
     torch.testing.assert_close(composite_then_read, read_then_composite)
+
+
+def _softplus_inverse(y: torch.Tensor) -> torch.Tensor:
+    return torch.log(torch.expm1(y))
+
+
+def test_s2l2_head_reaches_the_dop_bound_exactly():
+    """Raw polarized part along S2L2 of a fully polarized state, with length λ: the output's
+    DoP is λ/sqrt(1 + λ²) in every camera frame — → 1 at the bound, never above it. Random
+    raw outputs never get near the bound (S2L2Inv keeps only part of a random 11-vector)."""
+    n = 64
+    z = _dirs(n)
+    frames = _camera_frames(z)
+    pol = torch.nn.functional.normalize(torch.randn(n, 3, generator=G, dtype=torch.float64), dim=-1)
+    s0 = 0.2 + torch.rand(n, 1, generator=G, dtype=torch.float64)
+    r = to_s2l2(torch.cat((torch.ones(n, 1, dtype=torch.float64), pol), -1), frames)
+    direction = r[:, 1:] / r[:, 1:].norm(dim=-1, keepdim=True)  # unit: |r1..r11| = DoP = 1
+    head = build_head("s2l2", channels=1)
+    for lam in (0.5, 1.0, 3.0, 1e4):
+        raw = torch.cat((_softplus_inverse(s0), lam * direction), -1)
+        out = head.to_camera(head.linear(raw), z, frames)[:, 0]
+        torch.testing.assert_close(out[:, 0], s0[:, 0])
+        dop = out[:, 1:].norm(dim=-1) / out[:, 0]
+        torch.testing.assert_close(dop, torch.full_like(dop, lam / (1 + lam * lam) ** 0.5))
+        # ... and the polarization state is the one put in (in the camera frame)
+        torch.testing.assert_close(out[:, 1:] / out[:, 1:].norm(dim=-1, keepdim=True), pol)
+    assert float(dop.max()) <= 1.0 + 1e-12 and float(dop.min()) > 1 - 1e-8
+
+
+@pytest.mark.parametrize("name", ["duff", "theta_phi", "duff_linear"])
+def test_world_frame_heads_dop_closed_form(name):
+    """DoP of the angle heads is sigmoid(a1) whatever χ and ψ; of duff_linear
+    |v|/sqrt(1 + |v|²). Both reach 1 only in the limit."""
+    head = build_head(name, channels=2)
+    z = _dirs(50)
+    raw = 3 * torch.randn(50, head.num_outputs, generator=G, dtype=torch.float64)
+    raw[:5, 1::4] = 1e4  # at the bound
+    out = head.to_camera(head.linear(raw, z), z, _camera_frames(z))
+    dop = out[..., 1:].norm(dim=-1) / out[..., 0]
+    a = raw.unflatten(-1, (2, 4))
+    if name == "duff_linear":
+        v = a[..., 1:].norm(dim=-1)
+        expected = v / (1 + v * v).sqrt()
+    else:
+        expected = torch.sigmoid(a[..., 1])
+    torch.testing.assert_close(out[..., 0], torch.nn.functional.softplus(a[..., 0]))
+    torch.testing.assert_close(dop, expected)
+    assert float(dop.max()) <= 1.0 + 1e-12 and float(dop[:5].min()) > 1 - 1e-8

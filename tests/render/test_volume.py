@@ -20,17 +20,34 @@ from nesp_s2l2.render import (
 
 
 def test_weights_match_hand_computed_values():
-    # Ray 0: σ = (1, 2), δ = (0.5, 0.25) → τ = (0.5, 0.5). Ray 1: no samples. Ray 2: σδ = 3.
-    sigmas = torch.tensor([1.0, 2.0, 6.0], dtype=torch.float64)
-    deltas = torch.tensor([0.5, 0.25, 0.5], dtype=torch.float64)
-    rays = torch.tensor([0, 0, 2])
-    w, t = render_weights(sigmas, deltas, rays, 3)
-    a = 1 - math.exp(-0.5)
-    assert w.tolist() == pytest.approx([a, math.exp(-0.5) * a, 1 - math.exp(-3.0)], abs=1e-12)
-    assert t.tolist() == pytest.approx([math.exp(-1.0), 1.0, math.exp(-3.0)], abs=1e-12)
+    # Ray 0: σ = (1, 4, 0.5), δ = (0.5, 0.25, 0.8) → τ = (0.5, 1.0, 0.4), all different, so
+    # a sample given its neighbour's depth (an off-by-one) or its own depth in its
+    # transmittance (inclusive instead of exclusive) shows. Ray 1: no samples. Ray 2: one
+    # sample, σδ = 3. Ray 3: τ = (0.2, 0.3), right after ray 2 (segment boundaries).
+    sigmas = torch.tensor([1.0, 4.0, 0.5, 6.0, 2.0, 1.0], dtype=torch.float64)
+    deltas = torch.tensor([0.5, 0.25, 0.8, 0.5, 0.1, 0.3], dtype=torch.float64)
+    rays = torch.tensor([0, 0, 0, 2, 3, 3])
+    w, t = render_weights(sigmas, deltas, rays, 4)
+    e = math.exp
+    expected = [
+        1 - e(-0.5),
+        e(-0.5) * (1 - e(-1.0)),
+        e(-1.5) * (1 - e(-0.4)),
+        1 - e(-3.0),
+        1 - e(-0.2),
+        e(-0.2) * (1 - e(-0.3)),
+    ]
+    assert w.tolist() == pytest.approx(expected, abs=1e-12)
+    assert t.tolist() == pytest.approx([e(-1.9), 1.0, e(-3.0), e(-0.5)], abs=1e-12)
     # Σ w + T = 1 per ray (energy bookkeeping of emission-absorption).
-    total = torch.zeros(3, dtype=torch.float64).index_add_(0, rays, w) + t
-    assert total.tolist() == pytest.approx([1.0, 1.0, 1.0], abs=1e-12)
+    total = torch.zeros(4, dtype=torch.float64).index_add_(0, rays, w) + t
+    assert total.tolist() == pytest.approx([1.0, 1.0, 1.0, 1.0], abs=1e-12)
+    # The dense layout (ray 1 and the missing samples as σ = 0) gives the same numbers.
+    dense_s = torch.tensor([[1.0, 4.0, 0.5], [0, 0, 0], [6.0, 0, 0], [2.0, 1.0, 0]])
+    dense_d = torch.tensor([[0.5, 0.25, 0.8], [1, 1, 1], [0.5, 1, 1], [0.1, 0.3, 1]])
+    w_dense, t_dense = render_weights_dense(dense_s.double(), dense_d.double())
+    assert w_dense[[0, 0, 0, 2, 3, 3], [0, 1, 2, 0, 0, 1]].tolist() == pytest.approx(expected)
+    assert t_dense.tolist() == pytest.approx(t.tolist())
 
 
 def test_packed_equals_dense_on_random_rays():
@@ -121,9 +138,32 @@ def test_occupancy_grid_skips_empty_space_and_keeps_the_object():
 
 
 def test_transmittance_before_each_sample():
-    sigmas = torch.tensor([1.0, 2.0, 0.0, 6.0], dtype=torch.float64)
-    deltas = torch.tensor([0.5, 0.25, 1.0, 0.5], dtype=torch.float64)
-    rays = torch.tensor([0, 0, 0, 2])
-    t = transmittance_before(sigmas, deltas, rays, 3)
+    sigmas = torch.tensor([1.0, 2.0, 0.0, 6.0, 3.0, 1.0], dtype=torch.float64)
+    deltas = torch.tensor([0.5, 0.25, 1.0, 0.5, 0.1, 0.2], dtype=torch.float64)
+    rays = torch.tensor([0, 0, 0, 2, 3, 3])
+    t = transmittance_before(sigmas, deltas, rays, 4)
     e = math.exp
-    assert t.tolist() == pytest.approx([1.0, e(-0.5), e(-1.0), 1.0], abs=1e-12)
+    assert t.tolist() == pytest.approx([1.0, e(-0.5), e(-1.0), 1.0, 1.0, e(-0.3)], abs=1e-12)
+
+
+def test_occupancy_grid_marks_the_cells_of_an_off_centre_object():
+    # A non-cubic box and a small ball off every symmetry axis: the cell the grid estimates
+    # is the cell it later looks up (no transposed or mirrored axes between the two).
+    box = torch.tensor([[0.0, -1.0, 2.0], [4.0, 1.0, 3.0]])
+    grid = OccupancyGrid(box, resolution=10, threshold=0.01)
+    centre = torch.tensor([0.5, -0.3, 0.1])  # normalized box coordinates
+
+    def ball(x):
+        return 100.0 * ((x - centre).norm(dim=-1) < 0.15).float()
+
+    for seed in range(6):
+        grid.update(ball, step_size=0.05, generator=torch.Generator().manual_seed(seed))
+
+    def world(normalized):
+        return box[0] + (torch.as_tensor(normalized) + 1) / 2 * (box[1] - box[0])
+
+    assert bool(grid.occupied_at(world(centre)))
+    for elsewhere in ([0.1, -0.3, 0.5], [-0.5, 0.3, -0.1], [0.5, 0.3, 0.1], [-0.3, 0.5, 0.1]):
+        assert not bool(grid.occupied_at(world(elsewhere))), elsewhere
+    # The occupied cells are about the ball's volume: 8 cells of (2/10)³ around a radius 0.15.
+    assert 1 <= int(grid.occupied.sum()) <= 8

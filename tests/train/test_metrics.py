@@ -53,3 +53,29 @@ def test_ground_truth_has_no_jump_and_a_duff_seam_is_detected():
     assert m["jump_score"] > 3.0
     assert m["jump_excess"] > 0.5
     assert m["band_rmse"] > 0 and m["outside_rmse"] > 0
+
+
+def test_constant_error_gives_closed_form_metrics():
+    # pred = gt + δ in s1 on every pixel and channel: s1 RMSE δ, the (s1, s2) RMSE δ/√2 in
+    # and outside the band, the jump statistics of the ground truth (steps are unchanged),
+    # and Stokes PSNR of the mean squared error δ²/4.
+    d, _, gt = _horizon_view(size=16)
+    gt = gt.expand(16, 16, 3, 4).clone()
+    gt[..., 1, :] *= 0.5  # channels differ
+    delta = 0.1
+    pred = gt.clone()
+    pred[..., 1] += delta
+    acc = MetricAccumulator(3.0)
+    acc.add(pred, gt, d)
+    m = acc.result("duff_plane")
+    assert m["s1_rmse"] == pytest.approx(delta) and m["s2_rmse"] == 0.0
+    assert m["s0_psnr"] == math.inf
+    assert m["stokes_psnr"] == pytest.approx(psnr(delta**2 / 4))
+    assert m["band_rmse"] == pytest.approx(delta / math.sqrt(2))
+    assert m["outside_rmse"] == pytest.approx(delta / math.sqrt(2))
+    assert m["bands"]["duff_plane"]["band_pixels"] > 0
+    assert m["jump_score"] == pytest.approx(m["gt_jump_score"])
+    assert m["jump_excess"] == pytest.approx(m["gt_jump_excess"])
+    # The band is |elevation| < 3°: its pixels are exactly those.
+    elevation = torch.rad2deg(torch.asin((-d[..., 2]).clamp(-1, 1)))
+    assert m["bands"]["duff_plane"]["band_pixels"] == 3 * int((elevation.abs() < 3.0).sum())
