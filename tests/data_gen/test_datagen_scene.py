@@ -184,10 +184,13 @@ def test_every_material_parameter_is_a_mitsuba_parameter(tmp_path, make_config):
 
 
 def test_envmap_and_directional_emitters(tmp_path, make_config):
+    """An environment map's top rows are the world's sky (+z), scaled by ``scale``, and
+    unpolarized; a directional light adds nothing to rays that see the sky directly."""
     from nesp_s2l2.io.exr import write_exr_channels
 
     sky = np.ones((8, 16), np.float32)
-    write_exr_channels(tmp_path / "sky.exr", {"R": sky, "G": 0.5 * sky, "B": 0.25 * sky})
+    sky[4:] = 0.1  # the lower half of the sphere is dim
+    write_exr_channels(tmp_path / "sky.exr", {"R": sky, "G": sky, "B": sky})
     cfg = parse_config(
         make_config(
             emitters=[
@@ -195,7 +198,7 @@ def test_envmap_and_directional_emitters(tmp_path, make_config):
                     "type": "envmap",
                     "filename": "sky.exr",
                     "scale": 2.0,
-                    "euler_xyz_deg": [0, 0, 45],
+                    "euler_xyz_deg": [0, 0, 45],  # about z: keeps the rows' heights
                 },
                 {"type": "directional", "direction": [0, 0, -1], "irradiance": 1.0},
             ]
@@ -203,9 +206,19 @@ def test_envmap_and_directional_emitters(tmp_path, make_config):
         str(tmp_path / "env.yaml"),
         tmp_path,
     )
-    renderer = ViewRenderer(cfg, 4, 4, 2, "scalar_spectral_polarized", np.eye(3), TOP_VIEW)
-    image = renderer.render(TOP_VIEW, seed=1)
-    assert np.isfinite(image).all() and float(image[..., 0].mean()) > 0
+    # Cameras far from the scene's sphere, looking straight up and straight down (a 40° view
+    # stays inside one half of the map).
+    up_view = look_at([6.0, 6.0, 1.0], [6.0, 6.0, 9.0], [0.0, 1.0, 0.0])
+    down_view = look_at([6.0, 6.0, 1.0], [6.0, 6.0, -9.0], [0.0, 1.0, 0.0])
+    renderer = ViewRenderer(cfg, 4, 4, 16, "scalar_spectral_polarized", np.eye(3), up_view)
+    for view, level in ((up_view, 1.0), (down_view, 0.1)):
+        image = renderer.render(view, seed=1)
+        assert image.shape == (4, 4, 3, 4) and np.isfinite(image).all()
+        # Spectral rendering samples wavelengths: per pixel and channel the grey sky comes
+        # back with colour noise, its image mean within a few percent.
+        np.testing.assert_allclose(image[..., 0].mean((0, 1)), 2 * level, rtol=0.06)
+        np.testing.assert_allclose(image[..., 0].mean(-1), 2 * level, rtol=0.2)
+        np.testing.assert_allclose(image[..., 1:], 0.0, atol=1e-6)  # unpolarized sky
     with pytest.raises(ValueError, match=r"emitters\[0\]\.filename: file not found"):
         parse_config(
             make_config(emitters=[{"type": "envmap", "filename": "none.exr"}]), "env.yaml", tmp_path
