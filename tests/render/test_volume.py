@@ -108,6 +108,14 @@ def test_stratified_samples_cover_the_chord_inside_the_box():
     # One sample per bin: sorted along the ray, one in each of the 16 bins.
     bins = ((s.positions[:, 0] + 1) / 2 * 16).floor()
     assert bins.tolist() == [float(i) for i in range(16)]
+    # Jittered: uniform in each bin, a new draw per generator state; rendering (no jitter)
+    # takes the bin centres.
+    offsets = (s.positions[:, 0] + 1) / 2 * 16 - bins  # position within its bin, in [0, 1)
+    centres = sample_rays(o, d, box, 16, jitter=False)
+    assert torch.allclose(((centres.positions[:, 0] + 1) / 2 * 16) % 1, torch.tensor(0.5))
+    assert float((offsets - 0.5).abs().min()) > 1e-4 and float(offsets.std()) > 0.15
+    again = sample_rays(o, d, box, 16, jitter=True, generator=torch.Generator().manual_seed(1))
+    assert not torch.allclose(again.positions, s.positions)
 
 
 def test_occupancy_grid_skips_empty_space_and_keeps_the_object():

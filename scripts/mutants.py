@@ -1,0 +1,521 @@
+"""The semantic mutants of ``scripts/mutation_test.py``: small, plausible bugs, each with the
+tests that must catch it.
+
+A mutant is one or more exact source edits (``find`` must occur exactly once in its file;
+the harness reports a stale mutant otherwise) and the pytest paths or node ids run against
+the mutated copy. ``listed`` marks the mutants named in issue 13 (the audit that found the
+suite's blind spots); the others are our own, spread over the math core, heads, renderer,
+loader, data generation, environment maps, trainer and metrics.
+
+Add a mutant when a bug slips through review: name what it breaks, point it at the tests
+that should have failed, and run ``python scripts/mutation_test.py --only <name>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Edit", "Mutant", "MUTANTS"]
+
+
+@dataclass(frozen=True)
+class Edit:
+    """Replace the one occurrence of ``find`` in ``file`` (repository-relative) by ``replace``."""
+
+    file: str
+    find: str
+    replace: str
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """A named semantic mutation and the tests that must kill it."""
+
+    name: str
+    area: str  # math core, heads, renderer, model, loader, data generation, envmap, ...
+    what: str  # the bug, in words
+    edits: tuple[Edit, ...]
+    tests: tuple[str, ...]
+    listed: bool = False  # named in issue 13
+
+
+def _m(name, area, what, file, find, replace, tests, listed=False) -> Mutant:
+    return Mutant(name, area, what, (Edit(file, find, replace),), tuple(tests), listed)
+
+
+CORE = ("tests/core",)
+HEADS = ("tests/fields/test_heads.py",)
+MODEL = ("tests/model",)
+VOLUME = ("tests/render/test_volume.py",)
+RESUME = ("tests/train/test_resume.py",)
+DDP = (
+    "tests/train/test_ddp_equivalence.py::"
+    "test_trainer_steps_under_ddp_draw_different_rays_and_keep_ranks_identical",
+)
+GRIDS = ("tests/envmap/test_envmap_grids.py",)
+
+MUTANTS: list[Mutant] = [
+    # ------------------------------------------------------------ listed in issue 13
+    _m(
+        "stokes_rotation_conjugated",
+        "math core",
+        "rotate_stokes turns (s1, s2) by +2ψ instead of −2ψ",
+        "nesp_s2l2/frames.py",
+        "    r1 = s1 * cos2 - s2 * sin2\n    r2 = s1 * sin2 + s2 * cos2\n",
+        "    r1 = s1 * cos2 + s2 * sin2\n    r2 = -s1 * sin2 + s2 * cos2\n",
+        ("tests/core/test_core_frames.py", *HEADS),
+        listed=True,
+    ),
+    Mutant(
+        "s2_sign_flipped",
+        "math core",
+        "S2L2 and S2L2Inv both use s1 − i s2 (consistent, so round trips still pass)",
+        (
+            Edit("nesp_s2l2/s2l2.py", "    c_im = 0.5 * c_im\n", "    c_im = -0.5 * c_im\n"),
+            Edit(
+                "nesp_s2l2/s2l2.py",
+                "parts = (comps[0], 0.5 * s1, 0.5 * s2, comps[11])",
+                "parts = (comps[0], 0.5 * s1, -0.5 * s2, comps[11])",
+            ),
+        ),
+        CORE,
+        listed=True,
+    ),
+    _m(
+        "s2l2_m_plus_minus_1_swapped",
+        "math core",
+        "₂Y₂,₋₁ and ₂Y₂,₁ exchanged (an orthonormal basis still: identities hold)",
+        "nesp_s2l2/s2l2.py",
+        "        (torch.addcmul(u * x2, v, y2, value=-1), torch.addcmul(u * y2, v, x2)),\n"
+        "        (_SQRT_3_2 * torch.addcmul(x2 * x2, y2, y2,"
+        " value=-1), (2 * _SQRT_3_2) * (x2 * y2)),\n"
+        "        (torch.addcmul(q * y2, p, x2, value=-1),"
+        " torch.addcmul(-(p * y2), q, x2, value=-1)),\n",
+        "        (torch.addcmul(q * y2, p, x2, value=-1),"
+        " torch.addcmul(-(p * y2), q, x2, value=-1)),\n"
+        "        (_SQRT_3_2 * torch.addcmul(x2 * x2, y2, y2,"
+        " value=-1), (2 * _SQRT_3_2) * (x2 * y2)),\n"
+        "        (torch.addcmul(u * x2, v, y2, value=-1), torch.addcmul(u * y2, v, x2)),\n",
+        ("tests/core/test_core_vectors.py",),
+        listed=True,
+    ),
+    _m(
+        "cube_faces_mirrored",
+        "envmap",
+        "cubemap columns grow to the camera's left (every face mirrored)",
+        "nesp_s2l2/envmap/grids.py",
+        "    return k - 1, 1 - k\n",
+        "    return 1 - k, 1 - k\n",
+        GRIDS,
+        listed=True,
+    ),
+    _m(
+        "dop_scaled_1_05",
+        "math core",
+        "degree_of_polarization 5 % too large",
+        "nesp_s2l2/stokes.py",
+        "    return safe_divide(safe_sqrt((stokes[..., 1:] ** 2).sum(-1)), stokes[..., 0])\n",
+        "    return 1.05 * safe_divide(safe_sqrt((stokes[...,"
+        " 1:] ** 2).sum(-1)), stokes[..., 0])\n",
+        CORE,
+        listed=True,
+    ),
+    _m(
+        "inclusive_transmittance",
+        "renderer",
+        "T_i includes sample i's own optical depth",
+        "nesp_s2l2/render/volume.py",
+        "    exclusive = csum - tau.double()\n",
+        "    exclusive = csum\n",
+        VOLUME,
+        listed=True,
+    ),
+    _m(
+        "alpha_of_previous_sample",
+        "renderer",
+        "off by one: sample i's opacity from its predecessor's optical depth",
+        "nesp_s2l2/render/volume.py",
+        "    weights = trans * (1.0 - torch.exp(-tau))\n",
+        "    weights = trans * (1.0 - torch.exp(-torch.cat((tau[:1], tau[:-1]))))\n",
+        ("tests/render/test_volume.py::test_weights_match_hand_computed_values",),
+        listed=True,
+    ),
+    _m(
+        "forward_d_instead_of_minus_d",
+        "model",
+        "PolarRadianceModel.forward passes d, not z = −d, to head.to_camera",
+        "nesp_s2l2/model/pipeline.py",
+        "return self.head.to_camera(lin, -directions, camera_frames), stats",
+        "return self.head.to_camera(lin, directions, camera_frames), stats",
+        MODEL,
+        listed=True,
+    ),
+    _m(
+        "forward_d_instead_of_minus_d__sweep",
+        "model",
+        "the same bug, against the sweep test alone (the Duff head fed the wrong direction)",
+        "nesp_s2l2/model/pipeline.py",
+        "return self.head.to_camera(lin, -directions, camera_frames), stats",
+        "return self.head.to_camera(lin, directions, camera_frames), stats",
+        ("tests/eval/test_sweep.py::test_micro_sweep_writes_results_and_skips_finished_points",),
+        listed=True,
+    ),
+    _m(
+        "background_without_transmittance",
+        "model",
+        "the background is added without the ray's remaining transmittance T",
+        "nesp_s2l2/model/pipeline.py",
+        "            out = out + trans.unsqueeze(-1) * bg\n",
+        "            out = out + bg\n",
+        MODEL,
+        listed=True,
+    ),
+    _m(
+        "resume_drops_optimizer_state",
+        "trainer",
+        "resume restarts Adam (moments and step counts lost)",
+        "nesp_s2l2/train/trainer.py",
+        '        self.optimizer.load_state_dict(state["optimizer"])\n',
+        "",
+        RESUME,
+        listed=True,
+    ),
+    _m(
+        "resume_drops_rng_state",
+        "trainer",
+        "resume restarts the ray-choice and grid generators from their seeds",
+        "nesp_s2l2/train/trainer.py",
+        '        if self.world_size == int(state.get("world_size", 1)):\n'
+        '            self.ray_gen.set_state(state["ray_gen"].cpu())\n'
+        '        self.grid_gen.set_state(state["grid_gen"].cpu())\n',
+        "",
+        RESUME,
+        listed=True,
+    ),
+    _m(
+        "resume_drops_model_and_optimizer",
+        "trainer",
+        "resume keeps the step counter but neither the weights nor Adam's state",
+        "nesp_s2l2/train/trainer.py",
+        '        self.model.load_state_dict(state["model"])\n'
+        '        self.optimizer.load_state_dict(state["optimizer"])\n',
+        "",
+        RESUME,
+        listed=True,
+    ),
+    _m(
+        "train_step_bypasses_ddp",
+        "trainer",
+        "train_step calls the bare model, not the DDP wrapper: no gradient averaging",
+        "nesp_s2l2/train/trainer.py",
+        "        net = self.ddp if self.ddp is not None else self.model\n",
+        "        net = self.model\n",
+        DDP,
+        listed=True,
+    ),
+    _m(
+        "same_ray_seed_on_every_rank",
+        "trainer",
+        "every data-parallel rank draws the same rays",
+        "nesp_s2l2/train/trainer.py",
+        "config.train.seed * 1000 + self.rank + 1",
+        "config.train.seed * 1000 + 1",
+        DDP,
+        listed=True,
+    ),
+    _m(
+        "perspective_fov_doubled",
+        "envmap",
+        "perspective views use tan(fov) where tan(fov/2) belongs",
+        "nesp_s2l2/envmap/grids.py",
+        "        half_w = math.tan(math.radians(self.fov_deg) / 2)\n",
+        "        half_w = math.tan(math.radians(self.fov_deg))\n",
+        GRIDS,
+        listed=True,
+    ),
+    _m(
+        "s2l2_head_dop_over_bound",
+        "heads",
+        "the S2L2 head's polarized part 10 % too long: DoP up to 1.1",
+        "nesp_s2l2/fields/heads.py",
+        "        return torch.cat((s0, _bounded(s0, a[..., 1:])), dim=-1).flatten(-2)\n",
+        "        return torch.cat((s0, 1.1 * _bounded(s0, a[..., 1:])), dim=-1).flatten(-2)\n",
+        HEADS,
+        listed=True,
+    ),
+    _m(
+        "throughput_zero_division",
+        "metrics",
+        "the probe divides by zero when no window was completed (the guard removed)",
+        "nesp_s2l2/eval/throughput.py",
+        '        if st["bare_seconds"] <= 0 or'
+        ' st["pipe_seconds"] <= 0 or st["bare_samples"] <= 0:\n',
+        "        if False:\n",
+        ("tests/eval/test_throughput.py",),
+        listed=True,
+    ),
+    _m(
+        "viz_dop_squared",
+        "viz",
+        "the DoP panel maps DoP² (monotone: brighter still means more polarized)",
+        "nesp_s2l2/viz.py",
+        "    return _to_uint8(_colormap(colormap, dop))\n",
+        "    return _to_uint8(_colormap(colormap, dop * dop))\n",
+        ("tests/data/test_viz_panels.py",),
+        listed=True,
+    ),
+    _m(
+        "envmap_emitter_upside_down",
+        "data generation",
+        "environment maps get Rx(−90°): their sky ends up below the horizon",
+        "data_gen/scene.py",
+        "_ENVMAP_Z_UP = euler_xyz_matrix([90.0, 0.0, 0.0])",
+        "_ENVMAP_Z_UP = euler_xyz_matrix([-90.0, 0.0, 0.0])",
+        ("tests/data_gen/test_datagen_scene.py",),
+        listed=True,
+    ),
+    _m(
+        "bench_ratio_inverted",
+        "scripts",
+        "the benchmark reports rotation / round trip",
+        "scripts/bench_s2l2.py",
+        '        a / b for a, b in zip(times["round_trip"], times["rotate"], strict=True)\n',
+        '        b / a for a, b in zip(times["round_trip"], times["rotate"], strict=True)\n',
+        ("tests/core/test_core_cli.py",),
+        listed=True,
+    ),
+    _m(
+        "fig6c_script_swaps_grid_arguments",
+        "scripts",
+        "scripts/fig6c.py passes --angles as the axes and --dirs as the angles",
+        "scripts/fig6c.py",
+        "run_fig6c(d, args.dirs, args.angles)",
+        "run_fig6c(d, args.angles, args.dirs)",
+        ("tests/core/test_core_cli.py",),
+        listed=True,
+    ),
+    # ------------------------------------------------------------ our own
+    _m(
+        "duff_sign_branch_at_plane",
+        "math core",
+        "the Duff frame takes the lower branch on the plane n.z = 0 itself",
+        "nesp_s2l2/frames.py",
+        "    sign = torch.where(nz >= 0, torch.ones_like(nz), -torch.ones_like(nz))\n",
+        "    sign = torch.where(nz > 0, torch.ones_like(nz), -torch.ones_like(nz))\n",
+        CORE,
+    ),
+    _m(
+        "aolp_arguments_swapped",
+        "math core",
+        "AoLP = ½ atan2(s1, s2)",
+        "nesp_s2l2/stokes.py",
+        "    return 0.5 * torch.atan2(stokes[..., 2], stokes[..., 1])\n",
+        "    return 0.5 * torch.atan2(stokes[..., 1], stokes[..., 2])\n",
+        CORE,
+    ),
+    _m(
+        "angle_head_s3_half_angle",
+        "heads",
+        "the angle heads' s3 uses sin χ instead of sin 2χ (DoP no longer sigmoid(a1))",
+        "nesp_s2l2/fields/heads.py",
+        "s0 * rho * torch.sin(2 * chi)),",
+        "s0 * rho * torch.sin(chi)),",
+        HEADS,
+    ),
+    _m(
+        "angle_head_psi_half_range",
+        "heads",
+        "ψ = (π/2)·sigmoid: half the angles of linear polarization unreachable",
+        "nesp_s2l2/fields/heads.py",
+        "        psi = math.pi * torch.sigmoid(raw_c[..., 3])\n",
+        "        psi = 0.5 * math.pi * torch.sigmoid(raw_c[..., 3])\n",
+        HEADS,
+    ),
+    _m(
+        "duff_linear_in_theta_phi_frame",
+        "heads",
+        "duff_linear's Stokes live in the θφ frame field, not Duff's",
+        "nesp_s2l2/fields/heads.py",
+        '    name = "duff_linear"\n    frame_field = "duff"\n',
+        '    name = "duff_linear"\n    frame_field = "theta_phi"\n',
+        HEADS,
+    ),
+    _m(
+        "alpha_first_order",
+        "renderer",
+        "opacity σδ instead of 1 − exp(−σδ)",
+        "nesp_s2l2/render/volume.py",
+        "    weights = trans * (1.0 - torch.exp(-tau))\n",
+        "    weights = trans * tau\n",
+        VOLUME,
+    ),
+    _m(
+        "ray_box_behind_origin",
+        "renderer",
+        "rays starting inside the box are sampled behind their origin too",
+        "nesp_s2l2/render/samplers.py",
+        "    t_near = torch.minimum(t0, t1).amax(-1).clamp_min(0.0)\n",
+        "    t_near = torch.minimum(t0, t1).amax(-1)\n",
+        VOLUME,
+    ),
+    _m(
+        "sampler_ignores_jitter",
+        "renderer",
+        "training samples sit at the bin centres (no stratified jitter)",
+        "nesp_s2l2/render/samplers.py",
+        "    if jitter:\n        u = torch.rand(",
+        "    if False:\n        u = torch.rand(",
+        VOLUME,
+    ),
+    _m(
+        "occupancy_update_axes_transposed",
+        "renderer",
+        "the grid estimates cell (i, j, k) but stores it at (k, j, i)",
+        "nesp_s2l2/render/samplers.py",
+        "        ijk = torch.stack((cells // (r * r), (cells //"
+        " r) % r, cells % r), dim=-1).float()\n",
+        "        ijk = torch.stack((cells % r, (cells // r) % r,"
+        " cells // (r * r)), dim=-1).float()\n",
+        VOLUME,
+    ),
+    _m(
+        "grid_schedule_ignores_warmup_offset",
+        "model",
+        "grid refreshes every N steps counted from 0, not from the end of the warm-up",
+        "nesp_s2l2/model/pipeline.py",
+        "        if not self.warming_up and (step -"
+        " self.grid_warmup) % self.grid_update_every == 0:\n",
+        "        if not self.warming_up and step % self.grid_update_every == 0:\n",
+        RESUME,
+    ),
+    _m(
+        "resume_drops_grid_state",
+        "trainer",
+        "resume restores the weights but starts a fresh occupancy grid",
+        "nesp_s2l2/train/trainer.py",
+        '        self.model.load_state_dict(state["model"])\n',
+        '        self.model.load_state_dict({k: v for k, v in state["model"].items() '
+        'if not k.startswith("grid.")}, strict=False)\n',
+        RESUME,
+    ),
+    _m(
+        "resume_drops_grid_generator",
+        "trainer",
+        "resume restores the ray generator but not the grid-update generator",
+        "nesp_s2l2/train/trainer.py",
+        '        self.grid_gen.set_state(state["grid_gen"].cpu())\n',
+        "",
+        RESUME,
+    ),
+    _m(
+        "lr_schedule_reversed",
+        "trainer",
+        "the learning rate grows from lr_final to lr",
+        "nesp_s2l2/train/trainer.py",
+        "(config.train.lr_final / config.train.lr) ** p",
+        "(config.train.lr_final / config.train.lr) ** (1 - p)",
+        RESUME,
+    ),
+    _m(
+        "batch_not_split_across_ranks",
+        "trainer",
+        "every rank draws the full train.batch_rays (the global batch grows with the world)",
+        "nesp_s2l2/train/trainer.py",
+        "        batch = max(1, cfg.train.batch_rays // self.world_size)\n",
+        "        batch = max(1, cfg.train.batch_rays)\n",
+        DDP,
+    ),
+    _m(
+        "pixel_rows_upside_down",
+        "loader",
+        "camera rays: row 0 at the bottom of the image",
+        "nesp_s2l2/data/rays.py",
+        "    y = (1.0 - 2.0 * rows) * tan_y  # up; row 0 at the top\n",
+        "    y = (2.0 * rows - 1.0) * tan_y  # up; row 0 at the top\n",
+        ("tests/data/test_data_loaders.py",),
+    ),
+    _m(
+        "pixel_aspect_ignored",
+        "loader",
+        "camera rays: the vertical field of view equals the horizontal one",
+        "nesp_s2l2/data/rays.py",
+        "    tan_y = tan_x * height / width\n",
+        "    tan_y = tan_x\n",
+        ("tests/data/test_data_loaders.py", "tests/data_gen/test_datagen_rays_vs_mitsuba.py"),
+    ),
+    _m(
+        "exr_reader_swaps_s1_s2",
+        "loader",
+        "Stokes EXRs read with S1 and S2 exchanged",
+        "nesp_s2l2/io/exr.py",
+        "[np.stack([data[found[c][k]] for k in range(4)], axis=-1) for c in colours]",
+        "[np.stack([data[found[c][k]] for k in (0, 2, 1, 3)], axis=-1) for c in colours]",
+        ("tests/data",),
+    ),
+    _m(
+        "euler_order_reversed",
+        "data generation",
+        "world-pose Euler angles composed Rx·Ry·Rz instead of Rz·Ry·Rx",
+        "data_gen/cameras.py",
+        "    return rz @ ry @ rx\n",
+        "    return rx @ ry @ rz\n",
+        ("tests/data_gen/test_datagen_cameras.py", "tests/data_gen/test_datagen_scene.py"),
+    ),
+    _m(
+        "opengl_to_mitsuba_mirrored",
+        "data generation",
+        "Mitsuba's camera gets the OpenGL x axis (images mirrored left–right)",
+        "data_gen/cameras.py",
+        "OPENGL_TO_MITSUBA = np.diag([-1.0, 1.0, -1.0, 1.0])",
+        "OPENGL_TO_MITSUBA = np.diag([1.0, 1.0, -1.0, 1.0])",
+        (
+            "tests/data_gen/test_datagen_rays_vs_mitsuba.py",
+            "tests/data_gen/test_datagen_cameras.py",
+        ),
+    ),
+    _m(
+        "equirect_phi_offset",
+        "envmap",
+        "equirect column 0 at φ = 0 instead of φ = −π",
+        "nesp_s2l2/envmap/grids.py",
+        "    phi = -math.pi + (torch.arange(2 * res, dtype=torch.float64) + 0.5) * math.pi / res\n",
+        "    phi = (torch.arange(2 * res, dtype=torch.float64) + 0.5) * math.pi / res\n",
+        GRIDS,
+    ),
+    _m(
+        "psnr_20_log10",
+        "metrics",
+        "PSNR = 20 log10(peak² / MSE)",
+        "nesp_s2l2/eval/metrics.py",
+        "10.0 * math.log10(peak * peak / mse)",
+        "20.0 * math.log10(peak * peak / mse)",
+        ("tests/train/test_metrics.py",),
+    ),
+    _m(
+        "band_rmse_not_per_component",
+        "metrics",
+        "band / outside RMSE of (s1, s2) summed over the two components, not averaged",
+        "nesp_s2l2/eval/metrics.py",
+        "            st.band_sq += float(err_lin[band].sum()) / 2 * c\n",
+        "            st.band_sq += float(err_lin[band].sum()) * c\n",
+        ("tests/train/test_metrics.py",),
+    ),
+    _m(
+        "jump_steps_of_s0_s1",
+        "metrics",
+        "jump steps measured on (s0, s1) instead of (s1, s2)",
+        "nesp_s2l2/eval/metrics.py",
+        "                step = (pred[a][..., 1:3] - pred[b][..., 1:3]).norm(dim=-1).mean(-1)\n",
+        "                step = (pred[a][..., 0:2] - pred[b][..., 0:2]).norm(dim=-1).mean(-1)\n",
+        ("tests/train/test_metrics.py",),
+    ),
+    _m(
+        "throughput_bare_time_per_repeat",
+        "metrics",
+        "the bare network's time per timing not divided by its repeats",
+        "nesp_s2l2/eval/throughput.py",
+        '        st["bare_seconds"] += bare * w[2] / self.repeats\n',
+        '        st["bare_seconds"] += bare * w[2]\n',
+        ("tests/eval/test_throughput.py",),
+    ),
+]
