@@ -314,6 +314,15 @@ MUTANTS: list[Mutant] = [
         CORE,
     ),
     _m(
+        "project_physical_saturates_everything",
+        "math core",
+        "project_physical scales every polarized part to DoP 1, valid or not",
+        "nesp_s2l2/stokes.py",
+        "    scale = torch.where(norm > s0, safe_divide(s0, norm), torch.ones_like(norm))\n",
+        "    scale = safe_divide(s0, norm)\n",
+        CORE,
+    ),
+    _m(
         "angle_head_s3_half_angle",
         "heads",
         "the angle heads' s3 uses sin χ instead of sin 2χ (DoP no longer sigmoid(a1))",
