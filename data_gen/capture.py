@@ -29,7 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from nesp_s2l2.data.dofp import PATTERNS, check_mosaic_shape, colour_filter, polarizer_angles
+from nesp_s2l2.data.dofp import (
+    PATTERNS,
+    check_mosaic_shape,
+    colour_filter,
+    mono_stokes,
+    polarizer_angles,
+)
 
 __all__ = ["CaptureConfig", "CAPTURE_KINDS", "simulate_dofp", "white_level", "capture_metadata"]
 
@@ -118,7 +124,7 @@ def simulate_dofp(
     theta = polarizer_angles(cfg.sensor, h, w)
     colour = colour_filter(cfg.sensor, h, w)
     if colour is None:
-        s = stokes.mean(axis=2)  # (H, W, 4)
+        s = mono_stokes(stokes)[:, :, 0]  # (H, W, 4)
     else:
         s = np.take_along_axis(stokes, colour[:, :, None, None], axis=2)[:, :, 0]
     intensity = 0.5 * (s[..., 0] + s[..., 1] * np.cos(2 * theta) + s[..., 2] * np.sin(2 * theta))

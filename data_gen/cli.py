@@ -97,6 +97,13 @@ def _parser() -> argparse.ArgumentParser:
         "(RANK / WORLD_SIZE set) the shard is taken from the environment. The shard that "
         "completes the set writes transforms.json",
     )
+    parser.add_argument(
+        "--renders-from",
+        metavar="DIR",
+        help="read each view's clean Stokes from the EXRs of DIR (a dataset generated with "
+        "the same settings, the capture aside) instead of rendering: only the capture "
+        "(e.g. another capture.exposure) is simulated",
+    )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -139,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
             previews=not args.no_previews,
             progress=not args.quiet,
             shard=shard,
+            renders_from=args.renders_from,
         )
     except (ConfigError, ValueError, RuntimeError, FileNotFoundError) as exc:
         print(f"nesp-datagen: error: {exc}", file=sys.stderr)

@@ -14,6 +14,11 @@ Output layout (``<out>/``)::
 Every file is written to a temporary name and renamed, so an interrupted run leaves only
 complete views; ``resume=True`` re-renders just the missing ones (same settings required).
 
+Re-capturing (``renders_from=<dataset>``): each view's clean Stokes image is read from the
+EXRs of a dataset generated from the same settings (the capture aside) instead of being
+rendered again, and only the capture is simulated (e.g. one render, several exposures). The
+result is the same, byte for byte, as generating with that capture from scratch.
+
 Sharding (``shard=(k, n)``, e.g. one process per core or per machine): process k renders the
 views i with i % n == k into the same folder, skipping views already there (a shard is a
 resume by construction). Whichever shard finds every view complete when it finishes writes
@@ -40,7 +45,7 @@ from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
 from data_gen.capture import capture_metadata, simulate_dofp
 from data_gen.config import DatasetConfig
 from nesp_s2l2.io.atomic import write_text_atomic
-from nesp_s2l2.io.exr import write_stokes_exr
+from nesp_s2l2.io.exr import read_stokes_exr, write_stokes_exr
 from nesp_s2l2.io.raw import write_raw_png
 from nesp_s2l2.viz import save_stokes_panel
 
@@ -144,13 +149,29 @@ def apply_overrides(
     return cfg
 
 
-def _fingerprint(cfg: DatasetConfig) -> str:
+def _fingerprint(cfg: DatasetConfig, with_capture: bool = True) -> str:
     data = cfg.to_dict()
     data.pop("source", None)
     data["render"].pop("variant", None)  # any variant renders the same images
-    if data["capture"]["kind"] == "stokes":
+    if data["capture"]["kind"] == "stokes" or not with_capture:
         data.pop("capture")  # the fingerprint of datasets made before the camera model
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _check_renders_source(src: Path, out: Path, cfg: DatasetConfig) -> None:
+    """ValueError unless ``src`` is a dataset rendered with ``cfg``'s settings (capture aside)."""
+    manifest = src / MANIFEST
+    if not manifest.is_file():
+        raise ValueError(f"--renders-from: {src} has no {MANIFEST}; not a nesp-datagen folder")
+    if src.resolve() == out.resolve():
+        raise ValueError(f"--renders-from: {src} is the output folder itself")
+    info = json.loads(manifest.read_text())
+    # a capture.kind stokes set's fingerprint leaves the capture out already
+    if info.get("render_fingerprint", info.get("fingerprint")) != _fingerprint(cfg, False):
+        raise ValueError(
+            f"--renders-from: {src} was rendered with other settings (scene, cameras, "
+            "resolution, spp or seed; only the capture may differ)"
+        )
 
 
 def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -> None:
@@ -215,13 +236,15 @@ def generate(
     previews: bool = True,
     progress: bool = True,
     shard: tuple[int, int] | None = None,
+    renders_from: str | os.PathLike | None = None,
 ) -> GenerationResult:
     """Render every camera of ``cfg`` into ``out`` (see the module docstring for the layout).
 
     The Mitsuba variant is chosen by :func:`data_gen.variant.choose_variant` from
     ``cfg.render.variant`` before Mitsuba is first imported. ``shard=(k, n)`` renders only
     the views i with i % n == k (implies ``resume``; ``overwrite`` is refused, since shards
-    started together would delete each other's views).
+    started together would delete each other's views). ``renders_from`` reads the clean
+    renders from that dataset instead of rendering (see the module docstring).
     """
     from data_gen.render import COLOURS, ViewRenderer
     from data_gen.variant import choose_variant
@@ -237,6 +260,9 @@ def generate(
                 "(shards started together would delete each other's views)"
             )
         resume = True
+    if renders_from is not None:
+        renders_from = Path(renders_from)
+        _check_renders_source(renders_from, out, cfg)
     _prepare_out(out, cfg, overwrite, resume)
     width = int(cfg.render.width)
     height = int(cfg.render.height or cfg.render.width)
@@ -253,7 +279,14 @@ def generate(
     fingerprint = _fingerprint(cfg)
     write_text_atomic(
         out / MANIFEST,
-        json.dumps({"fingerprint": fingerprint, "generator": "nesp-datagen"}, indent=1),
+        json.dumps(
+            {
+                "fingerprint": fingerprint,
+                "render_fingerprint": _fingerprint(cfg, False),
+                "generator": "nesp-datagen",
+            },
+            indent=1,
+        ),
     )
     write_text_atomic(out / "dataset_config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     for split in {c.split for c in cameras}:
@@ -280,7 +313,10 @@ def generate(
     for i in iterator:
         cam, name = cameras[i], names[i]
         t0 = time.perf_counter()
-        stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
+        if renders_from is None:
+            stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
+        else:
+            stokes = read_stokes_exr(renders_from / cam.split / f"{name}.exr", COLOURS)
         render_seconds += time.perf_counter() - t0
         if dofp:  # before the EXR: a view counts as done (resume) once its EXR exists
             rng = np.random.default_rng([cfg.capture.seed, i])

@@ -1,12 +1,14 @@
 """Datasets → rays + target Stokes.
 
 - :func:`load_dataset` reads our ``transforms.json`` layout and NeSpoF's per-split layout
-  into a :class:`PolarDataset` (:mod:`nesp_s2l2.data.loaders`);
+  into a :class:`PolarDataset` (:mod:`nesp_s2l2.data.loaders`); :func:`load_training_dataset`
+  what training reads (the training split from one image key, e.g. raw DoFP mosaics, the
+  others from another, e.g. their clean Stokes);
 - :func:`view_rays` / :func:`split_rays` turn views into :class:`RayBundle` s with Mitsuba's own
   rays and camera Stokes frames (:mod:`nesp_s2l2.data.rays`).
 """
 
-from nesp_s2l2.data.loaders import SPLITS, STOKES_FRAME, load_dataset
+from nesp_s2l2.data.loaders import SPLITS, STOKES_FRAME, load_dataset, load_training_dataset
 from nesp_s2l2.data.rays import pixel_directions, split_rays, view_rays
 from nesp_s2l2.data.types import PolarDataset, RayBundle, View
 
@@ -17,6 +19,7 @@ __all__ = [
     "RayBundle",
     "View",
     "load_dataset",
+    "load_training_dataset",
     "pixel_directions",
     "split_rays",
     "view_rays",

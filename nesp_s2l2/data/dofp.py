@@ -37,6 +37,7 @@ __all__ = [
     "METHODS",
     "CELL_ANGLES_DEG",
     "pattern_channels",
+    "mono_stokes",
     "polarizer_angles",
     "colour_filter",
     "check_mosaic_shape",
@@ -73,6 +74,17 @@ def pattern_channels(pattern: str) -> list[str]:
     """Colour channel names of a sensor's Stokes images: ``["mono"]`` or ``["R", "G", "B"]``."""
     _check_pattern(pattern)
     return ["mono"] if pattern == "IMX250MZR" else ["R", "G", "B"]
+
+
+def mono_stokes(rgb: Any) -> Any:
+    """What the mono sensor sees of an R, G, B Stokes image: the mean of the three colours.
+
+    ``(..., 3, 4)`` → ``(..., 1, 4)`` (numpy or torch, as given). The simulated IMX250MZR
+    (data_gen.capture) records this; a simulated mono capture is scored against it.
+    """
+    if rgb.shape[-2:] != (3, 4):
+        raise ValueError(f"rgb: expected (..., 3, 4) R, G, B Stokes, got {tuple(rgb.shape)}")
+    return (rgb[..., 0:1, :] + rgb[..., 1:2, :] + rgb[..., 2:3, :]) / 3
 
 
 def check_mosaic_shape(shape: tuple[int, ...], pattern: str, source: str = "raw") -> None:

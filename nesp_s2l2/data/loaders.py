@@ -25,10 +25,15 @@ file's ``capture.sensor``; the scale from ``capture.white_level`` / ``capture.ex
 ``raw_file_path``: ``load_dataset(root, image_key="raw_file_path")``) or the dtype maximum.
 A frame's ``mask_path`` (nerfstudio) is a grey PNG (0 = not observed, applied to every
 component) or an ``.npy`` bool array ``(H, W, C, 4)``; it is combined with the raw mask.
+
+:func:`load_training_dataset` is what training reads: the training split from one image key
+(e.g. the simulated raw mosaics), the other splits from another (their clean Stokes EXRs, in
+the sensor's colour channels), each scored only on the Stokes components training observed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -38,16 +43,29 @@ from typing import Any
 import numpy as np
 import torch
 
+from nesp_s2l2.data.dofp import mono_stokes
 from nesp_s2l2.data.transforms import frame_intrinsics, frame_pose, frame_size
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.exr import read_stokes_exr_with_channels
 from nesp_s2l2.io.raw import RAW_SUFFIXES
 
-__all__ = ["load_dataset", "SPLITS", "STOKES_FRAME", "MONO"]
+__all__ = [
+    "load_dataset",
+    "load_training_dataset",
+    "observed_components",
+    "in_channels",
+    "SPLITS",
+    "STOKES_FRAME",
+    "MONO",
+    "IMAGE_KEYS",
+]
 
 SPLITS = ("train", "val", "test")
 STOKES_FRAME = "mitsuba_camera"
 MONO = "mono"  # channel name of one-colour files (s0..s3 without a colour suffix)
+# Frame keys naming a view's image: file_path (every layout), raw_file_path (the simulated
+# raw mosaic that nesp-datagen writes next to the clean EXR with capture.kind: dofp).
+IMAGE_KEYS = ("file_path", "raw_file_path")
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -259,7 +277,13 @@ def load_dataset(
     channel_names: list[str] | None = list(channels) if channels is not None else None
     for split, path, doc, fr in frames:
         if image_key not in fr:
-            raise ValueError(f"{path}: a frame lacks {image_key!r}")
+            hint = (
+                " (frames name their raw mosaic in raw_file_path when the dataset was "
+                "generated with capture.kind: dofp)"
+                if image_key == "raw_file_path"
+                else ""
+            )
+            raise ValueError(f"{path}: a frame lacks {image_key!r}{hint}")
         rel = str(fr[image_key])
         c2w = frame_pose(path, doc, fr)
         size = frame_size(path, doc, fr)
@@ -324,3 +348,93 @@ def load_dataset(
     return PolarDataset(
         root=str(root), channels=channel_names, splits=splits, scene_bbox=box, meta=meta
     )
+
+
+def in_channels(
+    stokes: torch.Tensor, names: list[str], wanted: list[str], source: str
+) -> torch.Tensor:
+    """A Stokes image ``(H, W, C, 4)`` with colour channels ``names`` in the channels
+    ``wanted``: the same, a subset (picked), or ``["mono"]`` from R, G, B (what the mono
+    sensor sees, :func:`nesp_s2l2.data.dofp.mono_stokes`). ValueError naming ``source``
+    otherwise."""
+    if names == wanted:
+        return stokes
+    if wanted == [MONO] and sorted(names) == ["B", "G", "R"]:
+        return mono_stokes(stokes[:, :, [names.index(c) for c in ("R", "G", "B")]])
+    missing = [c for c in wanted if c not in names]
+    if missing:
+        raise ValueError(
+            f"{source}: has colour channels {names}, cannot give the training channels {wanted}"
+        )
+    return stokes[:, :, [names.index(c) for c in wanted]]
+
+
+def observed_components(views: list[View]) -> torch.Tensor:
+    """``(4,)`` bool: which Stokes components some view observes somewhere (a view without
+    a mask observes everything; a DoFP capture never observes s3)."""
+    seen = torch.zeros(4, dtype=torch.bool)
+    for view in views:
+        if view.mask is None:
+            return torch.ones(4, dtype=torch.bool)
+        seen |= view.mask.reshape(-1, 4).any(0)
+    return seen
+
+
+def load_training_dataset(
+    root: str | os.PathLike,
+    *,
+    train_split: str = "train",
+    image_key: str = "file_path",
+    eval_image_key: str | None = None,
+    raw_pattern: str | None = None,
+) -> PolarDataset:
+    """The dataset a model is fitted to and scored on.
+
+    ``train_split`` is read from each frame's ``image_key`` (:data:`IMAGE_KEYS`), the other
+    splits from ``eval_image_key`` (default: the same), converted to the training split's
+    colour channels (:func:`in_channels`; a mono sensor's clean reference is the mean of
+    R, G, B). Stokes components that no training view observes (s3 of a DoFP camera) are
+    masked out of every other split too: a model is not scored on what it never saw (the
+    metrics report them as not observed).
+    """
+    for key in (image_key, eval_image_key):
+        if key is not None and key not in IMAGE_KEYS:
+            raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
+    dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern)
+    train = dataset.splits.get(train_split) or []
+    if eval_image_key not in (None, image_key):
+        other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern)
+        for split, views in other.splits.items():
+            if split == train_split:
+                continue
+            dataset.splits[split] = [
+                _with_channels(v, other.channels, dataset.channels, f"{dataset.root}: {v.name}")
+                for v in views
+            ]
+    seen = observed_components(train)
+    if train and not bool(seen.all()):
+        for split, views in dataset.splits.items():
+            if split != train_split:
+                dataset.splits[split] = [_mask_components(v, seen) for v in views]
+    return dataset
+
+
+def _with_channels(view: View, names: list[str], wanted: list[str], source: str) -> View:
+    if view.stokes is None:
+        return view
+    stokes = in_channels(view.stokes, names, wanted, source)
+    mask = None
+    if view.mask is not None:  # a component is observed in a mono mix when all colours are
+        if wanted == [MONO] and names != wanted:
+            mask = view.mask.all(dim=2, keepdim=True)
+        else:
+            mask = view.mask[:, :, [names.index(c) for c in wanted]]
+    return dataclasses.replace(view, stokes=stokes, mask=mask)
+
+
+def _mask_components(view: View, observed: torch.Tensor) -> View:
+    """``view`` with the components ``observed`` ``(4,)`` lacks marked unobserved."""
+    if view.stokes is None:
+        return view
+    base = view.mask if view.mask is not None else torch.ones(view.stokes.shape, dtype=torch.bool)
+    return dataclasses.replace(view, mask=base & observed)

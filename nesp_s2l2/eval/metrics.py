@@ -3,8 +3,16 @@
 All metrics pool every pixel (and colour channel) of every evaluated view. With the peak
 value 1 (images are linear radiance of about unit scale):
 
-- ``s0_psnr`` = −10 log10 MSE(s0); ``s1_rmse``, ``s2_rmse``, ``s3_rmse``;
+- ``s0_psnr`` = −10 log10 MSE(s0); ``s1_rmse``, ``s2_rmse``, ``s3_rmse``; ``s1_psnr``,
+  ``s2_psnr`` (the same with peak 1);
 - ``stokes_psnr`` = −10 log10 of the MSE over all four Stokes components (NeSpoF's joint PSNR).
+
+Masks (``(H, W, C, 4)`` bool per view, True = observed; :mod:`nesp_s2l2.data.types`): only
+observed entries count. A component with no observed entry (s3 of a division-of-focal-plane
+camera) is "not observed": its metrics are ``None`` (JSON null) and ``s<k>_observed`` is
+False; ``stokes_psnr`` is then the MSE over the observed entries. The band RMSEs use the
+(pixel, channel) entries where s1 and s2 are both observed, the jump metrics the pixel pairs
+whose two pixels have s1 and s2 observed in every channel.
 
 Singular-band metrics, for a singular set of directions (the head's frame field's, see
 :func:`nesp_s2l2.heads.singular_set`), on WORLD PROPAGATION directions z = −d:
@@ -76,27 +84,47 @@ class MetricAccumulator:
     def __init__(self, band_degrees: float = 2.0) -> None:
         self.band = math.radians(band_degrees)
         self.sq = torch.zeros(4, dtype=torch.float64)
-        self.count = 0
+        self.counts = torch.zeros(4, dtype=torch.int64)  # observed entries per component
+        self.views = 0
         self.sets = {name: _SetStats() for name in SINGULAR_SETS}
 
     @torch.no_grad()
-    def add(self, pred: torch.Tensor, target: torch.Tensor, ray_directions: torch.Tensor) -> None:
+    def add(
+        self,
+        pred: torch.Tensor,
+        target: torch.Tensor,
+        ray_directions: torch.Tensor,
+        mask: torch.Tensor | None = None,
+    ) -> None:
         """One view: ``pred``, ``target`` ``(H, W, C, 4)`` camera-frame Stokes;
-        ``ray_directions`` ``(H, W, 3)`` camera ray directions d (into the scene)."""
+        ``ray_directions`` ``(H, W, 3)`` camera ray directions d (into the scene); ``mask``
+        ``(H, W, C, 4)`` bool, True where ``target`` is observed (None: everywhere)."""
         if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
             raise ValueError(
                 f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
                 f"{tuple(target.shape)}"
             )
+        if mask is not None and (mask.shape != target.shape or mask.dtype != torch.bool):
+            raise ValueError(
+                f"mask: expected a bool tensor shaped like the target {tuple(target.shape)}, "
+                f"got {mask.dtype} {tuple(mask.shape)}"
+            )
         pred = pred.detach().double().cpu()
-        target = target.detach().double().cpu()
         z = -ray_directions.detach().double().cpu()  # propagation directions
+        if mask is None:
+            mask = torch.ones(target.shape, dtype=torch.bool)
+        mask = mask.detach().cpu()
+        # unobserved targets (any value, NaN included) are replaced by the prediction
+        target = torch.where(mask, target.detach().double().cpu(), pred)
         err = pred - target
         self.sq += (err**2).sum(dim=(0, 1, 2))
-        self.count += err.shape[0] * err.shape[1] * err.shape[2]
+        self.counts += mask.sum(dim=(0, 1, 2))
+        self.views += 1
         h, w, c, _ = pred.shape
-        err_lin = (err[..., 1:3] ** 2).sum(-1).mean(-1)  # (H, W) mean over channels
-        gt_lin = (target[..., 1:3] ** 2).sum(-1).mean(-1)
+        lin_ok = mask[..., 1] & mask[..., 2]  # (H, W, C): s1 and s2 observed
+        err_lin = torch.where(lin_ok, (err[..., 1:3] ** 2).sum(-1), 0.0)  # (H, W, C)
+        gt_lin = torch.where(lin_ok, (target[..., 1:3] ** 2).sum(-1), 0.0)
+        pixel_ok = lin_ok.all(-1)  # (H, W): usable in jump pairs
         elevation = torch.asin(z[..., 2].clamp(-1, 1))
         azimuth = torch.atan2(z[..., 1], z[..., 0])
         for name, st in self.sets.items():
@@ -106,11 +134,11 @@ class MetricAccumulator:
             else:
                 band = (0.5 * math.pi - elevation.abs()) < self.band
                 upper = None
-            st.band_sq += float(err_lin[band].sum()) / 2 * c
-            st.band_n += int(band.sum()) * c
-            st.out_sq += float(err_lin[~band].sum()) / 2 * c
-            st.out_n += int((~band).sum()) * c
-            st.gt_band_sq += float(gt_lin[band].sum()) * c
+            st.band_sq += float(err_lin[band].sum()) / 2
+            st.band_n += int(lin_ok[band].sum())
+            st.out_sq += float(err_lin[~band].sum()) / 2
+            st.out_n += int(lin_ok[~band].sum())
+            st.gt_band_sq += float(gt_lin[band].sum())
             for dim in (0, 1):
                 n = (h, w)[dim]
                 if n < 2:
@@ -127,6 +155,8 @@ class MetricAccumulator:
                     dphi = torch.minimum(dphi, 2 * math.pi - dphi)
                     straddle = dphi > 0.5 * math.pi
                 away = _pair_masks(straddle, dim)
+                pair_ok = pixel_ok[a] & pixel_ok[b]
+                straddle, away = straddle & pair_ok, away & pair_ok
                 step = (pred[a][..., 1:3] - pred[b][..., 1:3]).norm(dim=-1).mean(-1)
                 gt_step = (target[a][..., 1:3] - target[b][..., 1:3]).norm(dim=-1).mean(-1)
                 st.seam_sum += float(step[straddle].sum())
@@ -163,15 +193,24 @@ class MetricAccumulator:
     def result(self, singular: str = "duff_plane") -> dict:
         """Metrics dict: the image metrics, the band metrics of ``singular`` at the top
         level, and every set's under ``bands``."""
-        if not self.count:
+        if not self.views:
             raise ValueError("MetricAccumulator.result: no views were added")
-        mse = (self.sq / self.count).tolist()
+        n = self.counts.tolist()
+        mse = [float(sq) / k if k else None for sq, k in zip(self.sq.tolist(), n, strict=True)]
+
+        def rmse(k: int) -> float | None:
+            return None if mse[k] is None else math.sqrt(mse[k])
+
+        total = sum(n)
         out = {
-            "s0_psnr": psnr(mse[0]),
-            "s1_rmse": math.sqrt(mse[1]),
-            "s2_rmse": math.sqrt(mse[2]),
-            "s3_rmse": math.sqrt(mse[3]),
-            "stokes_psnr": psnr(sum(mse) / 4),
+            "s0_psnr": None if mse[0] is None else psnr(mse[0]),
+            "s1_rmse": rmse(1),
+            "s2_rmse": rmse(2),
+            "s3_rmse": rmse(3),
+            "s1_psnr": None if mse[1] is None else psnr(mse[1]),
+            "s2_psnr": None if mse[2] is None else psnr(mse[2]),
+            "stokes_psnr": psnr(float(self.sq.sum()) / total) if total else None,
+            **{f"s{k}_observed": n[k] > 0 for k in range(4)},
             "singular_set": singular,
         }
         bands = {name: self.set_metrics(name) for name in SINGULAR_SETS}

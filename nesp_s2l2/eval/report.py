@@ -1,6 +1,9 @@
 """The metrics of a trained run, named once: key in ``metrics.json``, label, number format; and
 the tables built from them (the seam demo's side-by-side table, ``nesp-train``'s summary line,
 the world-pose table). Dotted keys reach into nested entries (``bands.duff_plane.jump_score``).
+A Stokes component the evaluation data did not observe (s3 of a polarization camera:
+``s3_observed: false``, ``s3_rmse: null``) shows as "not observed", other missing values as
+"–".
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ __all__ = [
     "FIELD_METRICS",
     "DEMO_METRICS",
     "SUMMARY_METRICS",
+    "NOT_OBSERVED",
     "metric_value",
     "metrics_table",
     "summary_line",
@@ -25,16 +29,21 @@ class Metric:
     key: str  # key in metrics.json (dotted: nested)
     label: str
     fmt: str  # format of one value
+    observed: str | None = None  # key of the flag saying whether the data held this quantity
 
+
+NOT_OBSERVED = "not observed"
 
 METRICS: dict[str, Metric] = {
     m.key: m
     for m in (
-        Metric("s0_psnr", "s0 PSNR (dB)", "{:.2f}"),
+        Metric("s0_psnr", "s0 PSNR (dB)", "{:.2f}", "s0_observed"),
         Metric("stokes_psnr", "Stokes PSNR (dB)", "{:.2f}"),
-        Metric("s1_rmse", "s1 RMSE", "{:.4f}"),
-        Metric("s2_rmse", "s2 RMSE", "{:.4f}"),
-        Metric("s3_rmse", "s3 RMSE", "{:.4f}"),
+        Metric("s1_rmse", "s1 RMSE", "{:.4f}", "s1_observed"),
+        Metric("s2_rmse", "s2 RMSE", "{:.4f}", "s2_observed"),
+        Metric("s3_rmse", "s3 RMSE", "{:.4f}", "s3_observed"),
+        Metric("s1_psnr", "s1 PSNR (dB)", "{:.2f}", "s1_observed"),
+        Metric("s2_psnr", "s2 PSNR (dB)", "{:.2f}", "s2_observed"),
         Metric("band_rmse", "band RMSE (s1,s2)", "{:.4f}"),
         Metric("outside_rmse", "outside RMSE (s1,s2)", "{:.4f}"),
         Metric("jump_score", "jump score J", "{:.2f}"),
@@ -68,6 +77,7 @@ SUMMARY_METRICS = (
     "stokes_psnr",
     "s1_rmse",
     "s2_rmse",
+    "s3_rmse",
     "band_rmse",
     "outside_rmse",
     "jump_score",
@@ -86,16 +96,25 @@ def metric_value(metrics: dict, key: str) -> Any:
     return value
 
 
+def _not_observed(metrics: dict, key: str) -> bool:
+    """True when ``metrics`` say the data held no entry of metric ``key``'s quantity."""
+    flag = METRICS[key].observed if key in METRICS else None
+    return flag is not None and metric_value(metrics, flag) is False
+
+
 def _cell(metrics: dict, key: str) -> str:
     value = metric_value(metrics, key)
-    return "–" if value is None else METRICS[key].fmt.format(value)
+    if value is None:
+        return NOT_OBSERVED if _not_observed(metrics, key) else "–"
+    return METRICS[key].fmt.format(value)
 
 
 def metrics_table(
     results: dict[str, dict], keys: tuple[str, ...] = DEMO_METRICS, markdown: bool = False
 ) -> str:
     """Side-by-side table of ``{run name: metrics}``, one row per metric (plain text, or
-    Markdown); a missing value shows as "–"."""
+    Markdown); a quantity the data did not observe shows as "not observed", another missing
+    value as "–"."""
     names = list(results)
     rows = [(METRICS[k].label, [_cell(results[n], k) for n in names]) for k in keys]
     if markdown:
@@ -112,10 +131,13 @@ def metrics_table(
 
 
 def summary_line(metrics: dict, keys: tuple[str, ...] = SUMMARY_METRICS) -> str:
-    """``head=s2l2, s0_psnr=26.18, …`` of the keys present."""
+    """``head=s2l2, s0_psnr=26.18, …`` of the keys present (``s3_rmse=not observed`` for a
+    quantity the data did not observe)."""
     parts = [f"head={metrics.get('head')}"] if "head" in metrics else []
     for k in keys:
         v = metric_value(metrics, k)
-        if v is not None:
+        if v is None and _not_observed(metrics, k):
+            parts.append(f"{k}={NOT_OBSERVED}")
+        elif v is not None:
             parts.append(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}")
     return ", ".join(parts)

@@ -53,14 +53,16 @@ def evaluate_views(
     device: torch.device | str = "cpu",
     on_view=None,
 ) -> dict:
-    """Metrics over ``views`` (each must have ``stokes``); ``on_view(view, rendered)`` is
-    called after each view is rendered (e.g. to write images)."""
+    """Metrics over ``views`` (each must have ``stokes``; only the entries its ``mask`` marks
+    observed count); ``on_view(view, rendered)`` is called after each view is rendered (e.g.
+    to write images)."""
     acc = MetricAccumulator(band_degrees)
     for view in views:
         if view.stokes is None:
             raise ValueError(f"view {view.name!r} has no ground-truth image to evaluate against")
         out = render_view(model, view, chunk, device)
-        acc.add(out["stokes"], torch.as_tensor(view.stokes, dtype=torch.float32), out["directions"])
+        target = torch.as_tensor(view.stokes, dtype=torch.float32)
+        acc.add(out["stokes"], target, out["directions"], view.mask)
         if on_view is not None:
             on_view(view, out)
     return acc.result(singular_set(model.head.name))

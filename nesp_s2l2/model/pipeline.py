@@ -51,13 +51,19 @@ def stokes_loss(
         pred, target: ``(N, C, 4)`` Stokes (s0..s3) per ray and colour channel.
         weights: ``(4,)`` weight of each Stokes component.
         mask: optional ``(N, C, 4)`` bool, True where the target was observed; unobserved
-            entries carry no loss and the mean is over observed entries only.
+            entries carry no loss and no gradient whatever their target value (NaN
+            included), and the mean is over observed entries only (0 when there are none).
     """
-    err = (pred - target) ** 2 * weights
     if mask is None:
-        return err.mean()
-    mask = mask.to(err.dtype)
-    return (err * mask).sum() / mask.sum().clamp_min(1.0)
+        return ((pred - target) ** 2 * weights).mean()
+    if mask.shape != pred.shape or mask.dtype != torch.bool:
+        raise ValueError(
+            f"mask: expected a bool tensor shaped like pred {tuple(pred.shape)}, got "
+            f"{mask.dtype} {tuple(mask.shape)}"
+        )
+    # where() on the difference, not on the square: its gradient never touches the target
+    diff = torch.where(mask, pred - target, torch.zeros((), dtype=pred.dtype, device=pred.device))
+    return (diff**2 * weights).sum() / mask.sum().clamp_min(1)
 
 
 class PolarRadianceModel(nn.Module):

@@ -18,6 +18,8 @@ from typing import Any
 
 import yaml
 
+from nesp_s2l2.data.dofp import PATTERNS
+from nesp_s2l2.data.loaders import IMAGE_KEYS
 from nesp_s2l2.fields.heads import HEAD_NAMES
 
 __all__ = [
@@ -40,6 +42,14 @@ class DataConfig:
     generate: str | None = None  # nesp-datagen config that creates `root` when it is missing
     train_split: str = "train"  # split the model is fitted to
     eval_split: str = "test"  # split of the final metrics
+    # Frame key naming the training images: file_path (Stokes EXRs; raw DoFP mosaics when the
+    # files are .png/.tif, as in a real camera's folder) or raw_file_path (the simulated
+    # sensor mosaics of a dataset generated with capture.kind: dofp).
+    image_key: str = "file_path"
+    # Frame key of the other splits' images (None: image_key); file_path scores a simulated
+    # capture against its clean Stokes EXRs (in the sensor's colour channels).
+    eval_image_key: str | None = None
+    sensor: str | None = None  # DoFP sensor of raw mosaics (None: the file's capture.sensor)
 
 
 @dataclass
@@ -114,6 +124,12 @@ class ExperimentConfig:
         def bad(key: str, value: Any, why: str) -> None:
             raise ValueError(f"{source}: {key} = {value!r}: {why}")
 
+        for key in ("image_key", "eval_image_key"):
+            value = getattr(self.data, key)
+            if value is not None and value not in IMAGE_KEYS:
+                bad(f"data.{key}", value, f"expected one of {', '.join(IMAGE_KEYS)}")
+        if self.data.sensor is not None and self.data.sensor not in PATTERNS:
+            bad("data.sensor", self.data.sensor, f"expected one of {', '.join(PATTERNS)}")
         if self.model.head not in HEAD_NAMES:
             bad("model.head", self.model.head, f"expected one of {', '.join(HEAD_NAMES)}")
         for key in ("width", "depth", "view_width", "background_width"):

@@ -29,7 +29,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from nesp_s2l2.data import load_dataset
+from nesp_s2l2.data import load_training_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.throughput import ThroughputProbe
@@ -76,8 +76,10 @@ def resolve_device(name: str) -> torch.device:
 
 
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
-    """Load ``data.root``; when it is missing and ``data.generate`` names a dataset config,
-    create it first with ``nesp-datagen`` (a subprocess: this package never imports Mitsuba)."""
+    """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
+    from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
+    ``data.generate`` names a dataset config, create it first with ``nesp-datagen`` (a
+    subprocess: this package never imports Mitsuba)."""
     root = Path(data.root)
     has_data = root.is_dir() and any(root.glob("transforms*.json"))
     if not has_data:
@@ -110,7 +112,13 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
             subprocess.run(cmd, check=True, env=env)
         if torch.distributed.is_available() and torch.distributed.is_initialized():
             torch.distributed.barrier()
-    return load_dataset(str(root))
+    return load_training_dataset(
+        root,
+        train_split=data.train_split,
+        image_key=data.image_key,
+        eval_image_key=data.eval_image_key,
+        raw_pattern=data.sensor,
+    )
 
 
 def model_of(
@@ -208,6 +216,10 @@ class Trainer:
         self.rays = split_rays(self.dataset, config.data.train_split).to(self.device)
         if self.rays.stokes is None:
             raise ValueError(f"split {config.data.train_split!r} has no images to train on")
+        if self.rays.mask is not None and not bool(self.rays.mask.any()):
+            raise ValueError(
+                f"split {config.data.train_split!r}: every target entry is masked (not observed)"
+            )
         self.weights = torch.tensor(config.train.loss_weights, device=self.device)
         # Ray choice differs per rank; grid updates use the same seed everywhere.
         self.ray_gen = torch.Generator(device=self.device).manual_seed(
@@ -304,7 +316,7 @@ class Trainer:
         rays = self.rays.index(idx)
         net = self.ddp if self.ddp is not None else self.model
         pred, stats = net(rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen)
-        loss = self.model.loss(pred, rays.stokes, self.weights)
+        loss = self.model.loss(pred, rays.stokes, self.weights, rays.mask)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         for group in self.optimizer.param_groups:

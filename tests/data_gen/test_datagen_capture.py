@@ -167,3 +167,46 @@ def test_dofp_path_keeps_mitsubas_s2_sign(tmp_path, make_config, roll_deg):
     np.testing.assert_allclose(
         mono_raw[..., :3].mean((0, 1)).numpy(), mono_clean[..., :3].mean((0, 1)).numpy(), atol=0.01
     )
+
+
+@pytest.mark.mitsuba
+def test_recapture_from_renders_equals_a_fresh_capture(tmp_path, make_config):
+    """``renders_from``: one clean render, captured again at another exposure, gives the same
+    raw mosaics (bytes) and frames as generating that capture from scratch, without
+    rendering; a source rendered with other settings is refused."""
+    render = {
+        "width": 8,
+        "height": 6,
+        "spp": 4,
+        "max_depth": 3,
+        "variant": "scalar_spectral_polarized",
+    }
+    dofp = {"kind": "dofp", "exposure": 2.5, "seed": 5}
+    clean = parse_config(make_config(render=render), "clean.yaml")
+    generate(clean, tmp_path / "clean", previews=False, progress=False)
+    fresh = parse_config(make_config(render=render, capture=dofp), "dofp.yaml")
+    generate(fresh, tmp_path / "fresh", previews=False, progress=False)
+    generate(
+        fresh, tmp_path / "again", previews=False, progress=False, renders_from=tmp_path / "clean"
+    )
+    raws = sorted(
+        p.relative_to(tmp_path / "fresh") for p in (tmp_path / "fresh").rglob("*_raw.png")
+    )
+    assert len(raws) == 2
+    for rel in raws:
+        assert (tmp_path / "again" / rel).read_bytes() == (tmp_path / "fresh" / rel).read_bytes()
+    frames = [
+        json.loads((tmp_path / d / "transforms.json").read_text())["frames"]
+        for d in ("fresh", "again")
+    ]
+    assert frames[0] == frames[1]
+    brighter = parse_config(make_config(render=render, capture={**dofp, "exposure": 5.0}), "b.yaml")
+    generate(
+        brighter, tmp_path / "b", previews=False, progress=False, renders_from=tmp_path / "clean"
+    )
+    assert (tmp_path / "b" / raws[0]).read_bytes() != (tmp_path / "fresh" / raws[0]).read_bytes()
+    other = parse_config(make_config(render={**render, "spp": 8}, capture=dofp), "spp8.yaml")
+    with pytest.raises(ValueError, match="renders-from: .*clean was rendered with other settings"):
+        generate(
+            other, tmp_path / "x", previews=False, progress=False, renders_from=tmp_path / "clean"
+        )
