@@ -387,6 +387,7 @@ def load_training_dataset(
     image_key: str = "file_path",
     eval_image_key: str | None = None,
     raw_pattern: str | None = None,
+    channels: list[str] | None = None,
 ) -> PolarDataset:
     """The dataset a model is fitted to and scored on.
 
@@ -395,12 +396,20 @@ def load_training_dataset(
     colour channels (:func:`in_channels`; a mono sensor's clean reference is the mean of
     R, G, B). Stokes components that no training view observes (s3 of a DoFP camera) are
     masked out of every other split too: a model is not scored on what it never saw (the
-    metrics report them as not observed).
+    metrics report them as not observed). ``channels`` converts every split to those
+    channels first (e.g. ``["mono"]``: clean R, G, B Stokes as a mono sensor would see them).
     """
     for key in (image_key, eval_image_key):
         if key is not None and key not in IMAGE_KEYS:
             raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
     dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern)
+    if channels is not None and list(channels) != dataset.channels:
+        for split, views in dataset.splits.items():
+            dataset.splits[split] = [
+                _with_channels(v, dataset.channels, list(channels), f"{dataset.root}: {v.name}")
+                for v in views
+            ]
+        dataset = dataclasses.replace(dataset, channels=list(channels))
     train = dataset.splits.get(train_split) or []
     if eval_image_key not in (None, image_key):
         other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern)

@@ -50,6 +50,9 @@ class DataConfig:
     # capture against its clean Stokes EXRs (in the sensor's colour channels).
     eval_image_key: str | None = None
     sensor: str | None = None  # DoFP sensor of raw mosaics (None: the file's capture.sensor)
+    # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
+    # as a mono polarization sensor sees them (their mean).
+    channels: list[str] | None = None
 
 
 @dataclass
@@ -128,6 +131,8 @@ class ExperimentConfig:
             value = getattr(self.data, key)
             if value is not None and value not in IMAGE_KEYS:
                 bad(f"data.{key}", value, f"expected one of {', '.join(IMAGE_KEYS)}")
+        if self.data.channels is not None and not self.data.channels:
+            bad("data.channels", self.data.channels, "needs at least one channel (or null)")
         if self.data.sensor is not None and self.data.sensor not in PATTERNS:
             bad("data.sensor", self.data.sensor, f"expected one of {', '.join(PATTERNS)}")
         if self.model.head not in HEAD_NAMES:

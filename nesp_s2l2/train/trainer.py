@@ -118,6 +118,7 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         image_key=data.image_key,
         eval_image_key=data.eval_image_key,
         raw_pattern=data.sensor,
+        channels=data.channels,
     )
 
 
