@@ -151,6 +151,12 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, RuntimeError, FileNotFoundError) as exc:
         print(f"nesp-datagen: error: {exc}", file=sys.stderr)
         return 2
+    if args.renders_from is not None:
+        print(
+            f"{result.out}: {result.views_rendered}/{result.views_total} views captured from "
+            f"the renders of {args.renders_from} in {result.seconds_total:.1f} s"
+        )
+        return 0
     print(
         f"{result.out}: {result.views_rendered}/{result.views_total} views rendered "
         f"({result.width}x{result.height}, {result.spp} spp, {result.variant}) in "

@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         default=SWEEP_EXPOSURES,
         help="sweep exposures, comma-separated",
     )
-    parser.add_argument("--sweep-seconds", type=float, default=75.0, help="per sweep run")
+    parser.add_argument("--sweep-seconds", type=float, default=60.0, help="per sweep run")
     parser.add_argument("--no-full", action="store_true", help="skip the full-budget runs")
     parser.add_argument("--no-sweep", action="store_true", help="skip the exposure sweep")
     parser.add_argument("--jobs", type=int, default=2, help="runs side by side (CUDA: 1)")

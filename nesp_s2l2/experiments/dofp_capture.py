@@ -203,7 +203,7 @@ def run_dofp_study(
     heads: tuple[str, ...] = ("s2l2", "duff"),
     full_exposure: float | None = REALISTIC_EXPOSURE,
     exposures: tuple[float, ...] = SWEEP_EXPOSURES,
-    sweep_seconds: float | None = 75.0,
+    sweep_seconds: float | None = 60.0,
     jobs: int = 2,
     figure: str | Path | None = None,
     seam_figure_path: str | Path | None = None,

@@ -82,8 +82,8 @@ def test_masked_loss_is_the_mean_over_observed_entries_only():
     assert bool((grad[~mask] == 0).all())
     # all observed = no mask
     full = torch.ones_like(mask)
-    assert float(stokes_loss(pred, target, weights, full)) == pytest.approx(
-        float(stokes_loss(pred, target, weights)), rel=1e-12
+    assert float(stokes_loss(pred, target, weights, full).detach()) == pytest.approx(
+        float(stokes_loss(pred, target, weights).detach()), rel=1e-12
     )
     with pytest.raises(ValueError, match="mask: expected a bool tensor shaped like pred"):
         stokes_loss(pred, target, weights, mask[:10])
