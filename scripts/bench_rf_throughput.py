@@ -19,6 +19,7 @@ import torch
 
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.eval.throughput import BareMLP
+from nesp_s2l2.model import adam
 from nesp_s2l2.train.trainer import load_run
 
 
@@ -33,7 +34,7 @@ def main() -> None:
     _, model, ds = load_run(args.run, device="cpu")
     model.train()
     rays = split_rays(ds, "train")
-    opt = torch.optim.Adam(model.parameters(), 1e-4, eps=1e-15)
+    opt = adam(model.parameters(), 1e-4)
     g = torch.Generator().manual_seed(0)
     probe = BareMLP(model.field, torch.device("cpu"))
 

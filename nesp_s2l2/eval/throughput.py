@@ -20,11 +20,14 @@ from typing import Any
 
 import torch
 
+from nesp_s2l2.model.optim import adam
+
 __all__ = ["BareMLP", "ThroughputProbe"]
 
 
 class BareMLP:
-    """A bare copy of a radiance field trained with Adam on MSE to random targets.
+    """A bare copy of a radiance field trained with the pipeline's Adam
+    (:func:`nesp_s2l2.model.adam`) on MSE to random targets.
 
     Args:
         field: the :class:`~nesp_s2l2.fields.RadianceField` to copy (``field(x, d)`` → σ, raw).
@@ -33,7 +36,7 @@ class BareMLP:
 
     def __init__(self, field: torch.nn.Module, device: torch.device) -> None:
         self.field = copy.deepcopy(field).to(device).train()
-        self.opt = torch.optim.Adam(self.field.parameters(), lr=1e-4)
+        self.opt = adam(self.field.parameters(), 1e-4)  # the same optimizer as the pipeline
         self.device = device
         self.size = 0
         self.x = self.d = self.target = None

@@ -57,9 +57,42 @@ HEAD_NAMES = ("s2l2", "duff", "duff_linear", "theta_phi")
 _FRAME_FIELDS = {"duff": duff_frame, "theta_phi": theta_phi_frame}
 
 
-def _bounded(s0: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """s0 · v / sqrt(1 + |v|²): a polarized part of norm < s0. ``(..., 1)``, ``(..., n)``."""
-    return s0 * v * torch.rsqrt(1.0 + (v * v).sum(-1, keepdim=True))
+class _BoundedStokes(torch.autograd.Function):
+    """[s0, s0 · v / sqrt(1 + |v|²)] with s0 = softplus(a0), of raw a = [a0, v] ``(..., 1 + n)``,
+    with a hand-written backward (one pass, few temporaries: the head is a sizeable share of
+    a training step). With r = (1 + |v|²)^(−1/2), c = s0 r and incoming gradients (g0, g):
+
+        ∂/∂v = c g − c r² (v·g) v,     ∂/∂a0 = sigmoid(a0) (g0 + r (v·g)).
+    """
+
+    @staticmethod
+    def forward(ctx, a: torch.Tensor) -> torch.Tensor:
+        a0, v = a[..., :1].contiguous(), a[..., 1:]  # softplus is ~7x slower when strided
+        s0 = F.softplus(a0)
+        r = torch.rsqrt(1.0 + (v * v).sum(-1, keepdim=True))
+        c = s0 * r
+        out = torch.empty_like(a)
+        out[..., :1] = s0
+        torch.mul(v, c, out=out[..., 1:])
+        ctx.save_for_backward(v, torch.sigmoid(a0), r, c)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        v, ds0, r, c = ctx.saved_tensors
+        g0, g = grad[..., :1], grad[..., 1:]
+        vg = (v * g).sum(-1, keepdim=True)
+        out = grad.new_empty(grad.shape)
+        out[..., :1] = ds0 * torch.addcmul(g0, r, vg)
+        torch.mul(g, c, out=out[..., 1:])
+        out[..., 1:].addcmul_(v, c * r * r * vg, value=-1.0)
+        return out
+
+
+def _bounded_stokes(a: torch.Tensor) -> torch.Tensor:
+    """``(..., 1 + n)`` raw → [s0, polarized part of norm < s0]: s0 = softplus(a0), the rest
+    s0 · v / sqrt(1 + |v|²)."""
+    return _BoundedStokes.apply(a)
 
 
 class PolarHead(nn.Module):
@@ -131,9 +164,7 @@ class S2L2Head(PolarHead):
         self.inverse = S2L2Inv(validate=False)
 
     def linear(self, raw: torch.Tensor, directions: torch.Tensor | None = None) -> torch.Tensor:
-        a = self._split(raw)
-        s0 = F.softplus(a[..., :1])
-        return torch.cat((s0, _bounded(s0, a[..., 1:])), dim=-1).flatten(-2)
+        return _bounded_stokes(self._split(raw)).flatten(-2)
 
     def to_camera(
         self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
@@ -184,10 +215,11 @@ class AngleHead(_WorldFrameHead):
     @staticmethod
     def angles(raw_c: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """(s0, DoP, χ, ψ) from raw ``(..., C, 4)``."""
-        s0 = F.softplus(raw_c[..., 0])
-        rho = torch.sigmoid(raw_c[..., 1])
-        chi = (0.25 * math.pi) * torch.tanh(raw_c[..., 2])
-        psi = math.pi * torch.sigmoid(raw_c[..., 3])
+        a = raw_c.movedim(-1, 0).contiguous()  # elementwise ops are much slower when strided
+        s0 = F.softplus(a[0])
+        rho = torch.sigmoid(a[1])
+        chi = (0.25 * math.pi) * torch.tanh(a[2])
+        psi = math.pi * torch.sigmoid(a[3])
         return s0, rho, chi, psi
 
     def stokes(self, raw: torch.Tensor) -> torch.Tensor:
@@ -206,9 +238,7 @@ class LinearFrameHead(_WorldFrameHead):
     frame_field = "duff"
 
     def stokes(self, raw: torch.Tensor) -> torch.Tensor:
-        a = self._split(raw)
-        s0 = F.softplus(a[..., :1])
-        return torch.cat((s0, _bounded(s0, a[..., 1:])), dim=-1)
+        return _bounded_stokes(self._split(raw))
 
 
 def build_head(name: str, channels: int = 3) -> PolarHead:

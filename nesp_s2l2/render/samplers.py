@@ -110,8 +110,8 @@ def sample_rays(
         )
     else:
         u = torch.full((n, num_samples), 0.5, device=origins.device, dtype=origins.dtype)
-    t = t_near[:, None] + (bins + u) * step[:, None]  # (N, S)
-    pos = origins[:, None, :] + t[..., None] * directions[:, None, :]  # (N, S, 3)
+    t = torch.addcmul(t_near[:, None], bins + u, step[:, None])  # (N, S)
+    pos = torch.addcmul(origins[:, None, :], t[..., None], directions[:, None, :])  # (N, S, 3)
     keep = hit[:, None].expand(n, num_samples)
     if grid is not None:
         keep = keep & grid.occupied_at(pos)
@@ -161,8 +161,12 @@ class OccupancyGrid(nn.Module):
         """Flat cell index ``(...)`` of world positions ``(..., 3)`` (clamped into the grid)."""
         r = self.resolution
         aabb = self.aabb.to(positions.dtype)
-        ijk = ((positions - aabb[0]) * (r / (aabb[1] - aabb[0]))).long().clamp_(0, r - 1)
-        return (ijk[..., 0] * r + ijk[..., 1]) * r + ijk[..., 2]
+        scale = r / (aabb[1] - aabb[0])
+        # Cell coordinates, clamped and truncated in place, then flattened by one product with
+        # the strides (r², r, 1): integer-valued floats below 2^24 are exact.
+        ijk = torch.addcmul(-aabb[0] * scale, positions, scale).clamp_(0, r - 1).trunc_()
+        strides = torch.tensor([r * r, r, 1], dtype=positions.dtype, device=positions.device)
+        return (ijk @ strides).long()
 
     def occupied_at(self, positions: torch.Tensor) -> torch.Tensor:
         """``(..., 3)`` world positions → ``(...)`` bool, True in occupied cells."""

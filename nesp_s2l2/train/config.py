@@ -31,7 +31,10 @@ __all__ = [
     "apply_overrides",
     "config_to_dict",
     "save_config",
+    "LR_SCHEDULES",
 ]
+
+LR_SCHEDULES = ("exponential", "cosine")
 
 
 @dataclass
@@ -80,7 +83,9 @@ class TrainConfig:
     max_seconds: float | None = None  # wall-clock budget; the schedule follows whichever ends first
     batch_rays: int = 4096  # rays per step (all ranks together)
     lr: float = 5e-3  # initial Adam learning rate
-    lr_final: float = 5e-4  # final learning rate (exponential decay)
+    lr_final: float = 5e-4  # final learning rate
+    lr_schedule: str = "exponential"  # lr → lr_final over the budget: exponential or cosine
+    lr_warmup_steps: int = 0  # linear ramp from lr/100 to lr over the first steps (0: none)
     loss_weights: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0])  # s0..s3
     seed: int = 0
     device: str = "auto"  # auto (CUDA when present), cpu, cuda, cuda:1, ...
@@ -131,6 +136,10 @@ class ExperimentConfig:
             bad("train.loss_weights", self.train.loss_weights, "needs 4 weights (s0, s1, s2, s3)")
         if self.train.lr <= 0 or self.train.lr_final <= 0:
             bad("train.lr", (self.train.lr, self.train.lr_final), "learning rates must be > 0")
+        if self.train.lr_schedule not in LR_SCHEDULES:
+            bad("train.lr_schedule", self.train.lr_schedule, f"expected one of {LR_SCHEDULES}")
+        if self.train.lr_warmup_steps < 0:
+            bad("train.lr_warmup_steps", self.train.lr_warmup_steps, "must be >= 0")
         dev = self.train.device
         if not (dev in ("auto", "cpu", "cuda") or dev.startswith("cuda:")):
             bad("train.device", dev, "expected auto, cpu, cuda or cuda:N")

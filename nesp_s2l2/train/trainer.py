@@ -1,7 +1,7 @@
-"""Training loop: random ray batches → the model's loss → Adam, with an exponential
-learning-rate schedule, periodic evaluation, atomic checkpoints, resume, and data-parallel
-training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on CPU, nccl on
-CUDA).
+"""Training loop: random ray batches → the model's loss → Adam, with an exponential or cosine
+learning-rate schedule (optional warm-up), periodic evaluation, atomic checkpoints, resume, and
+data-parallel training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on
+CPU, nccl on CUDA).
 
 The loop owns no model policy: the loss is :meth:`PolarRadianceModel.loss` and the
 occupancy-grid schedule :meth:`PolarRadianceModel.before_train_step`. Optional measurements
@@ -36,7 +36,7 @@ from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.eval.views import evaluate_views
 from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.io.commands import console_script
-from nesp_s2l2.model import PolarRadianceModel, build_model
+from nesp_s2l2.model import PolarRadianceModel, adam, build_model
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
     load_checkpoint,
@@ -55,6 +55,7 @@ __all__ = [
     "TrainerCallback",
     "default_callbacks",
     "resolve_device",
+    "lr_at",
     "prepare_dataset",
     "model_of",
     "loss_fell",
@@ -120,10 +121,19 @@ def model_of(
     return build_model(config.model, config.sampler, scene_bbox, channels)
 
 
-@torch.no_grad()
-def _lr_at(config: ExperimentConfig, progress: float) -> float:
+def lr_at(config: ExperimentConfig, progress: float, step: int) -> float:
+    """Learning rate at ``progress`` (share of the budget, 0 … 1) and optimizer ``step``:
+    ``train.lr`` → ``train.lr_final`` along ``train.lr_schedule`` (exponential, or cosine),
+    times a linear warm-up from 1/100 over the first ``train.lr_warmup_steps`` steps."""
+    t = config.train
     p = min(max(progress, 0.0), 1.0)
-    return config.train.lr * (config.train.lr_final / config.train.lr) ** p
+    if t.lr_schedule == "cosine":
+        lr = t.lr_final + (t.lr - t.lr_final) * 0.5 * (1.0 + math.cos(math.pi * p))
+    else:
+        lr = t.lr * (t.lr_final / t.lr) ** p
+    if t.lr_warmup_steps > 0 and step < t.lr_warmup_steps:
+        lr *= 0.01 + 0.99 * step / t.lr_warmup_steps
+    return lr
 
 
 class TrainerCallback(Protocol):
@@ -193,7 +203,7 @@ class Trainer:
         self.channels = len(self.dataset.channels)
         torch.manual_seed(config.train.seed)  # identical initial weights on every rank
         self.model = model_of(config, self.dataset.scene_bbox, self.channels).to(self.device)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.train.lr, eps=1e-15)
+        self.optimizer = adam(self.model.parameters(), config.train.lr)
         self.ddp: nn.Module | None = None
         if self.distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
@@ -308,7 +318,7 @@ class Trainer:
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         for group in self.optimizer.param_groups:
-            group["lr"] = _lr_at(cfg, self.progress())
+            group["lr"] = lr_at(cfg, self.progress(), self.step)
         self.optimizer.step()
         self.samples += stats["samples"]
         self.rays_done += batch

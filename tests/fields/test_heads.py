@@ -124,3 +124,25 @@ def test_compositing_in_s2l2_space_equals_compositing_stokes():
         * head.to_camera(lin, z[:, None].expand(n, s, 3), frames[:, None].expand(n, s, 3, 3))
     ).sum(1)
     torch.testing.assert_close(composite_then_read, read_then_composite)
+
+
+def test_bounded_stokes_backward_matches_autograd_of_the_formula():
+    """The hand-written backward of the bounded map (S2L2 / duff_linear heads) against
+    torch.autograd of the plain formula, and its finite-difference Jacobian (float64)."""
+    from torch.nn import functional as F
+
+    from nesp_s2l2.fields.heads import _bounded_stokes
+
+    g = torch.Generator().manual_seed(3)
+    a = (3 * torch.randn(7, 3, 12, generator=g, dtype=torch.float64)).requires_grad_()
+    s0 = F.softplus(a[..., :1])
+    v = a[..., 1:]
+    ref = torch.cat((s0, s0 * v / torch.sqrt(1 + (v * v).sum(-1, keepdim=True))), -1)
+    out = _bounded_stokes(a)
+    torch.testing.assert_close(out, ref)
+    w = torch.randn(out.shape, generator=g, dtype=torch.float64)
+    (g_ref,) = torch.autograd.grad((ref * w).sum(), a)
+    (g_new,) = torch.autograd.grad((out * w).sum(), a)
+    torch.testing.assert_close(g_new, g_ref)
+    assert torch.autograd.gradcheck(_bounded_stokes, (a[:2].detach().requires_grad_(),))
+    assert bool((out[..., 1:].norm(dim=-1) < out[..., 0]).all())

@@ -127,3 +127,23 @@ def test_transmittance_before_each_sample():
     t = transmittance_before(sigmas, deltas, rays, 3)
     e = math.exp
     assert t.tolist() == pytest.approx([1.0, e(-0.5), e(-1.0), 1.0], abs=1e-12)
+
+
+def test_occupancy_cell_index_is_the_floor_of_the_box_coordinates():
+    """Flat cell index against an independent integer computation (floor, clamp, row-major),
+    for points inside and outside the box and on cell faces."""
+    from nesp_s2l2.render.samplers import OccupancyGrid
+
+    aabb = torch.tensor([[-2.0, -1.0, 0.0], [3.0, 1.5, 2.0]])
+    r = 16
+    grid = OccupancyGrid(aabb, r)
+    g = torch.Generator().manual_seed(0)
+    size = aabb[1] - aabb[0]
+    pts = torch.rand(5000, 3, generator=g) * 1.4 * size + aabb[0] - 0.2 * size
+    faces = aabb[0] + size * torch.randint(0, r + 1, (500, 3), generator=g) / r
+    pts = torch.cat((pts, faces)).double()
+    ijk = torch.floor((pts - aabb[0].double()) / size.double() * r).long().clamp(0, r - 1)
+    expected = ijk[:, 0] * r * r + ijk[:, 1] * r + ijk[:, 2]
+    got = grid.cell_index(pts)
+    assert torch.equal(got, expected)
+    assert torch.equal(grid.cell_index(pts.reshape(11, 500, 3)), expected.reshape(11, 500))

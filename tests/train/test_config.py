@@ -46,3 +46,27 @@ def test_overrides_and_round_trip(tmp_path):
         load_config(p, ["train.steps"])
     save_config(c, tmp_path / "resolved.yaml")
     assert load_config(tmp_path / "resolved.yaml") == c
+
+
+def test_lr_schedules_start_end_and_warm_up():
+    """Both schedules go from train.lr to train.lr_final; the cosine one is at their mean
+    halfway; the warm-up ramps linearly from lr/100; an unknown schedule is refused."""
+    import math
+
+    from nesp_s2l2.train.config import config_from_dict
+    from nesp_s2l2.train.trainer import lr_at
+
+    for schedule in ("exponential", "cosine"):
+        c = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-4, "lr_schedule": schedule}})
+        assert math.isclose(lr_at(c, 0.0, 10), 1e-2)
+        assert math.isclose(lr_at(c, 1.0, 10), 1e-4)
+        assert math.isclose(lr_at(c, 2.0, 10), 1e-4)
+    assert math.isclose(lr_at(c, 0.5, 10), 0.5 * (1e-2 + 1e-4))
+    e = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-4}})
+    assert math.isclose(lr_at(e, 0.5, 10), 1e-3)
+    w = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-2, "lr_warmup_steps": 100}})
+    assert math.isclose(lr_at(w, 0.0, 0), 1e-4)
+    assert math.isclose(lr_at(w, 0.0, 50), 1e-2 * (0.01 + 0.99 * 0.5))
+    assert math.isclose(lr_at(w, 0.0, 100), 1e-2)
+    with pytest.raises(ValueError, match="lr_schedule"):
+        config_from_dict({"train": {"lr_schedule": "step"}})
