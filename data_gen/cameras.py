@@ -30,12 +30,14 @@ OPENGL_TO_MITSUBA = np.diag([-1.0, 1.0, -1.0, 1.0])
 
 @dataclass
 class PlacedCamera:
-    """A camera of a split: ``c2w`` (4, 4) OpenGL, its azimuth/elevation before the world pose."""
+    """A camera of a split: ``c2w`` (4, 4) OpenGL, its azimuth/elevation before the world pose,
+    its samples per pixel (None: the dataset's)."""
 
     split: str
     c2w: np.ndarray
     azimuth_deg: float
     elevation_deg: float
+    spp: int | None = None  # samples per pixel (None: the dataset's render.spp)
 
 
 def euler_xyz_matrix(angles_deg: list[float] | np.ndarray) -> np.ndarray:
@@ -125,5 +127,5 @@ def place_cameras(
             c2w = pose @ look_at(eye, target, up) @ _roll(group.roll_deg)
             az = math.degrees(math.atan2(d_local[1], d_local[0]))
             el = math.degrees(math.asin(float(np.clip(d_local[2], -1.0, 1.0))))
-            cameras.append(PlacedCamera(group.split, c2w, az, el))
+            cameras.append(PlacedCamera(group.split, c2w, az, el, group.spp))
     return cameras

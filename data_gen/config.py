@@ -161,6 +161,9 @@ class CameraGroup:
         roll_deg: rotation of each camera about its own viewing axis (right-handed about
             the camera's back axis: positive turns its right vector towards its up vector,
             so the content turns clockwise in the image); the paper's Fig. 14.
+        spp: samples per pixel of these views (default ``render.spp``): e.g. test views at
+            more spp than the training views, so their Monte-Carlo noise caps the measured
+            PSNR less.
     """
 
     split: str = "train"
@@ -173,6 +176,7 @@ class CameraGroup:
     max_elevation_deg: float = 80.0
     radius: float | None = None
     roll_deg: float = 0.0
+    spp: int | None = None
 
 
 @dataclass
@@ -513,6 +517,8 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
             g.count = len(g.azimuths_deg)
         if g.count < 1:
             raise ctx.error(f"{w}.count", f"must be >= 1, got {g.count}")
+        if g.spp is not None:
+            _check_positive(ctx, f"{w}.spp", g.spp)
         if not -90 < g.elevation_deg < 90:
             raise ctx.error(f"{w}.elevation_deg", f"must be in (-90, 90), got {g.elevation_deg}")
         if not 0 <= g.min_elevation_deg < g.max_elevation_deg < 90:

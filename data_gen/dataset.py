@@ -144,6 +144,9 @@ def _fingerprint(cfg: DatasetConfig) -> str:
     data = cfg.to_dict()
     data.pop("source", None)
     data["render"].pop("variant", None)  # any variant renders the same images
+    for group in data["cameras"]["groups"]:  # groups without their own spp: as before
+        if group.get("spp") is None:
+            group.pop("spp", None)
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -270,7 +273,7 @@ def generate(
     for i in iterator:
         cam, name = cameras[i], names[i]
         t0 = time.perf_counter()
-        stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
+        stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i, spp=cam.spp)
         render_seconds += time.perf_counter() - t0
         write_stokes_exr(
             out / cam.split / f"{name}.exr",
@@ -293,6 +296,7 @@ def generate(
             "azimuth_deg": round(cam.azimuth_deg, 6),
             "elevation_deg": round(cam.elevation_deg, 6),
             "seed": cfg.render.seed * 100003 + i,
+            "spp": cam.spp or spp,
         }
         for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
     ]

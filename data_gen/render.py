@@ -67,11 +67,13 @@ class ViewRenderer:
         self._params[self._key] = self._transform(mitsuba_to_world(c2w).tolist())
         self._params.update()
 
-    def render(self, c2w: np.ndarray, seed: int) -> np.ndarray:
+    def render(self, c2w: np.ndarray, seed: int, spp: int | None = None) -> np.ndarray:
         """``(H, W, 3, 4)`` float32 Stokes image (Mitsuba camera frame, row 0 at the top),
-        colours R, G, B, picked from the film's channels BY NAME."""
+        colours R, G, B, picked from the film's channels BY NAME; ``spp`` samples per pixel
+        (default: the renderer's)."""
         self.set_pose(c2w)
-        image = np.array(self._mi.render(self.scene, seed=int(seed), spp=self.spp))
+        spp = self.spp if spp is None else int(spp)
+        image = np.array(self._mi.render(self.scene, seed=int(seed), spp=spp))
         if image.shape[-1] != len(self._channel_index):
             raise RuntimeError(
                 f"render returned {image.shape[-1]} channels, expected {len(self._channel_index)}"

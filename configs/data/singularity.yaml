@@ -1,16 +1,23 @@
 name: singularity
 description: >-
   Default seam demo: four spheres at camera height inside a horizontally polarizing dome,
-  cameras mostly at 0 deg elevation (64x64, 40 train / 2 val / 6 test views).
+  cameras mostly at 0 deg elevation (64x64, 52 train views at 128 spp, 2 val, 6 test views at
+  1024 spp).
 # Designed from ../shared/SEAM_DEMO.md: the Duff frame jumps where the propagation direction
 # crosses the world xy-plane (d_z = 0). With the camera at the height of the sphere centres
 # and 0 deg elevation, that is one fixed image row (31|32 at 64x64) through smooth sphere
 # equators and a sky that is strongly (DoP ~ 1) polarized, so the jump is visible across
-# the whole width. Test azimuths avoid multiples of 90 deg (no jump there).
+# the whole width. Crossing d_z = 0 the Duff frame turns (s1, s2) by -4 psi (psi the
+# propagation azimuth): the four horizontal test views look along psi = 45 + k 90 deg, where
+# that turn is a sign flip (the largest jump), never at multiples of 90 deg (no jump); they
+# lie midway between training views of the 10-degree ring. Test views at 1024 spp (Monte-Carlo
+# noise 4x lower than at 256 spp: the noise cap of the measured PSNR rises by ~6 dB); the
+# training views at 128 spp (a field cannot fit the per-view noise; the dataset costs about
+# as much to render as the old 40 train views at 256 spp).
 render:
   width: 64
   height: 64
-  spp: 256
+  spp: 128
   max_depth: 8
   seed: 0
   variant: auto
@@ -20,12 +27,14 @@ cameras:
   up: [0, 0, 1]
   radius: 4.0
   groups:
-    - {split: train, placement: orbit, count: 24, elevation_deg: 0, azimuth_offset_deg: 7.5}
+    - {split: train, placement: orbit, count: 36, elevation_deg: 0, azimuth_offset_deg: 0}
     - {split: train, placement: orbit, count: 8, elevation_deg: 15, azimuth_offset_deg: 22.5}
     - {split: train, placement: orbit, count: 8, elevation_deg: -8, azimuth_offset_deg: 0}
-    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0}
-    - {split: test, placement: orbit, azimuths_deg: [30, 135, 200, 250, 315], elevation_deg: 0}
-    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10}
+    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0, spp: 256}
+    - {split: test, placement: orbit, azimuths_deg: [45, 135, 225, 315], elevation_deg: 0,
+       spp: 1024}
+    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10, spp: 1024}
+    - {split: test, placement: orbit, azimuths_deg: [250], elevation_deg: -5, spp: 1024}
 world_pose:
   euler_xyz_deg: [0, 0, 0]
 materials:

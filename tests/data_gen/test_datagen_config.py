@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import copy
+import hashlib
+import json
+
+import numpy as np
 import pytest
 import yaml
 
@@ -42,6 +47,7 @@ def test_presets_parse():
             "cameras.groups[0].placement",
         ),
         (lambda c: c["cameras"]["groups"][0].update(count=1.5), "cameras.groups[0].count"),
+        (lambda c: c["cameras"]["groups"][0].update(spp=0), "cameras.groups[0].spp"),
         (lambda c: c["render"].update(variant="scalar_rgb"), "render.variant"),
         (lambda c: c["render"].update(max_depth=0), "render.max_depth"),
         (lambda c: c.update(scene_bbox=[[0, 0, 0], [-1, 1, 1]]), "scene_bbox"),
@@ -79,3 +85,28 @@ def test_defaults_and_types(make_config):
     assert cfg.objects[0].name == "sphere_0"
     assert cfg.materials["metal"].params == {"material": "Al"}
     assert cfg.to_dict()["cameras"]["groups"][0]["count"] == 2
+
+
+def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config):
+    """A group's own spp reaches its placed cameras (the others keep None: render.spp); a
+    config without any group spp keeps the fingerprint it had before the key existed."""
+    from data_gen.cameras import place_cameras
+    from data_gen.dataset import _fingerprint
+
+    data = make_config()
+    data["cameras"]["groups"].append({"split": "test", "placement": "orbit", "count": 1})
+    plain = parse_config(copy.deepcopy(data), "x.yaml")
+    data["cameras"]["groups"][0]["spp"] = 512
+    cfg = parse_config(data, "x.yaml")
+    cams = place_cameras(cfg.cameras, np.eye(3), seed=0)
+    first = cfg.cameras.groups[0].count
+    assert [c.spp for c in cams[:first]] == [512] * first
+    assert len(cams) > first and all(c.spp is None for c in cams[first:])
+    legacy = plain.to_dict()
+    for g in legacy["cameras"]["groups"]:
+        del g["spp"]
+    legacy["render"].pop("variant")
+    legacy.pop("source", None)
+    expected = hashlib.sha256(json.dumps(legacy, sort_keys=True).encode()).hexdigest()[:16]
+    assert _fingerprint(plain) == expected
+    assert _fingerprint(cfg) != expected

@@ -1,0 +1,97 @@
+"""The seam demo over several training seeds: mean ± std of each head's metrics and the issue's
+targets checked run by run (``scripts/seam_seeds.py`` is the command line).
+
+Input: the ``summary.json`` of each ``nesp-s2l2 rf-demo --out <run> train.seed=<k>`` call
+(``{head: metrics}``). The targets are those of the default demo (S2L2 ≥ 29 dB and ≥ Duff − 0.2
+dB; Duff J ≥ 2 and Jex ≥ 0.12; |Jex(S2L2)| ≤ 0.05; pipeline ÷ bare-MLP samples/s ≥ 0.85).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from nesp_s2l2.eval.report import METRICS, metric_value
+
+__all__ = ["SEED_METRICS", "TARGETS", "seed_table"]
+
+SEED_METRICS = (
+    "s0_psnr",
+    "stokes_psnr",
+    "band_rmse",
+    "jump_score",
+    "jump_excess",
+    "steps",
+    "samples_per_ray",
+    "throughput_ratio",
+)
+
+Check = Callable[[dict[str, dict]], float | None]
+
+
+def _get(head: str, key: str) -> Check:
+    return lambda run: metric_value(run.get(head, {}), key)
+
+
+def _psnr_gap(run: dict[str, dict]) -> float | None:
+    a, b = _get("s2l2", "s0_psnr")(run), _get("duff", "s0_psnr")(run)
+    return None if a is None or b is None else a - b
+
+
+# (label, value of one run, passes?)
+TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
+    ("S2L2 s0 PSNR ≥ 29 dB", _get("s2l2", "s0_psnr"), lambda v: v >= 29.0),
+    ("S2L2 − Duff s0 PSNR ≥ −0.2 dB", _psnr_gap, lambda v: v >= -0.2),
+    ("Duff J ≥ 2", _get("duff", "jump_score"), lambda v: v >= 2.0),
+    ("Duff Jex ≥ 0.12", _get("duff", "jump_excess"), lambda v: v >= 0.12),
+    ("−0.05 ≤ S2L2 Jex ≤ 0.05", _get("s2l2", "jump_excess"), lambda v: abs(v) <= 0.05),
+    ("S2L2 ÷ bare-MLP ≥ 0.85", _get("s2l2", "throughput_ratio"), lambda v: v >= 0.85),
+    ("Duff ÷ bare-MLP ≥ 0.85", _get("duff", "throughput_ratio"), lambda v: v >= 0.85),
+)
+
+
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    mean = sum(values) / len(values)
+    var = sum((v - mean) ** 2 for v in values) / (len(values) - 1) if len(values) > 1 else 0.0
+    return mean, math.sqrt(var)
+
+
+def seed_table(runs: dict[str, dict[str, dict]]) -> str:
+    """Markdown: per head, mean ± std (sample std, n − 1) of :data:`SEED_METRICS` over
+    ``runs`` (``{run name: {head: metrics}}``), then every target per run and how many pass."""
+    if not runs:
+        raise ValueError("seed_table: no runs")
+    names = list(runs)
+    heads = [h for h in ("s2l2", "duff") if any(h in r for r in runs.values())]
+    heads += sorted({h for r in runs.values() for h in r} - set(heads))
+    lines = [f"Over {len(names)} runs: {', '.join(names)} (mean ± std).", ""]
+    lines += ["| metric | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
+    for key in SEED_METRICS:
+        cells = []
+        for head in heads:
+            vals = [metric_value(r.get(head, {}), key) for r in runs.values()]
+            vals = [float(v) for v in vals if v is not None]
+            if not vals:
+                cells.append("–")
+                continue
+            mean, std = _mean_std(vals)
+            fmt = METRICS[key].fmt.replace(":d", ":.0f")
+            cells.append(f"{fmt.format(mean)} ± {fmt.format(std)}")
+        lines.append(f"| {METRICS[key].label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "| target | " + " | ".join(names) + " | met |",
+        "|---|" + "---:|" * (len(names) + 1),
+    ]
+    for label, value, ok in TARGETS:
+        cells, met = [], 0
+        for run in runs.values():
+            v = value(run)
+            if v is None:
+                cells.append("–")
+                continue
+            passed = ok(v)
+            met += passed
+            cells.append(f"{v:.3g} {'✓' if passed else '✗'}")
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {met}/{len(names)} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,41 @@
+"""The seed table: mean ± sample std against a hand computation, and each target judged per
+run (a run that misses one is counted as missing it)."""
+
+from __future__ import annotations
+
+import pytest
+
+from nesp_s2l2.experiments.seam_seeds import seed_table
+
+
+def _run(psnr_s2l2, psnr_duff, j_duff, jex_duff, jex_s2l2, ratio):
+    return {
+        "s2l2": {"s0_psnr": psnr_s2l2, "jump_excess": jex_s2l2, "throughput_ratio": ratio},
+        "duff": {
+            "s0_psnr": psnr_duff,
+            "jump_score": j_duff,
+            "jump_excess": jex_duff,
+            "throughput_ratio": ratio,
+        },
+    }
+
+
+def test_seed_table_mean_std_and_targets():
+    runs = {
+        "seed0": _run(29.5, 29.0, 2.5, 0.20, 0.01, 0.90),
+        "seed1": _run(28.5, 28.9, 1.9, 0.10, -0.06, 0.80),  # misses every target
+        "seed2": _run(30.5, 29.1, 3.0, 0.30, 0.00, 0.86),
+    }
+    table = seed_table(runs)
+    # s2l2 s0 PSNR: mean 29.5, sample std 1.0
+    assert "| s0 PSNR (dB) | 29.50 ± 1.00 | 29.00 ± 0.10 |" in table
+    rows = {line.split("|")[1].strip(): line for line in table.splitlines() if "|" in line}
+    assert rows["S2L2 s0 PSNR ≥ 29 dB"].rstrip().endswith("| 2/3 |")
+    assert rows["S2L2 − Duff s0 PSNR ≥ −0.2 dB"].rstrip().endswith("| 2/3 |")
+    assert rows["Duff J ≥ 2"].rstrip().endswith("| 2/3 |")
+    assert rows["Duff Jex ≥ 0.12"].rstrip().endswith("| 2/3 |")
+    assert rows["−0.05 ≤ S2L2 Jex ≤ 0.05"].rstrip().endswith("| 2/3 |")
+    assert rows["S2L2 ÷ bare-MLP ≥ 0.85"].rstrip().endswith("| 2/3 |")
+    assert "-0.4 ✗" in rows["S2L2 − Duff s0 PSNR ≥ −0.2 dB"]
+    with pytest.raises(ValueError):
+        seed_table({})
