@@ -1,7 +1,7 @@
 # Default seam demo: train the S2L2 head here, the Duff baseline with model.head=duff
 # (scripts/demo_rf.py runs both, side by side, one CPU thread each). Scene:
 # configs/data/singularity.yaml (four spheres at camera height in a horizontally polarizing
-# dome; 64x64, 40 train / 6 test views).
+# dome; 64x64, 52 train / 2 val / 6 test views).
 name: demo
 data:
   root: data/singularity
@@ -24,7 +24,7 @@ sampler:
   occupancy: true
   grid_resolution: 64
   grid_decay: 0.7          # forget early transient densities quickly (short budgets)
-  grid_update_every: 16
+  grid_update_every: 32     # a quarter of the cells every 32 steps: ~4 % of a step (16: ~9 %)
   grid_warmup: 32
   grid_update_fraction: 0.25  # a random quarter of the cells per update
   early_stop_eps: 0.0      # no density-only pre-pass (see docs/radiance_field.md)

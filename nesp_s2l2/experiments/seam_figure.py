@@ -70,7 +70,8 @@ def seam_figure(
                     ax.axhline(r + 0.5, color="c", lw=0.5, ls="--", xmin=0.0, xmax=0.04)
                     ax.axhline(r + 0.5, color="c", lw=0.5, ls="--", xmin=0.96, xmax=1.0)
                 if i == n - 1:
-                    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02).ax.tick_params(labelsize=6)
+                    cax = ax.inset_axes([1.03, 0.0, 0.06, 1.0])  # keeps the panel's size
+                    fig.colorbar(im, cax=cax).ax.tick_params(labelsize=6)
             ax.axvline(col, color="k", lw=0.4, ls=":")
             ax.set_xticks([])
             ax.set_yticks([])

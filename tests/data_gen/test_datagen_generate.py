@@ -207,3 +207,32 @@ def test_tiny_rewritten_in_nespof_layout_loads_the_same(tiny, tmp_path):
         torch.testing.assert_close(a.camera_frames, b.camera_frames)
         torch.testing.assert_close(a.origins, b.origins)
         torch.testing.assert_close(a.stokes, b.stokes)
+
+
+def test_group_spp_renders_its_views_at_their_own_spp(tmp_path, make_config):
+    """Three views of one camera pose: a group at 1 spp, a group at 64 spp and the default
+    render.spp = 64. The frames record their spp, and the 1-spp view is much farther from the
+    64-spp default view than the other 64-spp view is (Monte-Carlo noise ∝ 1/√spp)."""
+    cfg_dict = make_config(
+        cameras={
+            "target": [0, 0, 1],
+            "radius": 4.0,
+            "groups": [
+                {"split": "train", "placement": "orbit", "azimuths_deg": [30], "spp": 1},
+                {"split": "train", "placement": "orbit", "azimuths_deg": [30], "spp": 64},
+                {"split": "test", "placement": "orbit", "azimuths_deg": [30]},
+            ],
+        }
+    )
+    cfg_dict["render"] = {**cfg_dict["render"], "spp": 64}
+    out = tmp_path / "ds"
+    generate(parse_config(cfg_dict, "spp.yaml"), out, progress=False)
+    doc = json.loads((out / "transforms.json").read_text())
+    assert [f["spp"] for f in doc["frames"]] == [1, 64, 64]
+    names = stokes_channel_names(["R", "G", "B"])
+    img = []
+    for f in doc["frames"]:
+        channels = read_exr_channels(out / f["file_path"])
+        img.append(np.stack([channels[n] for n in names]))
+    rms = [float(np.sqrt(np.mean((img[k] - img[2]) ** 2))) for k in (0, 1)]
+    assert rms[0] > 3 * rms[1] > 0

@@ -1,0 +1,66 @@
+name: singularity128
+description: >-
+  Default seam demo: four spheres at camera height inside a horizontally polarizing dome,
+  cameras mostly at 0 deg elevation (the 128x128 variant of singularity.yaml: 52 train views
+  at 128 spp, 2 val, 6 test views at
+  1024 spp).
+# Designed from ../shared/SEAM_DEMO.md: the Duff frame jumps where the propagation direction
+# crosses the world xy-plane (d_z = 0). With the camera at the height of the sphere centres
+# and 0 deg elevation, that is one fixed image row (63|64 at 128x128) through smooth sphere
+# equators and a sky that is strongly (DoP ~ 1) polarized, so the jump is visible across
+# the whole width. Crossing d_z = 0 the Duff frame turns (s1, s2) by -4 psi (psi the
+# propagation azimuth): the four horizontal test views look along psi = 45 + k 90 deg, where
+# that turn is a sign flip (the largest jump), never at multiples of 90 deg (no jump); they
+# lie midway between training views of the 10-degree ring. Test views at 1024 spp (Monte-Carlo
+# noise 4x lower than at 256 spp: the noise cap of the measured PSNR rises by ~6 dB); the
+# training views at 128 spp (a field cannot fit the per-view noise; the dataset costs about
+# as much to render as the old 40 train views at 256 spp).
+render:
+  width: 128
+  height: 128
+  spp: 128
+  max_depth: 8
+  seed: 0
+  variant: auto
+  fov_deg: 40
+cameras:
+  target: [0, 0, 1]
+  up: [0, 0, 1]
+  radius: 4.0
+  groups:
+    - {split: train, placement: orbit, count: 36, elevation_deg: 0, azimuth_offset_deg: 0}
+    - {split: train, placement: orbit, count: 8, elevation_deg: 15, azimuth_offset_deg: 22.5}
+    - {split: train, placement: orbit, count: 8, elevation_deg: -8, azimuth_offset_deg: 0}
+    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0, spp: 256}
+    - {split: test, placement: orbit, azimuths_deg: [45, 135, 225, 315], elevation_deg: 0,
+       spp: 1024}
+    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10, spp: 1024}
+    - {split: test, placement: orbit, azimuths_deg: [250], elevation_deg: -5, spp: 1024}
+world_pose:
+  euler_xyz_deg: [0, 0, 0]
+materials:
+  red_plastic: {type: pplastic, diffuse_reflectance: [0.7, 0.12, 0.08], alpha: 0.06}
+  blue_plastic: {type: pplastic, diffuse_reflectance: [0.1, 0.2, 0.65], alpha: 0.15}
+  gold: {type: conductor, material: Au}
+  rough_copper: {type: roughconductor, material: Cu, alpha: 0.2}
+  floor: {type: diffuse, reflectance: [0.45, 0.45, 0.42]}
+  sky_polarizer: {type: polarizer, theta_deg: 0}
+  lamp: {type: diffuse, reflectance: 0.0}
+emitters:
+  - {type: constant, radiance: 1.5}
+objects:
+  - {name: red_ball, shape: sphere, center: [0.7, 0.7, 1.0], radius: 0.55, material: red_plastic}
+  - {name: gold_ball, shape: sphere, center: [-0.7, 0.7, 1.0], radius: 0.55, material: gold}
+  - {name: blue_ball, shape: sphere, center: [-0.7, -0.7, 1.0], radius: 0.55,
+     material: blue_plastic}
+  - {name: copper_ball, shape: sphere, center: [0.7, -0.7, 1.0], radius: 0.55,
+     material: rough_copper}
+  - {name: floor, shape: rectangle, center: [0, 0, 0], size: [5, 5], material: floor}
+  # The dome polarizes the light of the environment along its horizontal tangent e_phi
+  # (theta_deg 0), so the whole sky and every reflection of it carry strong polarization.
+  - {name: dome, shape: sphere, center: [0, 0, 0], radius: 40, material: sky_polarizer,
+     background: true}
+  - {name: lamp, shape: rectangle, center: [0, 0, 4.5], size: [1.5, 1.5],
+     euler_xyz_deg: [180, 0, 0], material: lamp, emitter: {radiance: 8.0}, background: true}
+# Content box for the radiance field (spheres + floor; the dome and lamp are background).
+scene_bbox: [[-2.5, -2.5, -0.05], [2.5, 2.5, 1.75]]
