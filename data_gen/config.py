@@ -175,6 +175,9 @@ class CameraGroup:
         roll_deg: rotation of each camera about its own viewing axis (right-handed about
             the camera's back axis: positive turns its right vector towards its up vector,
             so the content turns clockwise in the image); the paper's Fig. 14.
+        spp: samples per pixel of these views (default ``render.spp``): e.g. test views at
+            more spp than the training views, so their Monte-Carlo noise caps the measured
+            PSNR less.
     """
 
     split: str = "train"
@@ -187,6 +190,7 @@ class CameraGroup:
     max_elevation_deg: float = 80.0
     radius: float | None = None
     roll_deg: float = 0.0
+    spp: int | None = None
 
 
 @dataclass
@@ -391,6 +395,8 @@ def _check_camera_group(source: str, w: str, g: CameraGroup) -> None:
         raise _error(source, f"{w}.azimuths_deg", "only for placement 'orbit'")
     if g.count < 1:
         raise _error(source, f"{w}.count", f"must be >= 1, got {g.count}")
+    if g.spp is not None:
+        _check_positive(source, f"{w}.spp", g.spp)
     if not -90 < g.elevation_deg < 90:
         raise _error(source, f"{w}.elevation_deg", f"must be in (-90, 90), got {g.elevation_deg}")
     if not 0 <= g.min_elevation_deg < g.max_elevation_deg < 90:

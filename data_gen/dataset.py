@@ -165,6 +165,9 @@ def _fingerprint(cfg: DatasetConfig, with_capture: bool = True) -> str:
     data["render"].pop("variant", None)  # any variant renders the same images
     if data["capture"]["kind"] == "stokes" or not with_capture:
         data.pop("capture")  # the fingerprint of datasets made before the camera model
+    for group in data["cameras"]["groups"]:  # groups without their own spp: as before
+        if group.get("spp") is None:
+            group.pop("spp", None)
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -327,7 +330,7 @@ def generate(
         cam, name = cameras[i], names[i]
         t0 = time.perf_counter()
         if renders_from is None:
-            stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i)
+            stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i, spp=cam.spp)
         else:
             stokes = read_stokes_exr(renders_from / cam.split / f"{name}.exr", COLOURS)
         render_seconds += time.perf_counter() - t0
@@ -357,6 +360,7 @@ def generate(
             "elevation_deg": round(cam.elevation_deg, 6),
             "seed": cfg.render.seed * 100003 + i,
             **({"raw_file_path": f"{cam.split}/{name}_raw.png"} if dofp else {}),
+            "spp": cam.spp or spp,
         }
         for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
     ]

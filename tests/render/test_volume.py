@@ -175,3 +175,23 @@ def test_occupancy_grid_marks_the_cells_of_an_off_centre_object():
         assert not bool(grid.occupied_at(world(elsewhere))), elsewhere
     # The occupied cells are about the ball's volume: 8 cells of (2/10)³ around a radius 0.15.
     assert 1 <= int(grid.occupied.sum()) <= 8
+
+
+def test_occupancy_cell_index_is_the_floor_of_the_box_coordinates():
+    """Flat cell index against an independent integer computation (floor, clamp, row-major),
+    for points inside and outside the box and on cell faces."""
+    from nesp_s2l2.render.samplers import OccupancyGrid
+
+    aabb = torch.tensor([[-2.0, -1.0, 0.0], [3.0, 1.5, 2.0]])
+    r = 16
+    grid = OccupancyGrid(aabb, r)
+    g = torch.Generator().manual_seed(0)
+    size = aabb[1] - aabb[0]
+    pts = torch.rand(5000, 3, generator=g) * 1.4 * size + aabb[0] - 0.2 * size
+    faces = aabb[0] + size * torch.randint(0, r + 1, (500, 3), generator=g) / r
+    pts = torch.cat((pts, faces)).double()
+    ijk = torch.floor((pts - aabb[0].double()) / size.double() * r).long().clamp(0, r - 1)
+    expected = ijk[:, 0] * r * r + ijk[:, 1] * r + ijk[:, 2]
+    got = grid.cell_index(pts)
+    assert torch.equal(got, expected)
+    assert torch.equal(grid.cell_index(pts.reshape(11, 500, 3)), expected.reshape(11, 500))
