@@ -5,6 +5,7 @@ and (c); nesp_s2l2.experiments.dofp_capture):
     python scripts/dofp_capture_study.py                     # full runs + exposure sweep
     python scripts/dofp_capture_study.py --no-sweep          # only the full-budget runs
     python scripts/dofp_capture_study.py --sweep-seconds 60 --exposures 0.01,0.1,1
+    python scripts/dofp_capture_study.py --sweep-override train.batch_rays=1024  # ...
 
 Renders the seam scene once (data/singularity), captures it at each exposure
 (data/singularity_dofp_e<exposure>), trains each head on perfect mono Stokes and on the raw
@@ -21,6 +22,7 @@ import sys
 from nesp_s2l2.experiments.dofp_capture import (
     REALISTIC_EXPOSURE,
     SWEEP_EXPOSURES,
+    SWEEP_OVERRIDES,
     run_dofp_study,
 )
 
@@ -53,7 +55,13 @@ def main(argv: list[str] | None = None) -> int:
         default=SWEEP_EXPOSURES,
         help="sweep exposures, comma-separated",
     )
-    parser.add_argument("--sweep-seconds", type=float, default=60.0, help="per sweep run")
+    parser.add_argument("--sweep-seconds", type=float, default=90.0, help="per sweep run")
+    parser.add_argument(
+        "--sweep-override",
+        action="append",
+        metavar="KEY=VALUE",
+        help=f"override of the sweep runs only (repeatable; default: {' '.join(SWEEP_OVERRIDES)})",
+    )
     parser.add_argument("--no-full", action="store_true", help="skip the full-budget runs")
     parser.add_argument("--no-sweep", action="store_true", help="skip the exposure sweep")
     parser.add_argument("--jobs", type=int, default=2, help="runs side by side (CUDA: 1)")
@@ -76,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
             figure=None if args.no_sweep else args.figure,
             seam_figure_path=None if args.no_full else args.seam_figure,
             overrides=tuple(args.overrides),
+            sweep_overrides=SWEEP_OVERRIDES
+            if args.sweep_override is None
+            else tuple(args.sweep_override),
         )
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"dofp_capture_study: error: {exc}", file=sys.stderr)

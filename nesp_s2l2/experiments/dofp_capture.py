@@ -17,12 +17,14 @@ with :func:`nesp_s2l2.train.runs.train_or_reuse`.
 
 Outputs under ``<out>``: ``full/<data>_<head>/`` (the full-budget runs at the realistic
 exposure), ``sweep/<data>_<head>/`` (short runs per exposure), ``summary.json``,
-``summary.md`` (the side-by-side table), ``dofp_exposure.png`` (s1/s2 RMSE against exposure)
+``summary.md`` (the side-by-side tables, also over the pixels the capture did not saturate),
+``dofp_exposure.png`` (s1/s2 RMSE against exposure)
 and ``dofp_seam.png`` (one test view of the DoFP-trained heads, the seam figure).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,9 +32,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from nesp_s2l2.eval.report import metrics_table
+from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.eval.metrics import MetricAccumulator
+from nesp_s2l2.eval.report import METRICS, metrics_table
 from nesp_s2l2.eval.seam import pick_view
-from nesp_s2l2.eval.views import render_view
+from nesp_s2l2.eval.views import evaluate_views, render_view
 from nesp_s2l2.experiments.seam_figure import seam_figure
 from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 from nesp_s2l2.io.commands import console_script
@@ -44,19 +48,26 @@ from nesp_s2l2.train.trainer import prepare_dataset
 __all__ = [
     "REALISTIC_EXPOSURE",
     "SWEEP_EXPOSURES",
+    "SWEEP_OVERRIDES",
     "STUDY_METRICS",
     "capture_data_config",
     "capture_dataset",
     "StudyRun",
     "study_runs",
     "run_dofp_study",
+    "unsaturated_metrics",
     "exposure_figure",
+    "capture_error",
 ]
 
 # I_θ = 1 fills the well: the polarized sky (I_θ up to ≈ 0.77, the 99th percentile of the
 # scene's raw pixels) reaches ≈ 80 % of it, the lamp and its glints (0.5 %) saturate.
 REALISTIC_EXPOSURE = 1.0
 SWEEP_EXPOSURES = (0.001, 0.01, 0.1, 1.0)
+# The sweep's short runs: a quarter of the demo's samples per step (512 rays × 32 bins), so a
+# 90 s run takes several hundred steps on a shared 2-core CPU (60 s at the demo's settings gave
+# 60-130 steps: training error then hides the sensor noise).
+SWEEP_OVERRIDES = ("train.batch_rays=512", "sampler.num_samples=32", "sampler.warmup_samples=16")
 STUDY_METRICS = (
     "s0_psnr",
     "s1_psnr",
@@ -160,9 +171,33 @@ def _summary(run: StudyRun, metrics: dict) -> dict:
     }
 
 
-def exposure_figure(sweep: list[dict], path: str | Path, seconds: float | None = None) -> None:
+def capture_error(capture_root: Path, split: str = "test") -> dict:
+    """The capture's own error: s0..s2 RMSE of the demosaiced raw views of ``split`` against
+    their clean mono Stokes, over the pixels it did not saturate (the noise the fields are
+    trained on; no training involved)."""
+    from nesp_s2l2.data.rays import view_rays
+
+    raw = load_training_dataset(capture_root, image_key="raw_file_path")
+    clean = load_training_dataset(
+        capture_root, image_key="raw_file_path", eval_image_key="file_path"
+    )
+    acc = MetricAccumulator()
+    for r, c in zip(raw.splits[split], clean.splits[split], strict=True):
+        directions = view_rays(c).directions.reshape(c.height, c.width, 3)
+        acc.add(r.stokes, c.stokes, directions, r.mask)
+    m = acc.result()
+    return {k: m[k] for k in ("s0_psnr", "s1_rmse", "s2_rmse", "jump_score")}
+
+
+def exposure_figure(
+    sweep: list[dict],
+    path: str | Path,
+    seconds: float | None = None,
+    captures: dict[float, dict] | None = None,
+) -> None:
     """s1 and s2 RMSE (against the clean mono Stokes) of the DoFP-trained heads over the
-    exposure, with the same training on perfect Stokes as dashed lines."""
+    exposure, with the same training on perfect Stokes as dashed lines and the capture's own
+    error (``captures``: exposure → :func:`capture_error`) in grey."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -183,6 +218,10 @@ def exposure_figure(sweep: list[dict], path: str | Path, seconds: float | None =
             for r in sweep:
                 if r["head"] == head and r["data"] == "perfect" and r[key] is not None:
                     ax.axhline(r[key], ls="--", color=colour, label=f"{head}, perfect Stokes")
+        if captures:
+            x = sorted(captures)
+            y = [captures[e][key] for e in x]
+            ax.plot(x, y, "s:", color="grey", label="the capture itself (demosaiced raw)")
         ax.set_xscale("log")
         ax.set_xlabel("exposure (I_θ = 1/exposure fills the 10.5 ke⁻ well)  ← more noise")
         ax.set_ylabel(f"{key.split('_')[0]} RMSE vs clean Stokes")
@@ -203,11 +242,12 @@ def run_dofp_study(
     heads: tuple[str, ...] = ("s2l2", "duff"),
     full_exposure: float | None = REALISTIC_EXPOSURE,
     exposures: tuple[float, ...] = SWEEP_EXPOSURES,
-    sweep_seconds: float | None = 60.0,
+    sweep_seconds: float | None = 90.0,
     jobs: int = 2,
     figure: str | Path | None = None,
     seam_figure_path: str | Path | None = None,
     overrides: tuple[str, ...] = (),
+    sweep_overrides: tuple[str, ...] = SWEEP_OVERRIDES,
     progress: bool = True,
 ) -> dict:
     """Generate the captures, train (or reuse) every run, write the table and the figures;
@@ -219,6 +259,7 @@ def run_dofp_study(
             (``sweep_seconds`` None: no sweep).
         figure, seam_figure_path: extra copies of the two figures (e.g. under docs/).
         overrides: ``key=value`` overrides of ``config`` for every run.
+        sweep_overrides: further overrides of the sweep's short runs.
     """
     out, clean_root = Path(out), Path(clean_root)
     base = load_config(config, [f"data.root={clean_root}", f"data.generate={data_config}"])
@@ -231,8 +272,10 @@ def run_dofp_study(
         yaml_path = capture_data_config(data_config, e, out / "data_configs" / f"dofp_e{e:g}.yaml")
         captures[e] = capture_dataset(clean_root, yaml_path, Path(f"{capture_root}_e{e:g}"))
     full, sweep = study_runs(out, clean_root, captures, heads, sweep_seconds, full_exposure)
-    for r in full + sweep:
+    for r in full:
         r.overrides = [*overrides, *r.overrides]
+    for r in sweep:
+        r.overrides = [*overrides, *sweep_overrides, *r.overrides]
     runs = full + sweep
     todo = [r for r in runs if not run_is_finished(load_config(config, r.overrides), r.run_dir)]
     train_in_subprocesses(
@@ -244,6 +287,7 @@ def run_dofp_study(
         "sweep": [_summary(r, trained[r.run_dir].metrics) for r in sweep],
         "full_exposure": full_exposure,
         "sweep_seconds": sweep_seconds,
+        "sweep_overrides": list(sweep_overrides),
         "config": config,
     }
     write_json_atomic(out / "summary.json", summary)
@@ -253,18 +297,75 @@ def run_dofp_study(
         tables.append(f"## Full budget, exposure {full_exposure:g}\n\n")
         tables.append(metrics_table(results, STUDY_METRICS, markdown=True) + "\n")
         print(metrics_table(results, STUDY_METRICS))
+        unsaturated = unsaturated_metrics(full, trained, captures[full_exposure])
+        summary["full_unsaturated"] = unsaturated
+        tables.append("\n" + _unsaturated_table(unsaturated) + "\n")
+        print(_unsaturated_table(unsaturated))
         _seam_panel(full, trained, out / "dofp_seam.png", seam_figure_path)
     if sweep:
         results = {r.name: trained[r.run_dir].metrics for r in sweep}
-        tables.append(f"\n## Exposure sweep, {sweep_seconds:g} s per run\n\n")
+        settings = ", ".join(sweep_overrides) or "the config's settings"
+        tables.append(f"\n## Exposure sweep, {sweep_seconds:g} s per run ({settings})\n\n")
         tables.append(metrics_table(results, STUDY_METRICS, markdown=True) + "\n")
         print(metrics_table(results, STUDY_METRICS))
-        exposure_figure(summary["sweep"], out / "dofp_exposure.png", sweep_seconds)
+        errors = {e: capture_error(root) for e, root in captures.items()}
+        summary["capture_error"] = {f"{e:g}": v for e, v in errors.items()}
+        write_json_atomic(out / "summary.json", summary)
+        rows = [
+            f"| {e:g} | " + " | ".join(f"{v[k]:.4f}" for k in ("s1_rmse", "s2_rmse")) + " |"
+            for e, v in sorted(errors.items())
+        ]
+        tables.append(
+            "\nThe capture itself (demosaiced raw test views vs clean, unsaturated pixels):\n\n"
+            "| exposure | s1 RMSE | s2 RMSE |\n|---:|---:|---:|\n" + "\n".join(rows) + "\n"
+        )
+        exposure_figure(summary["sweep"], out / "dofp_exposure.png", sweep_seconds, errors)
         if figure:
-            exposure_figure(summary["sweep"], figure, sweep_seconds)
+            exposure_figure(summary["sweep"], figure, sweep_seconds, errors)
     write_text_atomic(out / "summary.md", "".join(tables))
     print(f"[dofp-study] {out / 'summary.md'}, {out / 'summary.json'}")
     return summary
+
+
+def unsaturated_metrics(full: list[StudyRun], trained: dict, capture_root: Path) -> dict:
+    """s0/s1/s2 PSNR of each full run over the test pixels its capture did not saturate (the
+    same pixels for every run): what saturation costs, apart from noise and demosaicing."""
+    config = load_config(full[0].run_dir / "config.yaml")
+    split = config.data.eval_split
+    raw = load_training_dataset(capture_root, image_key="raw_file_path")
+    clean = load_training_dataset(
+        capture_root, image_key="raw_file_path", eval_image_key="file_path"
+    )
+    views = [
+        dataclasses.replace(c, mask=r.mask)
+        for c, r in zip(clean.splits[split], raw.splits[split], strict=True)
+    ]
+    kept = sum(int(v.mask[..., 0].sum()) for v in views) / sum(
+        v.mask[..., 0].numel() for v in views
+    )
+    out = {}
+    for r in full:
+        model = trained[r.run_dir].model
+        device = next(model.parameters()).device
+        m = evaluate_views(model, views, config.eval.chunk, config.eval.band_degrees, device)
+        out[r.name] = {k: m[k] for k in ("s0_psnr", "s1_psnr", "s2_psnr")}
+        out[r.name]["pixels_kept"] = kept
+    return out
+
+
+def _unsaturated_table(unsaturated: dict) -> str:
+    names = list(unsaturated)
+    kept = next(iter(unsaturated.values()))["pixels_kept"]
+    lines = [
+        f"Over the {100 * kept:.1f} % of the test pixels the capture did not saturate:",
+        "",
+        "| metric | " + " | ".join(names) + " |",
+        "|---|" + "---:|" * len(names),
+    ]
+    for key in ("s0_psnr", "s1_psnr", "s2_psnr"):
+        cells = [f"{unsaturated[n][key]:.2f}" for n in names]
+        lines.append(f"| {METRICS[key].label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _seam_panel(full: list[StudyRun], trained: dict, path: Path, copy_to) -> None:

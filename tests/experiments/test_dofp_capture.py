@@ -55,9 +55,18 @@ def test_dofp_study_on_the_tiny_scene(tmp_path, monkeypatch):
     assert by_data["dofp"]["s3_rmse"] is None and by_data["dofp"]["s3_observed"] is False
     assert by_data["perfect"]["s3_rmse"] > 0 and by_data["perfect"]["s3_observed"] is True
     assert len(summary["sweep"]) == 2
+    # nothing saturates in the tiny scene at exposure 1: the unsaturated scores are the scores
+    unsat = summary["full_unsaturated"]
+    assert set(unsat) == {"perfect_s2l2", "dofp_s2l2"}
+    for r in summary["full"]:
+        name = f"{r['data']}_{r['head']}"
+        assert unsat[name]["pixels_kept"] == 1.0
+        assert unsat[name]["s0_psnr"] == pytest.approx(r["s0_psnr"], abs=1e-9)
     table = (tmp_path / "study" / "summary.md").read_text()
     s3_row = next(line for line in table.splitlines() if line.startswith("| s3 RMSE"))
     assert s3_row.count("not observed") == 1  # the DoFP run; the perfect one has a number
+    error = summary["capture_error"]["1"]  # the noisy capture itself vs its clean Stokes
+    assert 0 < error["s1_rmse"] < 0.5 and 0 < error["s2_rmse"] < 0.5
     for name in ("dofp_exposure.png", "dofp_seam.png"):
         assert (tmp_path / "study" / name).stat().st_size > 0
     logs = sorted((tmp_path / "study").rglob("train_log.jsonl"))
