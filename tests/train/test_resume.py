@@ -60,8 +60,26 @@ CONFIG = {
 }
 
 
-class _InterruptAt:
-    """A callback that presses Ctrl-C after training step ``step``."""
+class _Callback:
+    """A trainer callback without measurements or state."""
+
+    name = "test"
+
+    def on_step(self, trainer: Trainer, samples: int, seconds: float) -> None:
+        pass
+
+    def metrics(self) -> dict:
+        return {}
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
+
+
+class _InterruptAt(_Callback):
+    """Presses Ctrl-C after training step ``step``."""
 
     name = "interrupt"
 
@@ -72,18 +90,9 @@ class _InterruptAt:
         if trainer.step == self.step:
             raise KeyboardInterrupt
 
-    def metrics(self) -> dict:
-        return {}
 
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict) -> None:
-        pass
-
-
-class _Occupancy:
-    """A callback that records the occupied fraction after every step."""
+class _Occupancy(_Callback):
+    """Records the occupied fraction of the grid after every step."""
 
     name = "occupancy"
 
@@ -92,15 +101,6 @@ class _Occupancy:
 
     def on_step(self, trainer: Trainer, samples: int, seconds: float) -> None:
         self.fractions.append(trainer.model.grid.occupied_fraction)
-
-    def metrics(self) -> dict:
-        return {}
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict) -> None:
-        pass
 
 
 @pytest.fixture(scope="module")
