@@ -18,7 +18,6 @@ from nesp_s2l2.data.poses import look_at
 
 __all__ = [
     "PlacedCamera",
-    "look_at",
     "euler_xyz_matrix",
     "place_cameras",
     "mitsuba_to_world",

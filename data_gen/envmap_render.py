@@ -26,11 +26,11 @@ import numpy as np
 import yaml
 from tqdm.auto import tqdm
 
-from data_gen.cameras import look_at
 from data_gen.cli import resolve_config
 from data_gen.config import parse_config
 from data_gen.render import ViewRenderer
 from data_gen.variant import choose_variant
+from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.envmap import PerspectiveCamera, read_envmap, write_envmap
 from nesp_s2l2.envmap.grids import CUBE_FORWARD, CUBE_UP
 from nesp_s2l2.io.atomic import atomic_path
