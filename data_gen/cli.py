@@ -115,6 +115,12 @@ def _parser() -> argparse.ArgumentParser:
         "the same settings, the capture aside) instead of rendering: only the capture "
         "(e.g. another capture.exposure) is simulated",
     )
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="render nothing: exit 0 if --out holds a complete dataset of these settings, "
+        "else 1 and say why (nesp-train uses it to refuse a stale data.root)",
+    )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_config_arguments(parser, "print the resolved config (YAML, overrides applied) and exit")
@@ -124,7 +130,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parse_config_args(_parser(), argv)
     try:
-        from data_gen.dataset import apply_overrides, generate, parse_shard
+        from data_gen.dataset import apply_overrides, dataset_mismatch, generate, parse_shard
 
         shard = None
         if args.shard is not None:
@@ -153,6 +159,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.show_config:
             print(config_yaml(cfg.to_yaml_dict()), end="")
             return 0
+        if args.check:
+            if args.out is None:
+                raise ValueError("--check needs --out (the dataset folder to check)")
+            problem = dataset_mismatch(cfg, args.out)
+            print(problem or f"{args.out}: up to date with {cfg.source}")
+            return 0 if problem is None else 1
         result = generate(
             cfg,
             args.out,

@@ -171,6 +171,23 @@ def _fingerprint(cfg: DatasetConfig, with_capture: bool = True) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def dataset_mismatch(cfg: DatasetConfig, out: str | Path) -> str | None:
+    """Why ``out`` is not a complete nesp-datagen dataset of ``cfg``'s settings, or None when
+    it is (its manifest's fingerprint matches and ``transforms.json`` exists). Renders nothing."""
+    out = Path(out)
+    manifest = out / MANIFEST
+    if not manifest.is_file():
+        return f"{out} has no {MANIFEST} (not made by nesp-datagen)"
+    if json.loads(manifest.read_text()).get("fingerprint") != _fingerprint(cfg):
+        return (
+            f"{out} was generated with other settings than {cfg.source} (scene, cameras, "
+            "resolution, spp, seed or capture)"
+        )
+    if not (out / "transforms.json").is_file():
+        return f"{out} is incomplete (no transforms.json: views are missing)"
+    return None
+
+
 def _check_renders_source(src: Path, out: Path, cfg: DatasetConfig) -> None:
     """ValueError unless ``src`` is a dataset rendered with ``cfg``'s settings (capture aside)."""
     manifest = src / MANIFEST

@@ -59,7 +59,11 @@ objects:
   # (theta_deg 0), so the whole sky and every reflection of it carry strong polarization.
   - {name: dome, shape: sphere, center: [0, 0, 0], radius: 40, material: sky_polarizer,
      background: true}
-  - {name: lamp, shape: rectangle, center: [0, 0, 4.5], size: [1.5, 1.5],
-     euler_xyz_deg: [180, 0, 0], material: lamp, emitter: {radiance: 8.0}, background: true}
+  # The lamp: 3 x 3 at radiance 2 (the power of the earlier 1.5 x 1.5 at radiance 8). Its
+  # mirror images in the gold and copper spheres were glints of s0 up to 8 on < 1 % of the test
+  # pixels that carried 60-70 % of the squared s0 error of both heads (docs/quality.md); 4x the
+  # area at 1/4 the radiance keeps the lighting and the polarization, not the outliers.
+  - {name: lamp, shape: rectangle, center: [0, 0, 4.5], size: [3.0, 3.0],
+     euler_xyz_deg: [180, 0, 0], material: lamp, emitter: {radiance: 2.0}, background: true}
 # Content box for the radiance field (spheres + floor; the dome and lamp are background).
 scene_bbox: [[-2.5, -2.5, -0.05], [2.5, 2.5, 1.75]]

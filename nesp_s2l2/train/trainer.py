@@ -76,13 +76,31 @@ def resolve_device(name: str) -> torch.device:
     return dev
 
 
+def _refuse_stale_dataset(root: Path, generate: str) -> None:
+    """ValueError when the nesp-datagen folder ``root`` was made from other settings than the
+    dataset config ``generate`` now gives (e.g. the YAML changed since): training on it would
+    silently use the old scene."""
+    cmd = [*console_script("nesp-datagen"), "--config", generate, "--out", str(root), "--check"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        reason = (done.stdout.strip() or done.stderr.strip()).splitlines()[-1:]
+        raise ValueError(
+            f"data.root = {str(root)!r} does not match data.generate = {generate!r}: "
+            f"{reason[0] if reason else 'nesp-datagen --check failed'}. Delete {root} to "
+            "generate it again, or set data.root to another folder"
+        )
+
+
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
     from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
     ``data.generate`` names a dataset config, create it first with ``nesp-datagen`` (a
-    subprocess: this package never imports Mitsuba)."""
+    subprocess: this package never imports Mitsuba). A folder that nesp-datagen made from
+    other settings than ``data.generate`` now gives is refused (``nesp-datagen --check``)."""
     root = Path(data.root)
     has_data = root.is_dir() and any(root.glob("transforms*.json"))
+    if has_data and data.generate is not None and (root / ".nesp_datagen.json").is_file():
+        _refuse_stale_dataset(root, data.generate)
     if not has_data:
         if data.generate is None:
             raise FileNotFoundError(

@@ -7,12 +7,15 @@ import json
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from data_gen.cli import main, resolve_config
 from data_gen.config import load_config, parse_config
 from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, split_rays
 from nesp_s2l2.io.exr import read_exr_channels, stokes_channel_names
+from nesp_s2l2.train.config import DataConfig
+from nesp_s2l2.train.trainer import prepare_dataset
 
 pytestmark = pytest.mark.mitsuba
 
@@ -93,6 +96,26 @@ def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
     # the CLI reports the same refusals as errors (exit code 2)
     code = main(["--config", "tiny", "--out", str(out), "--quiet"])
     assert code == 2 and "not empty" in capsys.readouterr().err
+
+
+def test_check_and_training_refuse_a_dataset_of_other_settings(tiny, tmp_path, capsys):
+    """``nesp-datagen --check`` passes the folder it made and names why another config's
+    settings (here only the spp) do not match; nesp-train's dataset step then refuses the
+    stale folder instead of training on the old scene."""
+    assert main(["--config", "tiny", "--out", str(tiny), "--check"]) == 0
+    assert "up to date" in capsys.readouterr().out
+    assert main(["--config", "tiny", "--out", str(tiny), "--check", "render.spp=3"]) == 1
+    assert "other settings" in capsys.readouterr().out
+    assert main(["--config", "tiny", "--out", str(tmp_path), "--check"]) == 1
+    assert ".nesp_datagen.json" in capsys.readouterr().out
+
+    changed = tmp_path / "tiny_changed.yaml"
+    doc = yaml.safe_load(resolve_config("tiny").read_text())
+    doc["render"]["spp"] += 1
+    changed.write_text(yaml.safe_dump(doc))
+    assert prepare_dataset(DataConfig(root=str(tiny), generate=str(resolve_config("tiny"))))
+    with pytest.raises(ValueError, match="does not match data.generate.*other settings"):
+        prepare_dataset(DataConfig(root=str(tiny), generate=str(changed)))
 
 
 def test_cli_help_lists_presets(capsys):
