@@ -1,12 +1,12 @@
 # Fixed-time follow-up of the real sweep, to choose the demo's model size: S2L2 at three
-# sizes, each trained for the same wall-clock budget with the demo's batch and schedule.
-# About 6 minutes on the shared 2-core CPU (3 points x 100 s + evaluation).
+# sizes, each trained for the demo's own budget (300 s on one thread) with its batch and
+# schedule. About 16 minutes (3 points x 300 s + evaluation).
 #   python scripts/sweep.py --spec configs/sweeps/budget.yaml --out results/sweep_budget
 name: budget
 base_config: configs/experiments/demo.yaml
 heads: [s2l2]
 overrides:
-  - train.max_seconds=100
+  - train.max_seconds=300
   - train.steps=100000
   - train.checkpoint_every=200
   - train.eval_every=0
@@ -19,7 +19,7 @@ scenes:
 points:
   - {model.width: 32, model.depth: 2, model.skip: null, sampler.num_samples: 64}
   - {model.width: 64, model.depth: 2, model.skip: null, sampler.num_samples: 64}
-  - {model.width: 64, model.depth: 4, model.skip: 2, sampler.num_samples: 128}
+  - {model.width: 64, model.depth: 4, model.skip: 2, sampler.num_samples: 64}
 seeds: [0]
 flops_rays: 1024
 select_head: s2l2

@@ -1,7 +1,7 @@
-# The real speed/accuracy sweep (about 15 minutes on the shared 2-core CPU).
+# The real speed/accuracy sweep (about 15 minutes on one core of the 2-core CPU).
 #   python scripts/sweep.py --spec configs/sweeps/real.yaml --out results/sweep_real
 # Complex scene: the default seam demo (configs/data/singularity.yaml: four spheres, floor,
-# polarizing dome; 64x64, 40 train views), every head at two model sizes, S2L2 at a
+# polarizing dome; 64x64, 52 train views), every head at two model sizes, S2L2 at a
 # third; for S2L2 also twice the samples per ray and a longer training.
 # Simple scene: the analytic one (a polarizing sphere under a Rayleigh sky, 32x32), S2L2 at
 # four sizes, to show how much less capacity it needs.
