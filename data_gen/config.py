@@ -4,7 +4,9 @@ A config (``configs/data/<name>.yaml``) has these top-level sections (all but ``
 optional; see ``docs/datagen.md`` and the shipped presets for examples):
 
 ``name``, ``description``
-``render``     width, height, spp, max_depth, seed, variant, fov_deg
+``render``     width, height, spp, max_depth, seed, variant, fov_deg, spectral
+               (``{bands_nm: [...], bandwidth_nm: 10}``: one image per wavelength band,
+               :mod:`data_gen.spectral`)
 ``cameras``    target, up, radius, groups: [{split, placement, count, elevation_deg, ...}]
 ``world_pose`` euler_xyz_deg (rotation of scene AND cameras together; paper Fig. 13)
 ``materials``  name → {type: pplastic | plastic | conductor | roughconductor | dielectric |
@@ -38,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from data_gen.capture import CaptureConfig
+from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.io.config import (
     NOT_A_KEY,
     OVERRIDES_SOURCE,
@@ -51,6 +54,7 @@ from nesp_s2l2.io.config import (
 __all__ = [
     "ConfigError",
     "RenderSettings",
+    "SpectralSettings",
     "CameraGroup",
     "CameraSettings",
     "WorldPose",
@@ -72,8 +76,9 @@ __all__ = [
 PLACEMENTS = ("orbit", "upper_hemisphere", "full_sphere")
 SPLIT_NAMES = ("train", "val", "test")
 
-# Parameter kinds: "color" (number or [r, g, b]), "float", "ior" (number or a Mitsuba IOR
-# name such as "bk7"), "str", "bool".
+# Parameter kinds: "color" (number, [r, g, b], or a spectrum {wavelengths_nm: [...],
+# values: [...]}: piecewise linear in the wavelength, Mitsuba's "irregular"), "float", "ior"
+# (number or a Mitsuba IOR name such as "bk7"), "str", "bool".
 MATERIAL_PARAMS: dict[str, dict[str, str]] = {
     "diffuse": {"reflectance": "color"},
     "plastic": {
@@ -137,6 +142,25 @@ SHAPES: dict[str, tuple[str, ...]] = {
 _OBJECT_COMMON = ("name", "shape", "material", "emitter", "background", "flip_normals")
 
 
+# Mitsuba's spectral range (its CIE tables span 360-830 nm).
+MITSUBA_NM = (360.0, 830.0)
+
+
+@dataclass
+class SpectralSettings:
+    """Narrow-band rendering: one Stokes image per band (``render.spectral``).
+
+    Attributes:
+        bands_nm: band centres in nanometres (distinct; images and folders are named by
+            them, :func:`nesp_s2l2.data.spectral.band_name`).
+        bandwidth_nm: width of every band: each band's image is the mean of the Stokes
+            spectrum over [centre − width/2, centre + width/2] (a box sensitivity).
+    """
+
+    bands_nm: list[float] = field(default_factory=list)
+    bandwidth_nm: float = 10.0
+
+
 @dataclass
 class RenderSettings:
     """How each view is rendered.
@@ -149,6 +173,7 @@ class RenderSettings:
         variant: ``"auto"`` (LLVM when a working libLLVM >= 17 is found, else scalar) or a
             Mitsuba variant name (``*_polarized``).
         fov_deg: horizontal field of view.
+        spectral: narrow-band images instead of R, G, B (:class:`SpectralSettings`).
     """
 
     width: int = 64
@@ -158,6 +183,7 @@ class RenderSettings:
     seed: int = 0
     variant: str = "auto"
     fov_deg: float = 40.0
+    spectral: SpectralSettings | None = None
 
 
 @dataclass
@@ -297,6 +323,15 @@ class DatasetConfig:
                 "render.variant",
                 f"need 'auto' or a *_polarized variant, got {r.variant!r}",
             )
+        if r.spectral is not None:
+            _check_spectral(self.source, r.spectral)
+            if self.capture.kind != "stokes":
+                raise _error(
+                    self.source,
+                    "capture.kind",
+                    f"{self.capture.kind!r} needs R, G, B images; render.spectral renders "
+                    "wavelength bands (use capture.kind: stokes)",
+                )
         _check_length(self.source, "cameras.target", cameras.target, 3)
         _check_length(self.source, "cameras.up", cameras.up, 3)
         _check_positive(self.source, "cameras.radius", cameras.radius)
@@ -349,8 +384,70 @@ def _vector(source: str, where: str, value: Any, n: int) -> list[float]:
     return [_number(source, f"{where}[{i}]", v) for i, v in enumerate(value)]
 
 
-def _color(source: str, where: str, value: Any) -> float | list[float]:
-    """A colour: a number or [r, g, b], all >= 0."""
+def _nm_list(source: str, where: str, value: Any) -> list[float]:
+    """A list of wavelengths in nm (errors name the key; mixed units are refused)."""
+    if not isinstance(value, (list, tuple)) or not value:
+        raise _error(
+            source, where, f"expected a non-empty list of wavelengths in nm, got {value!r}"
+        )
+    try:
+        return check_wavelengths_nm(list(value), where)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _check_spectral(source: str, spec: SpectralSettings) -> None:
+    w = "render.spectral"
+    bands = _nm_list(source, f"{w}.bands_nm", spec.bands_nm)
+    if len(set(bands)) != len(bands):
+        raise _error(source, f"{w}.bands_nm", f"bands must be distinct, got {bands}")
+    if not spec.bandwidth_nm > 0:
+        raise _error(source, f"{w}.bandwidth_nm", f"must be > 0 nm, got {spec.bandwidth_nm}")
+    lo, hi = MITSUBA_NM
+    for i, c in enumerate(bands):
+        a, b = c - 0.5 * spec.bandwidth_nm, c + 0.5 * spec.bandwidth_nm
+        if a < lo or b > hi:
+            raise _error(
+                source,
+                f"{w}.bands_nm[{i}]",
+                f"band [{a:g}, {b:g}] nm leaves Mitsuba's spectral range [{lo:g}, {hi:g}] nm",
+            )
+
+
+def _spectrum_table(source: str, where: str, value: dict) -> dict[str, list[float]]:
+    """``{wavelengths_nm: [...], values: [...]}``: increasing nm inside Mitsuba's range,
+    values >= 0, equal lengths (>= 2)."""
+    keys = {"wavelengths_nm", "values"}
+    if set(value) != keys:
+        raise _error(
+            source, where, f"a spectrum needs exactly the keys {sorted(keys)}, got {sorted(value)}"
+        )
+    nm = _nm_list(source, f"{where}.wavelengths_nm", value["wavelengths_nm"])
+    vals = value["values"]
+    if not isinstance(vals, (list, tuple)) or len(vals) != len(nm) or len(nm) < 2:
+        raise _error(
+            source,
+            f"{where}.values",
+            f"need one value per wavelength ({len(nm)}, at least 2), got {vals!r}",
+        )
+    vals = [_number(source, f"{where}.values[{i}]", v) for i, v in enumerate(vals)]
+    if any(b <= a for a, b in zip(nm[:-1], nm[1:], strict=True)):
+        raise _error(source, f"{where}.wavelengths_nm", f"must increase, got {nm}")
+    if nm[0] < MITSUBA_NM[0] or nm[-1] > MITSUBA_NM[1]:
+        raise _error(
+            source,
+            f"{where}.wavelengths_nm",
+            f"must lie in Mitsuba's spectral range {list(MITSUBA_NM)} nm, got {nm}",
+        )
+    if min(vals) < 0:
+        raise _error(source, f"{where}.values", f"must be >= 0, got {vals}")
+    return {"wavelengths_nm": nm, "values": vals}
+
+
+def _color(source: str, where: str, value: Any) -> float | list[float] | dict:
+    """A colour: a number, [r, g, b] or a spectrum ``{wavelengths_nm, values}``, all >= 0."""
+    if isinstance(value, dict):
+        return _spectrum_table(source, where, value)
     if isinstance(value, (list, tuple)):
         color = _vector(source, where, value, 3)
         if min(color) < 0:
@@ -419,7 +516,7 @@ def _check_object(source: str, w: str, obj: SceneObject, materials: dict[str, Ma
             f"unknown material {obj.material!r} (defined: {sorted(materials)})",
         )
     if obj.emitter is not None:
-        _color(source, f"{w}.emitter.radiance", obj.emitter.radiance)
+        obj.emitter.radiance = _color(source, f"{w}.emitter.radiance", obj.emitter.radiance)
     if obj.shape == "mesh":
         path = Path(obj.filename or "")
         if not obj.filename or path.suffix.lower() not in (".obj", ".ply"):

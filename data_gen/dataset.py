@@ -11,6 +11,15 @@ Output layout (``<out>/``)::
     dataset_config.yaml      the resolved config
     .nesp_datagen.json       manifest: settings fingerprint (for --resume)
 
+With ``render.spectral`` (narrow-band rendering, :mod:`data_gen.spectral`) the Stokes images
+are stored NeSpoF's way, one folder per band (named by its centre in nm)::
+
+    450/train/train_000.exr  S0 S1 S2 S3 (one colour) of band 450 nm …
+    previews/<view>.png      the panel of the CIE 1931 sRGB rendition of the bands
+
+and transforms.json names the bands: ``"channels": ["450", …]``, ``"spectral": {"bands_nm",
+"bandwidth_nm", "layout"}`` (frames' ``file_path`` is relative to each band folder).
+
 Every file is written to a temporary name and renamed, so an interrupted run leaves only
 complete views; ``resume=True`` re-renders just the missing ones (same settings required).
 
@@ -44,6 +53,7 @@ import yaml
 from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
 from data_gen.capture import capture_metadata, simulate_dofp
 from data_gen.config import DatasetConfig, with_overrides
+from nesp_s2l2.data.spectral import band_name
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import read_stokes_exr, write_stokes_exr
 from nesp_s2l2.io.raw import write_raw_png
@@ -163,6 +173,8 @@ def _fingerprint(cfg: DatasetConfig, with_capture: bool = True) -> str:
     data = cfg.to_dict()
     data.pop("source", None)
     data["render"].pop("variant", None)  # any variant renders the same images
+    if data["render"].get("spectral") is None:  # colour datasets: as before the bands
+        data["render"].pop("spectral", None)
     if data["capture"]["kind"] == "stokes" or not with_capture:
         data.pop("capture")  # the fingerprint of datasets made before the camera model
     for group in data["cameras"]["groups"]:  # groups without their own spp: as before
@@ -204,7 +216,7 @@ def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -
                     "resolution, spp or seed); use --overwrite to start again"
                 )
         elif overwrite:
-            for name in OUTPUT_ENTRIES:
+            for name in (*OUTPUT_ENTRIES, *_band_folders(out)):
                 target = out / name
                 if target.is_dir():
                     shutil.rmtree(target)
@@ -216,6 +228,25 @@ def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -
                 "finish an interrupted run"
             )
     out.mkdir(parents=True, exist_ok=True)
+
+
+def _band_folders(out: Path) -> list[str]:
+    """Names of the wavelength-band folders of a spectral dataset in ``out``."""
+    names = []
+    for p in out.iterdir():
+        try:
+            float(p.name)
+        except ValueError:
+            continue
+        if p.is_dir():
+            names.append(p.name)
+    return names
+
+
+def _view_files(out: Path, split: str, name: str, bands: list[str] | None) -> list[Path]:
+    """The Stokes EXR(s) of one view: ``<split>/<name>.exr``, or one per band folder."""
+    rel = Path(split) / f"{name}.exr"
+    return [out / rel] if bands is None else [out / b / rel for b in bands]
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -260,6 +291,7 @@ def generate(
     renders from that dataset instead of rendering (see the module docstring).
     """
     from data_gen.render import COLOURS, ViewRenderer
+    from data_gen.spectral import rgb_stokes_preview
     from data_gen.variant import choose_variant
 
     out = Path(out)
@@ -305,15 +337,18 @@ def generate(
     write_text_atomic(
         out / "dataset_config.yaml", yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False)
     )
+    spectral = cfg.render.spectral
+    bands = None if spectral is None else [band_name(b) for b in spectral.bands_nm]
     for split in {c.split for c in cameras}:
-        (out / split).mkdir(exist_ok=True)
+        for folder in [out] if bands is None else [out / b for b in bands]:
+            (folder / split).mkdir(parents=True, exist_ok=True)
     if previews:
         (out / "previews").mkdir(exist_ok=True)
 
     todo = [
         i
         for i, (cam, name) in enumerate(zip(cameras, names, strict=True))
-        if not (resume and (out / cam.split / f"{name}.exr").is_file())
+        if not (resume and all(p.is_file() for p in _view_files(out, cam.split, name, bands)))
         and (shard is None or i % shard[1] == shard[0])
     ]
     t_load = time.perf_counter()
@@ -332,8 +367,21 @@ def generate(
         if renders_from is None:
             stokes = renderer.render(cam.c2w, seed=cfg.render.seed * 100003 + i, spp=cam.spp)
         else:
-            stokes = read_stokes_exr(renders_from / cam.split / f"{name}.exr", COLOURS)
+            files = _view_files(renders_from, cam.split, name, bands)
+            stokes = np.concatenate(
+                [read_stokes_exr(f, COLOURS if bands is None else [""]) for f in files], axis=2
+            )
         render_seconds += time.perf_counter() - t0
+        if bands is not None:
+            for j, path in enumerate(_view_files(out, cam.split, name, bands)):
+                write_stokes_exr(path, stokes[:, :, j : j + 1], [""])
+            if previews:
+                save_stokes_panel(
+                    out / "previews" / f"{name}.png",
+                    rgb_stokes_preview(stokes, spectral.bands_nm),
+                    upscale=max(1, 128 // height),
+                )
+            continue
         if dofp:  # before the EXR: a view counts as done (resume) once its EXR exists
             rng = np.random.default_rng([cfg.capture.seed, i])
             raw, _ = simulate_dofp(stokes, cfg.capture, rng)
@@ -374,7 +422,21 @@ def generate(
         "cy": 0.5 * height,
         "camera_convention": "opengl",
         "stokes_frame": "mitsuba_camera",
-        "channels": list(COLOURS),
+        "channels": renderer.channels,
+        **(
+            {}
+            if spectral is None
+            else {
+                "spectral": {
+                    "bands_nm": [float(b) for b in spectral.bands_nm],
+                    "bandwidth_nm": float(spectral.bandwidth_nm),
+                    "sensitivity": "box",
+                    "layout": "<band_nm>/<file_path> (one folder per band, NeSpoF)",
+                    "integrator": f"band_stokes(path, max_depth={cfg.render.max_depth})",
+                    "preview": "CIE 1931 at the band centres -> linear sRGB",
+                }
+            }
+        ),
         "capture": capture_metadata(cfg.capture) if dofp else {"kind": cfg.capture.kind},
         "scene": cfg.name,
         "description": cfg.description,
@@ -399,8 +461,9 @@ def generate(
         "frames": frames,
     }
     complete = all(
-        (out / cam.split / f"{name}.exr").is_file()
+        p.is_file()
         for cam, name in zip(cameras, names, strict=True)
+        for p in _view_files(out, cam.split, name, bands)
     )
     if complete:
         write_text_atomic(out / "transforms.json", json.dumps(transforms, indent=1))

@@ -44,7 +44,15 @@ def _transform(matrix: np.ndarray) -> Any:
     return mi.ScalarTransform4f(np.asarray(matrix, dtype=np.float64).tolist())
 
 
-def _spectrum(value: float | list[float]) -> Any:
+def _spectrum(value: float | list[float] | dict) -> Any:
+    """A config colour as a Mitsuba spectrum: a number, an ``rgb`` triple, or a piecewise-
+    linear ``irregular`` spectrum from ``{wavelengths_nm, values}``."""
+    if isinstance(value, dict):
+        return {
+            "type": "irregular",
+            "wavelengths": ", ".join(f"{v:.9g}" for v in value["wavelengths_nm"]),
+            "values": ", ".join(f"{v:.9g}" for v in value["values"]),
+        }
     if isinstance(value, list):
         return {"type": "rgb", "value": value}
     return float(value)

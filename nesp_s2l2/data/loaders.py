@@ -14,6 +14,12 @@ instant-ngp or nerfstudio spelling, :mod:`nesp_s2l2.data.transforms`: ``camera_a
   (``<root>/550/train/r_0.exr``); when ``file_path`` is not found under the root, numeric
   sub-folders are read as colour channels named by the wavelength.
 
+Spectral datasets (one channel per wavelength band, named by its centre in nm, as
+``nesp-datagen`` writes them with ``render.spectral`` and NeSpoF stores them) get
+``PolarDataset.wavelengths_nm``. Folder names must all be nanometres (a folder ``0.55`` next
+to ``450`` is an error naming both), and a file's ``spectral.bands_nm`` must match its
+wavelength folders (:mod:`nesp_s2l2.data.spectral`).
+
 Stokes images must be in the Mitsuba camera frame (``stokes_frame: "mitsuba_camera"``, the
 default when a file does not say).
 
@@ -44,6 +50,7 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.dofp import mono_stokes
+from nesp_s2l2.data.spectral import band_name, channel_wavelengths, check_wavelengths_nm
 from nesp_s2l2.data.transforms import frame_intrinsics, frame_pose, frame_size
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.exr import read_stokes_exr_with_channels
@@ -86,10 +93,7 @@ def _image_paths(root: Path, file_path: str) -> list[tuple[Path, str | None]]:
     for cand in candidates:
         if (root / cand).is_file():
             return [(root / cand, None)]
-    waves = sorted(
-        (p for p in root.iterdir() if p.is_dir() and _is_number(p.name)),
-        key=lambda p: float(p.name),
-    )
+    waves = _wavelength_folders(root)
     for cand in candidates:
         found = [(w / cand, w.name) for w in waves if (w / cand).is_file()]
         if found:
@@ -99,6 +103,31 @@ def _image_paths(root: Path, file_path: str) -> list[tuple[Path, str | None]]:
         + (f" under wavelength folders {[w.name for w in waves]}" if waves else "")
         + ")"
     )
+
+
+def _wavelength_folders(root: Path) -> list[Path]:
+    """Numeric sub-folders of ``root`` (NeSpoF's one folder per wavelength), by wavelength;
+    ValueError when their names are not all nanometres."""
+    waves = sorted(
+        (p for p in root.iterdir() if p.is_dir() and _is_number(p.name)),
+        key=lambda p: float(p.name),
+    )
+    check_wavelengths_nm([float(p.name) for p in waves], f"{root}: wavelength folders")
+    return waves
+
+
+def _check_band_list(meta: dict[str, Any], channels: list[str], source: Path) -> None:
+    """A file's ``spectral.bands_nm`` must name exactly the wavelength channels read."""
+    spectral = meta.get("spectral")
+    if not isinstance(spectral, dict) or "bands_nm" not in spectral:
+        return
+    bands = check_wavelengths_nm(list(spectral["bands_nm"]), f"{source}: spectral.bands_nm")
+    found = channel_wavelengths(channels, f"{source}: channels") or []
+    if [band_name(b) for b in bands] != [band_name(w) for w in found]:
+        raise ValueError(
+            f"{source}: spectral.bands_nm {[float(band_name(b)) for b in bands]} does not "
+            f"match the wavelength folders / channels {channels}"
+        )
 
 
 def _is_number(name: str) -> bool:
@@ -335,6 +364,9 @@ def load_dataset(
         )
     if channel_names is None:
         channel_names = list(meta.get("channels", ["R", "G", "B"]))
+    source = next(iter(docs.values()))[0]
+    if load_images and channels is None:
+        _check_band_list(meta, channel_names, source)
     all_views = [v for views in splits.values() for v in views]
     if scene_bbox is not None:
         box = _bbox(scene_bbox, Path("scene_bbox argument"))
@@ -346,7 +378,12 @@ def load_dataset(
     if not math.isfinite(float(box.abs().max())):
         raise ValueError(f"{root}: scene_bbox is not finite: {box.tolist()}")
     return PolarDataset(
-        root=str(root), channels=channel_names, splits=splits, scene_bbox=box, meta=meta
+        root=str(root),
+        channels=channel_names,
+        splits=splits,
+        scene_bbox=box,
+        meta=meta,
+        wavelengths_nm=channel_wavelengths(channel_names, f"{source}: channels"),
     )
 
 
@@ -409,7 +446,11 @@ def load_training_dataset(
                 _with_channels(v, dataset.channels, list(channels), f"{dataset.root}: {v.name}")
                 for v in views
             ]
-        dataset = dataclasses.replace(dataset, channels=list(channels))
+        dataset = dataclasses.replace(
+            dataset,
+            channels=list(channels),
+            wavelengths_nm=channel_wavelengths(list(channels), f"{root}: channels"),
+        )
     train = dataset.splits.get(train_split) or []
     if eval_image_key not in (None, image_key):
         other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern)

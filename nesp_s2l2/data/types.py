@@ -168,6 +168,8 @@ class PolarDataset:
         splits: split name → list of views.
         scene_bbox: ``(2, 3)`` world-space min/max corners that contain the scene content.
         meta: everything else transforms.json said (world pose, Mitsuba variant, ...).
+        wavelengths_nm: band centres (nm) of the channels of a spectral dataset (one channel
+            per wavelength, named by it: :mod:`nesp_s2l2.data.spectral`), else None.
     """
 
     root: str
@@ -175,3 +177,4 @@ class PolarDataset:
     splits: dict[str, list[View]]
     scene_bbox: torch.Tensor
     meta: dict = field(default_factory=dict)
+    wavelengths_nm: list[float] | None = None

@@ -196,6 +196,36 @@ def test_nespof_layout_wavelength_folders(tmp_path):
     )
 
 
+def test_wavelength_folders_give_the_bands_in_nm(tmp_path):
+    _write_nespof(tmp_path, waves=[450, 550, 650])
+    assert load_dataset(tmp_path).wavelengths_nm == [450.0, 550.0, 650.0]
+    assert load_dataset(tmp_path, channels=["650", "450"]).wavelengths_nm == [650.0, 450.0]
+    # band metadata that names the folders loads; one that does not is an error naming both
+    for split in ("train", "val", "test"):
+        path = tmp_path / f"transforms_{split}.json"
+        doc = json.loads(path.read_text())
+        doc["spectral"] = {"bands_nm": [450, 550, 650], "bandwidth_nm": 10}
+        path.write_text(json.dumps(doc))
+    assert load_dataset(tmp_path).wavelengths_nm == [450.0, 550.0, 650.0]
+    for split in ("train", "val", "test"):
+        path = tmp_path / f"transforms_{split}.json"
+        doc = json.loads(path.read_text())
+        doc["spectral"]["bands_nm"] = [450, 560, 650]
+        path.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"bands_nm \[450.0, 560.0, 650.0\] does not match"):
+        load_dataset(tmp_path)
+
+
+def test_wavelength_folders_in_mixed_units_are_refused(tmp_path):
+    _write_nespof(tmp_path, waves=[450, 550])
+    (tmp_path / "0.65").mkdir()
+    with pytest.raises(ValueError, match=r"wavelength folders\[0\] = 0.65: mixes units") as info:
+        load_dataset(tmp_path)
+    assert "micrometres" in str(info.value)
+    rgb = _write_nespof(tmp_path / "rgb")
+    assert rgb and load_dataset(tmp_path / "rgb").wavelengths_nm is None
+
+
 def test_loader_errors(tmp_path):
     with pytest.raises(FileNotFoundError):
         load_dataset(tmp_path / "absent")

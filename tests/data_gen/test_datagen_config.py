@@ -203,6 +203,7 @@ def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config
     for g in legacy["cameras"]["groups"]:
         del g["spp"]
     legacy["render"].pop("variant")
+    legacy["render"].pop("spectral")  # None: a colour dataset, as before the bands
     legacy.pop("source", None)
     legacy.pop("capture")  # kind: stokes, as before the camera model
     expected = hashlib.sha256(json.dumps(legacy, sort_keys=True).encode()).hexdigest()[:16]
