@@ -4,6 +4,7 @@ Examples::
 
     nesp-render --run runs/demo_s2l2 --split test --out runs/demo_s2l2/render_test
     nesp-render --run runs/demo_s2l2 --orbit 36 --out runs/demo_s2l2/orbit
+    nesp-render --run runs/spectral --split test --wavelengths 505,555.5   # spectral runs
 """
 
 from __future__ import annotations
@@ -35,9 +36,32 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--s2l2-channels", action="store_true", help="also store the 12×C S2L2 values in each EXR"
     )
+    parser.add_argument(
+        "--wavelengths",
+        metavar="NM,NM,...",
+        help="spectral runs (model.spectral): render at these wavelengths in nm, any in the "
+        "trained range (default: eval.bands_nm, else the training bands); metrics when the "
+        "dataset has a band at each",
+    )
+    parser.add_argument(
+        "--extrapolate",
+        action="store_true",
+        help="allow --wavelengths outside the trained range (default: an error)",
+    )
     parser.add_argument("--device", default=None, help="override train.device (cpu, cuda, auto)")
     parser.add_argument("--chunk", type=int, default=16384, help="rays rendered at once")
     return parser
+
+
+def _wavelengths(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(
+            f"--wavelengths: expected numbers in nm (e.g. 505,555.5), got {text!r}"
+        ) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,11 +70,24 @@ def main(argv: list[str] | None = None) -> int:
     from nesp_s2l2.train.trainer import load_run
 
     try:
+        wavelengths = _wavelengths(args.wavelengths)
         config, model, dataset = load_run(args.run, args.device)
         device = next(model.parameters()).device
+        if wavelengths is None and model.spectral:
+            wavelengths = config.eval.bands_nm
+        extrapolate = args.extrapolate or config.eval.extrapolate
         if args.orbit is not None:
             out = Path(args.out or Path(args.run) / "orbit")
-            gif = render_orbit(model, dataset, args.orbit, out, args.chunk, device)
+            gif = render_orbit(
+                model,
+                dataset,
+                args.orbit,
+                out,
+                args.chunk,
+                device,
+                wavelengths_nm=wavelengths,
+                extrapolate=extrapolate,
+            )
             print(f"[nesp-render] {args.orbit} orbit views and {gif}")
             return 0
         split = args.split or config.data.eval_split
@@ -64,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             config.eval.band_degrees,
             args.s2l2_channels,
             device,
+            wavelengths_nm=wavelengths,
+            extrapolate=extrapolate,
         )
     except (ValueError, FileNotFoundError) as exc:
         print(f"nesp-render: error: {exc}", file=sys.stderr)

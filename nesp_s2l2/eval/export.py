@@ -8,10 +8,16 @@ Per view ``<name>``:
 - ``<name>_s0.png``, ``_dop.png``, ``_aolp.png``, ``_s1.png``, ``_s2.png`` (s1/s2 over s0,
   diverging colormap);
 - ``<name>_panel.png`` — prediction (top) over ground truth (bottom), s0 | DoP | AoLP | s1 | s2.
+
+A spectral model renders at given wavelengths (default: those it was trained at); its EXR
+channels are named by them (``S0.455`` …, nm). Metrics need the ground truth: they are
+computed when the dataset has a band at every wavelength rendered, else only images are
+written. PNGs of a spectral image show the mean over its bands.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -20,6 +26,7 @@ import torch
 
 from nesp_s2l2 import viz
 from nesp_s2l2.data.poses import look_at
+from nesp_s2l2.data.spectral import band_indices, band_name, select_bands
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.eval.views import evaluate_views, render_view
 from nesp_s2l2.io.atomic import write_json_atomic
@@ -27,7 +34,29 @@ from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 from nesp_s2l2.s2l2 import to_s2l2
 
-__all__ = ["write_view", "render_split", "orbit_views", "render_orbit"]
+__all__ = ["write_view", "render_split", "orbit_views", "render_orbit", "render_wavelengths"]
+
+
+def render_wavelengths(
+    model: PolarRadianceModel, wavelengths_nm: list[float] | None
+) -> list[float] | None:
+    """The wavelengths a model renders at: ``wavelengths_nm``, or a spectral model's training
+    wavelengths when None; None for a band-as-channel model (ValueError if some are given)."""
+    if not model.spectral:
+        if wavelengths_nm is not None:
+            model.check_wavelengths(wavelengths_nm)  # raises, naming the values
+        return None
+    if wavelengths_nm is None:
+        return [float(w) for w in model.trained_wavelengths_nm.tolist()]
+    return [float(w) for w in wavelengths_nm]
+
+
+def _has_bands(dataset: PolarDataset, wavelengths_nm: list[float]) -> bool:
+    try:
+        band_indices(dataset.wavelengths_nm or [], wavelengths_nm, "wavelengths")
+    except ValueError:
+        return False
+    return True
 
 
 def write_view(
@@ -79,28 +108,60 @@ def render_split(
     band_degrees: float = 2.0,
     s2l2_channels: bool = False,
     device: torch.device | str = "cpu",
+    *,
+    wavelengths_nm: list[float] | None = None,
+    extrapolate: bool = False,
 ) -> dict:
     """Render every view of ``split``; write files and ``metrics.json`` (when the views have
-    images). Returns the metrics (empty without ground truth)."""
+    images). Returns the metrics (empty without ground truth). A spectral model renders at
+    ``wavelengths_nm`` (default: its training wavelengths; outside their range only with
+    ``extrapolate``); metrics, with ``per_channel`` per band, when the dataset has them all."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     views = dataset.splits.get(split)
     if not views:
         raise ValueError(
             f"split: {split!r} has no views in {dataset.root} (has {sorted(dataset.splits)})"
         )
     head = model.head.name
+    lam = render_wavelengths(model, wavelengths_nm)
+    if lam is not None:
+        model.check_wavelengths(lam, extrapolate)
+        channels = [band_name(w) for w in lam]
+        scored = _has_bands(dataset, lam)
+        if scored:
+            views = select_bands(dataset, lam, "wavelengths").splits[split]
+        else:
+            views = [dataclasses.replace(v, stokes=None, mask=None) for v in views]
+    else:
+        channels = dataset.channels
+    per_channel = channels if (lam is not None or dataset.wavelengths_nm is not None) else None
+    out_dir.mkdir(parents=True, exist_ok=True)
 
     def write(view: View, rendered: dict) -> None:
-        write_view(out_dir, view, rendered, dataset.channels, head, s2l2_channels)
+        write_view(out_dir, view, rendered, channels, head, s2l2_channels)
 
     if all(v.stokes is not None for v in views):
-        metrics = evaluate_views(model, views, chunk, band_degrees, device, on_view=write)
+        metrics = evaluate_views(
+            model,
+            views,
+            chunk,
+            band_degrees,
+            device,
+            on_view=write,
+            wavelengths_nm=lam,
+            extrapolate=extrapolate,
+            channel_names=per_channel,
+        )
         metrics.update({"head": head, "split": split, "views": len(views)})
+        if lam is not None:
+            metrics["wavelengths_nm"] = lam
         write_json_atomic(out_dir / "metrics.json", metrics)
         return metrics
     for view in views:
-        write(view, render_view(model, view, chunk, device))
+        rendered = render_view(
+            model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate
+        )
+        write(view, rendered)
     return {}
 
 
@@ -148,16 +209,26 @@ def render_orbit(
     device: torch.device | str = "cpu",
     reference_split: str = "test",
     fps: float = 10.0,
+    *,
+    wavelengths_nm: list[float] | None = None,
+    extrapolate: bool = False,
 ) -> Path:
     """Render an orbit of ``count`` views; per-frame EXR/PNGs and ``orbit.gif`` (panels
-    s0 | DoP | AoLP | s1 | s2). Returns the GIF path."""
+    s0 | DoP | AoLP | s1 | s2). A spectral model at ``wavelengths_nm`` (default: its
+    training wavelengths). Returns the GIF path."""
     out_dir = Path(out_dir)
+    lam = render_wavelengths(model, wavelengths_nm)
+    channels = dataset.channels if lam is None else [band_name(w) for w in lam]
+    if lam is not None:
+        model.check_wavelengths(lam, extrapolate)
     out_dir.mkdir(parents=True, exist_ok=True)
     ref = dataset.splits.get(reference_split) or next(iter(dataset.splits.values()))
     frames = []
     for view in orbit_views(ref, count):
-        rendered = render_view(model, view, chunk, device)
-        write_view(out_dir, view, rendered, dataset.channels, model.head.name)
+        rendered = render_view(
+            model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate
+        )
+        write_view(out_dir, view, rendered, channels, model.head.name)
         frames.append(viz.stokes_panel(rendered["stokes"].numpy(), upscale=3))
     gif = out_dir / "orbit.gif"
     viz.write_gif(gif, frames, fps=fps)

@@ -50,9 +50,15 @@ class BareMLP:
             self.d = torch.nn.functional.normalize(d, dim=-1).to(self.device)
             k = self.field.num_outputs + 1
             self.target = torch.rand(self.size, k, generator=g).to(self.device)
+            # a spectral field: one wavelength per sample, as the pipeline trains it
+            self.wl = (450.0 + 200.0 * torch.rand(self.size, 1, generator=g)).to(self.device)
 
     def _step(self, n: int) -> None:
-        sigma, raw = self.field(self.x[:n], self.d[:n])
+        if getattr(self.field, "spectral", False):
+            sigma, raw = self.field(self.x[:n], self.d[:n], self.wl[:n])
+            raw = raw[:, 0]
+        else:
+            sigma, raw = self.field(self.x[:n], self.d[:n])
         loss = ((torch.cat((sigma[:, None], raw), -1) - self.target[:n]) ** 2).mean()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()

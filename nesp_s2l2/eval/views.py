@@ -1,4 +1,9 @@
-"""Render whole views with a trained model and score them (:mod:`nesp_s2l2.eval.metrics`)."""
+"""Render whole views with a trained model and score them (:mod:`nesp_s2l2.eval.metrics`).
+
+A spectral model (``model.spectral``) renders at the wavelengths it is given (nm; any in its
+trained range, others with ``extrapolate``): its images have one channel per wavelength, in
+that order, like a band-as-channel model's images of the same bands.
+"""
 
 from __future__ import annotations
 
@@ -13,24 +18,48 @@ from nesp_s2l2.model.pipeline import PolarRadianceModel
 __all__ = ["render_view", "evaluate_views"]
 
 
+def _wavelength_input(
+    model: PolarRadianceModel, wavelengths_nm: list[float] | None, extrapolate: bool
+) -> torch.Tensor | None:
+    """``(m,)`` float tensor of the wavelengths a spectral model renders at (checked), or
+    None for a band-as-channel model (which takes none)."""
+    if not model.spectral:
+        if wavelengths_nm is not None:
+            model.check_wavelengths(wavelengths_nm)  # raises: the model has no such input
+        return None
+    if not wavelengths_nm:
+        raise ValueError("wavelengths_nm: a spectral model renders at given wavelengths (nm)")
+    model.check_wavelengths(wavelengths_nm, extrapolate)
+    return torch.tensor([float(w) for w in wavelengths_nm], dtype=torch.float32)
+
+
 @torch.no_grad()
 def render_view(
-    model: PolarRadianceModel, view: View, chunk: int = 16384, device: torch.device | str = "cpu"
+    model: PolarRadianceModel,
+    view: View,
+    chunk: int = 16384,
+    device: torch.device | str = "cpu",
+    *,
+    wavelengths_nm: list[float] | None = None,
+    extrapolate: bool = False,
 ) -> dict[str, torch.Tensor]:
-    """Render one view (rays at the pixel centres, no jitter).
+    """Render one view (rays at the pixel centres, no jitter); a spectral model at
+    ``wavelengths_nm`` (outside its trained range only with ``extrapolate``).
 
     Returns (CPU tensors, row 0 at the top):
         ``stokes`` ``(H, W, C, 4)`` camera-frame Stokes, ``linear`` ``(H, W, K)`` the
         composited head quantity (S2L2 values for the s2l2 head), ``opacity`` ``(H, W)``,
         ``directions`` ``(H, W, 3)`` camera ray directions, ``frames`` ``(H, W, 3, 3)``.
     """
+    lam = _wavelength_input(model, wavelengths_nm, extrapolate)
     was_training = model.training
     model.eval()
     rays = view_rays(view)
     outs, lins, opac = [], [], []
     for i in range(0, len(rays), chunk):
         b = rays.index(slice(i, i + chunk)).to(device)
-        stokes, stats = model(b.origins, b.directions, b.camera_frames, jitter=False)
+        wl = None if lam is None else lam.to(device).expand(len(b), -1)
+        stokes, stats = model(b.origins, b.directions, b.camera_frames, False, None, wl)
         outs.append(stokes.cpu())
         lins.append(stats["linear"].cpu())
         opac.append(stats["opacity"].cpu())
@@ -52,17 +81,47 @@ def evaluate_views(
     band_degrees: float = 2.0,
     device: torch.device | str = "cpu",
     on_view=None,
+    *,
+    wavelengths_nm: list[float] | None = None,
+    extrapolate: bool = False,
+    channel_names: list[str] | None = None,
 ) -> dict:
     """Metrics over ``views`` (each must have ``stokes``; only the entries its ``mask`` marks
     observed count); ``on_view(view, rendered)`` is called after each view is rendered (e.g.
-    to write images)."""
+    to write images). A spectral model renders at ``wavelengths_nm``, one per channel of the
+    views' images. With ``channel_names`` (one per channel) the result also holds
+    ``per_channel``: ``{name: metrics of that channel alone}`` (e.g. per wavelength band)."""
+    singular = singular_set(model.head.name)
     acc = MetricAccumulator(band_degrees)
+    per = (
+        None if channel_names is None else [MetricAccumulator(band_degrees) for _ in channel_names]
+    )
     for view in views:
         if view.stokes is None:
             raise ValueError(f"view {view.name!r} has no ground-truth image to evaluate against")
-        out = render_view(model, view, chunk, device)
+        out = render_view(
+            model, view, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
+        )
         target = torch.as_tensor(view.stokes, dtype=torch.float32)
+        if out["stokes"].shape != target.shape:
+            raise ValueError(
+                f"view {view.name!r}: rendered {tuple(out['stokes'].shape)}, its image is "
+                f"{tuple(target.shape)} (H, W, C, 4): one wavelength per channel needed"
+            )
         acc.add(out["stokes"], target, out["directions"], view.mask)
+        for c, channel_acc in enumerate(per or []):
+            mask = None if view.mask is None else view.mask[:, :, c : c + 1]
+            channel_acc.add(
+                out["stokes"][:, :, c : c + 1], target[:, :, c : c + 1], out["directions"], mask
+            )
         if on_view is not None:
             on_view(view, out)
-    return acc.result(singular_set(model.head.name))
+    result = acc.result(singular)
+    if per is not None:
+        if len(channel_names) != target.shape[2]:
+            raise ValueError(f"channel_names: {channel_names} for {target.shape[2]} channels")
+        result["per_channel"] = {
+            name: channel_acc.result(singular)
+            for name, channel_acc in zip(channel_names, per, strict=True)
+        }
+    return result

@@ -24,6 +24,13 @@ class ModelConfig:
     background_width: int = 64
     background_depth: int = 2
     background_frequencies: int = 4
+    # Spectral field (NeSpoF): the wavelength is an input, PE of (λ − 550 nm)/100 nm, fed to
+    # the view branch and the background field; the head outputs one Stokes quantity per
+    # (ray, wavelength). Needs a spectral dataset (one channel per band). False: every band
+    # is a colour channel of the head (band-as-channel).
+    spectral: bool = False
+    spectral_trunk: bool = False  # the wavelength also enters the trunk (density depends on it)
+    wavelength_frequencies: int = 4  # PE frequencies L of the normalized wavelength
 
 
 @dataclass

@@ -10,6 +10,13 @@ Data flow for a batch of rays (``d`` camera ray directions, ``z = −d`` propaga
    times the remaining transmittance;
 4. ``head.to_camera`` — Stokes in the rays' Mitsuba camera frames.
 
+A spectral model (``model.spectral``) takes the wavelengths of each ray ``(N, m)`` in nm as
+an input and returns one Stokes vector per (ray, wavelength), ``(N, m, 4)``: the wavelength
+axis takes the place of the colour channels, and the head works on one channel (S2L2 stays
+12 numbers). It remembers the wavelengths it was trained on (``trained_wavelengths_nm``, a
+buffer, so checkpoints carry it) and refuses others outside their range unless asked to
+extrapolate (:meth:`PolarRadianceModel.check_wavelengths`).
+
 The model also owns its training policy, as nerfacc's estimators do: the loss
 (:meth:`PolarRadianceModel.loss`) and the occupancy-grid schedule
 (:meth:`PolarRadianceModel.before_train_step`: coarse sampling during the warm-up, then a grid
@@ -21,13 +28,14 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
 from nesp_s2l2.render.volume import accumulate, render_weights, transmittance_before
 
-__all__ = ["PolarRadianceModel", "padded_box", "stokes_loss"]
+__all__ = ["PolarRadianceModel", "padded_box", "stokes_loss", "build_model"]
 
 
 def padded_box(scene_bbox: torch.Tensor, padding: float) -> torch.Tensor:
@@ -73,13 +81,31 @@ class PolarRadianceModel(nn.Module):
         model: :class:`ModelConfig` (head, sizes).
         sampler: :class:`SamplerConfig`.
         aabb: ``(2, 3)`` scene box used for sampling (already padded).
-        channels: colour channels C.
+        channels: colour channels C (1 for a spectral model).
+        wavelengths_nm: a spectral model's training wavelengths (nm); None otherwise.
     """
 
     def __init__(
-        self, model: ModelConfig, sampler: SamplerConfig, aabb: torch.Tensor, channels: int
+        self,
+        model: ModelConfig,
+        sampler: SamplerConfig,
+        aabb: torch.Tensor,
+        channels: int,
+        wavelengths_nm: list[float] | None = None,
     ) -> None:
         super().__init__()
+        self.spectral = bool(model.spectral)
+        if self.spectral:
+            if not wavelengths_nm:
+                raise ValueError(
+                    "model.spectral: the model needs the wavelengths it is trained on (nm)"
+                )
+            if channels != 1:
+                raise ValueError(f"channels: a spectral model has 1 channel, got {channels}")
+            wavelengths_nm = check_wavelengths_nm(list(wavelengths_nm), "wavelengths_nm")
+        elif wavelengths_nm is not None:
+            raise ValueError("wavelengths_nm: only for a spectral model (model.spectral: true)")
+        frequencies = model.wavelength_frequencies if self.spectral else None
         self.head = build_head(model.head, channels)
         self.field = RadianceField(
             self.head.num_outputs,
@@ -90,6 +116,8 @@ class PolarRadianceModel(nn.Module):
             skip=model.skip,
             view_width=model.view_width,
             density_bias=model.density_bias,
+            wavelength_frequencies=frequencies,
+            wavelength_in_trunk=bool(model.spectral_trunk) and self.spectral,
         )
         self.background = (
             BackgroundField(
@@ -97,11 +125,16 @@ class PolarRadianceModel(nn.Module):
                 dir_frequencies=model.background_frequencies,
                 width=model.background_width,
                 depth=model.background_depth,
+                wavelength_frequencies=frequencies,
             )
             if model.background
             else None
         )
         self.register_buffer("aabb", torch.as_tensor(aabb, dtype=torch.float32).clone())
+        if self.spectral:
+            self.register_buffer(
+                "trained_wavelengths_nm", torch.tensor(sorted(wavelengths_nm), dtype=torch.float64)
+            )
         self.num_samples = sampler.num_samples
         self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
@@ -120,9 +153,46 @@ class PolarRadianceModel(nn.Module):
         self.channels = channels
 
     @property
+    def wavelength_range_nm(self) -> tuple[float, float] | None:
+        """(shortest, longest) training wavelength of a spectral model, else None."""
+        if not self.spectral:
+            return None
+        w = self.trained_wavelengths_nm
+        return float(w[0]), float(w[-1])
+
+    def check_wavelengths(self, wavelengths_nm: list[float], extrapolate: bool = False) -> None:
+        """ValueError unless this is a spectral model and every wavelength (nm) lies in its
+        trained range (any wavelength with ``extrapolate``); the message names the value."""
+        if not self.spectral:
+            raise ValueError(
+                f"wavelengths {list(wavelengths_nm)}: this model has no wavelength input "
+                "(trained with model.spectral: false, one head channel per band)"
+            )
+        values = check_wavelengths_nm(list(wavelengths_nm), "wavelengths")
+        lo, hi = self.wavelength_range_nm
+        for v in values:
+            if not extrapolate and not lo - 1e-6 <= v <= hi + 1e-6:
+                raise ValueError(
+                    f"wavelength {v:g} nm is outside the trained range [{lo:g}, {hi:g}] nm; "
+                    "pass --extrapolate (eval.extrapolate: true) to render it anyway"
+                )
+
+    @property
     def step_size(self) -> float:
         """Typical sampling step: the box diagonal ÷ samples per ray."""
         return float(torch.linalg.vector_norm(self.aabb[1] - self.aabb[0])) / self.num_samples
+
+    def _check_ray_wavelengths(self, wavelengths: torch.Tensor | None, n: int) -> None:
+        if not self.spectral:
+            if wavelengths is not None:
+                raise ValueError("wavelengths: this model has no wavelength input")
+            return
+        if wavelengths is None or wavelengths.dim() != 2 or wavelengths.shape[0] != n:
+            got = None if wavelengths is None else tuple(wavelengths.shape)
+            raise ValueError(
+                f"wavelengths: a spectral model needs (N, m) = ({n}, m) wavelengths in nm, "
+                f"got {got}"
+            )
 
     def render_linear(
         self,
@@ -130,23 +200,51 @@ class PolarRadianceModel(nn.Module):
         directions: torch.Tensor,
         jitter: bool = False,
         generator: torch.Generator | None = None,
+        wavelengths: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict]:
         """Composited head quantity ``(N, K)`` of rays ``(N, 3)``, and render statistics
-        (``samples``: network evaluations, ``opacity`` ``(N,)``)."""
+        (``samples``: network evaluations, ``opacity`` ``(N,)``). A spectral model takes
+        ``wavelengths`` ``(N, m)`` nm and returns ``(N, m·K₁)`` (K₁ per wavelength,
+        wavelength-major, like colour channels)."""
+        n = origins.shape[0]
+        self._check_ray_wavelengths(wavelengths, n)
+        if self.spectral and self.field.wavelength_in_trunk and wavelengths.shape[1] > 1:
+            m = wavelengths.shape[1]  # one (ray, wavelength) pair per traced ray
+            out, stats = self.render_linear(
+                origins.repeat_interleave(m, 0),
+                directions.repeat_interleave(m, 0),
+                jitter,
+                generator,
+                wavelengths.reshape(-1, 1),
+            )
+            stats["opacity"] = stats["opacity"].reshape(n, m).mean(-1)
+            return out.reshape(n, -1), stats
         z = -directions
         count = self.warmup_samples if self.warming_up else self.num_samples
         samples = sample_rays(origins, directions, self.aabb, count, self.grid, jitter, generator)
-        n = origins.shape[0]
-        if self.grid is not None and not self.warming_up and len(samples):
-            samples = self._skip_invisible(samples, n)
         ri = samples.ray_indices
+        sample_wl = None if wavelengths is None else wavelengths[ri]
+        if self.grid is not None and not self.warming_up and len(samples):
+            samples = self._skip_invisible(samples, n, sample_wl)
+            ri = samples.ray_indices
+            sample_wl = None if wavelengths is None else wavelengths[ri]
         zs = z[ri]
-        sigma, raw = self.field(samples.normalized, zs)
-        lin = self.head.linear(raw, zs)
+        if sample_wl is None:
+            sigma, raw = self.field(samples.normalized, zs)
+        else:
+            sigma, raw = self.field(samples.normalized, zs, sample_wl)
+        if self.spectral:  # (M, m, outputs): the wavelength axis as leading dimension
+            lin = self.head.linear(raw, zs.unsqueeze(-2)).flatten(-2)
+        else:
+            lin = self.head.linear(raw, zs)
         weights, trans = render_weights(sigma, samples.deltas, ri, n)
         out = accumulate(lin, weights, ri, n)
         if self.background is not None:
-            bg = self.head.linear(self.background(z), z)
+            if self.spectral:
+                bg_raw = self.background(z, wavelengths)
+                bg = self.head.linear(bg_raw, z.unsqueeze(-2)).flatten(-2)
+            else:
+                bg = self.head.linear(self.background(z), z)
             out = out + trans.unsqueeze(-1) * bg
         return out, {"samples": len(samples), "opacity": 1.0 - trans}
 
@@ -157,21 +255,32 @@ class PolarRadianceModel(nn.Module):
         camera_frames: torch.Tensor,
         jitter: bool = False,
         generator: torch.Generator | None = None,
+        wavelengths: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict]:
         """Camera-frame Stokes ``(N, C, 4)`` of rays (origins, directions ``(N, 3)``,
-        Mitsuba camera frames ``(N, 3, 3)``), and render statistics."""
-        lin, stats = self.render_linear(origins, directions, jitter, generator)
+        Mitsuba camera frames ``(N, 3, 3)``), and render statistics. A spectral model takes
+        ``wavelengths`` ``(N, m)`` nm and returns ``(N, m, 4)``, one Stokes vector per
+        (ray, wavelength)."""
+        lin, stats = self.render_linear(origins, directions, jitter, generator, wavelengths)
         stats["linear"] = lin
-        return self.head.to_camera(lin, -directions, camera_frames), stats
+        if not self.spectral:
+            return self.head.to_camera(lin, -directions, camera_frames), stats
+        per_wavelength = lin.unflatten(-1, (wavelengths.shape[1], self.head.num_linear))
+        stokes = self.head.to_camera(
+            per_wavelength, -directions.unsqueeze(-2), camera_frames.unsqueeze(-3)
+        )
+        return stokes[..., 0, :], stats
 
     @torch.no_grad()
-    def _skip_invisible(self, samples, num_rays: int):
+    def _skip_invisible(self, samples, num_rays: int, wavelengths: torch.Tensor | None = None):
         """nerfacc-style pruning with a density-only pass without gradients: drop samples
         that the light barely reaches (T < early_stop_eps) or that are nearly transparent
-        (α < alpha_threshold)."""
+        (α < alpha_threshold). ``wavelengths`` ``(M, 1)``: the samples' wavelength, for a
+        field with the wavelength in its trunk."""
         if self.early_stop_eps <= 0 and self.alpha_threshold <= 0:
             return samples
-        sigma = self.field.density(samples.normalized)
+        in_trunk = self.spectral and self.field.wavelength_in_trunk
+        sigma = self.field.density(samples.normalized, wavelengths[:, 0] if in_trunk else None)
         keep = torch.ones_like(sigma, dtype=torch.bool)
         if self.early_stop_eps > 0:
             trans = transmittance_before(sigma, samples.deltas, samples.ray_indices, num_rays)
@@ -206,14 +315,30 @@ class PolarRadianceModel(nn.Module):
 
     @torch.no_grad()
     def update_grid(self, generator: torch.Generator | None = None, fraction: float = 1.0) -> None:
-        """Refresh the occupancy grid from the current density (no-op without a grid)."""
-        if self.grid is not None:
-            self.grid.update(self.field.density, self.step_size, generator, fraction)
+        """Refresh the occupancy grid from the current density (no-op without a grid). With
+        the wavelength in the trunk, the density at the middle of the trained range."""
+        if self.grid is None:
+            return
+        density = self.field.density
+        if self.spectral and self.field.wavelength_in_trunk:
+            middle = 0.5 * sum(self.wavelength_range_nm)
+
+            def density(x: torch.Tensor) -> torch.Tensor:
+                return self.field.density(x, torch.full(x.shape[:-1], middle, device=x.device))
+
+        self.grid.update(density, self.step_size, generator, fraction)
 
 
 def build_model(
-    model: ModelConfig, sampler: SamplerConfig, scene_bbox: torch.Tensor, channels: int
+    model: ModelConfig,
+    sampler: SamplerConfig,
+    scene_bbox: torch.Tensor,
+    channels: int,
+    wavelengths_nm: list[float] | None = None,
 ) -> PolarRadianceModel:
     """The model of a config over a dataset's ``(2, 3)`` scene box (grown by
-    ``sampler.box_padding``), for ``channels`` colour channels."""
-    return PolarRadianceModel(model, sampler, padded_box(scene_bbox, sampler.box_padding), channels)
+    ``sampler.box_padding``), for ``channels`` colour channels (a spectral model: 1 channel
+    and its training ``wavelengths_nm``)."""
+    return PolarRadianceModel(
+        model, sampler, padded_box(scene_bbox, sampler.box_padding), channels, wavelengths_nm
+    )

@@ -19,6 +19,7 @@ from typing import Any
 
 from nesp_s2l2.data.dofp import PATTERNS
 from nesp_s2l2.data.loaders import IMAGE_KEYS
+from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.config import apply_dotlist, build, config_yaml, load
@@ -58,6 +59,10 @@ class DataConfig:
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
     # as a mono polarization sensor sees them (their mean).
     channels: list[str] | None = None
+    # Spectral datasets: the wavelength bands (nm) to train on (None: all). A band-as-channel
+    # model gets these channels; a spectral model (model.spectral) samples (ray, band) pairs
+    # from them and can be scored at the others (eval.bands_nm): held-out wavelengths.
+    bands_nm: list[float] | None = None
 
 
 @dataclass
@@ -78,6 +83,7 @@ class TrainConfig:
     log_every: int = 20  # steps between progress-bar updates
     bare_mlp_every: int = 50  # steps between timings of a bare copy of the network (0: off)
     bare_mlp_seconds: float | None = None  # 0 also turns the bare-MLP timing off (older key)
+    bands_per_ray: int = 1  # spectral models: training bands drawn per ray (distinct)
 
 
 @dataclass
@@ -85,6 +91,10 @@ class EvalConfig:
     chunk: int = 16384  # rays rendered at once
     band_degrees: float = 2.0  # half-width of the singular band (degrees)
     max_views: int | None = None  # evaluate only the first views of the split
+    # Spectral models: the dataset bands (nm) the metrics are computed at (None: the training
+    # bands); per-band metrics go to metrics.json's per_channel.
+    bands_nm: list[float] | None = None
+    extrapolate: bool = False  # spectral models: allow wavelengths outside the trained range
 
 
 @dataclass
@@ -117,6 +127,33 @@ class ExperimentConfig:
                 bad(f"model.{key}", getattr(self.model, key), "must be positive")
         if self.model.skip is not None and not 1 <= self.model.skip < self.model.depth:
             bad("model.skip", self.model.skip, f"must be in 1 .. depth-1 = {self.model.depth - 1}")
+        for key, value in (
+            ("data.bands_nm", self.data.bands_nm),
+            ("eval.bands_nm", self.eval.bands_nm),
+        ):
+            if value is not None:
+                if not value:
+                    bad(key, value, "needs at least one band (or null)")
+                try:
+                    check_wavelengths_nm(value, key)
+                except ValueError as exc:
+                    raise ValueError(f"{source}: {exc}") from None
+        if self.data.bands_nm is not None and self.data.channels is not None:
+            bad(
+                "data.bands_nm", self.data.bands_nm, "give data.channels or data.bands_nm, not both"
+            )
+        if self.model.spectral_trunk and not self.model.spectral:
+            bad("model.spectral_trunk", True, "needs model.spectral: true")
+        if self.eval.bands_nm is not None and not self.model.spectral:
+            bad(
+                "eval.bands_nm",
+                self.eval.bands_nm,
+                "needs model.spectral: true (a band-as-channel model renders its training bands)",
+            )
+        if self.model.wavelength_frequencies < 0:
+            bad("model.wavelength_frequencies", self.model.wavelength_frequencies, "must be >= 0")
+        if self.train.bands_per_ray < 1:
+            bad("train.bands_per_ray", self.train.bands_per_ray, "must be positive")
         if self.sampler.num_samples < 1:
             bad("sampler.num_samples", self.sampler.num_samples, "must be positive")
         if self.train.steps < 1:

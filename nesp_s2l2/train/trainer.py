@@ -4,7 +4,13 @@ data-parallel training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RA
 CPU, nccl on CUDA).
 
 The loop owns no model policy: the loss is :meth:`PolarRadianceModel.loss` and the
-occupancy-grid schedule :meth:`PolarRadianceModel.before_train_step`. Optional measurements
+occupancy-grid schedule :meth:`PolarRadianceModel.before_train_step`.
+
+Spectral datasets (one channel per wavelength band): a band-as-channel model fits every
+training band (``data.bands_nm``, default all) as a colour channel; a spectral model
+(``model.spectral``) draws (ray, band) pairs — ``train.bands_per_ray`` distinct training bands
+per ray — and is scored at ``eval.bands_nm`` (default: the training bands), with per-band
+metrics under ``per_channel`` in metrics.json. Optional measurements
 (the bare-MLP throughput probe) ride along as callbacks (:class:`TrainerCallback`).
 
 Run folder layout::
@@ -31,6 +37,7 @@ from tqdm import tqdm
 
 from nesp_s2l2.data import load_training_dataset
 from nesp_s2l2.data.rays import split_rays
+from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.eval.views import evaluate_views
@@ -58,6 +65,7 @@ __all__ = [
     "lr_at",
     "prepare_dataset",
     "model_of",
+    "training_bands",
     "loss_fell",
     "load_run",
     "load_trained_model",
@@ -124,10 +132,32 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
 
 
 def model_of(
-    config: ExperimentConfig, scene_bbox: torch.Tensor, channels: int
+    config: ExperimentConfig,
+    scene_bbox: torch.Tensor,
+    channels: int,
+    wavelengths_nm: list[float] | None = None,
 ) -> PolarRadianceModel:
-    """The (untrained) model of an experiment config over a dataset's scene box."""
-    return build_model(config.model, config.sampler, scene_bbox, channels)
+    """The (untrained) model of an experiment config over a dataset's scene box (a spectral
+    model: 1 channel and its training ``wavelengths_nm``)."""
+    return build_model(config.model, config.sampler, scene_bbox, channels, wavelengths_nm)
+
+
+def training_bands(config: ExperimentConfig, dataset: PolarDataset) -> list[float] | None:
+    """The wavelengths (nm) a run trains on: ``data.bands_nm`` or all bands of a spectral
+    dataset; None for a colour dataset. ValueError (naming the key) when ``model.spectral``
+    needs a spectral dataset or a band is not in the dataset."""
+    bands = dataset.wavelengths_nm
+    if bands is None:
+        if config.model.spectral or config.data.bands_nm is not None:
+            key = "model.spectral" if config.model.spectral else "data.bands_nm"
+            raise ValueError(
+                f"{key}: needs a spectral dataset (one channel per wavelength band, named in "
+                f"nm); {dataset.root} has channels {dataset.channels}"
+            )
+        return None
+    if config.data.bands_nm is None:
+        return list(bands)
+    return [bands[i] for i in band_indices(bands, config.data.bands_nm, "data.bands_nm")]
 
 
 def lr_at(config: ExperimentConfig, progress: float, step: int) -> float:
@@ -209,9 +239,18 @@ class Trainer:
         self.is_main = self.rank == 0
         self.show_progress = progress and self.is_main
         self.dataset = dataset if dataset is not None else prepare_dataset(config.data, self.rank)
-        self.channels = len(self.dataset.channels)
+        self.spectral = config.model.spectral
+        self.train_wavelengths = training_bands(config, self.dataset)
+        if self.train_wavelengths is not None and not self.spectral:  # band-as-channel
+            self.dataset = select_bands(self.dataset, self.train_wavelengths, "data.bands_nm")
+        self.channels = 1 if self.spectral else len(self.dataset.channels)
         torch.manual_seed(config.train.seed)  # identical initial weights on every rank
-        self.model = model_of(config, self.dataset.scene_bbox, self.channels).to(self.device)
+        self.model = model_of(
+            config,
+            self.dataset.scene_bbox,
+            self.channels,
+            self.train_wavelengths if self.spectral else None,
+        ).to(self.device)
         self.optimizer = adam(self.model.parameters(), config.train.lr)
         self.ddp: nn.Module | None = None
         if self.distributed:
@@ -232,6 +271,10 @@ class Trainer:
                 f"split {config.data.train_split!r}: every target entry is masked (not observed)"
             )
         self.weights = torch.tensor(config.train.loss_weights, device=self.device)
+        if self.spectral:  # dataset channel of each training band, and its wavelength
+            idx = band_indices(self.dataset.wavelengths_nm, self.train_wavelengths, "bands")
+            self.band_channels = torch.tensor(idx, device=self.device)
+            self.band_nm = torch.tensor(self.train_wavelengths, device=self.device)
         # Ray choice differs per rank; grid updates use the same seed everywhere.
         self.ray_gen = torch.Generator(device=self.device).manual_seed(
             config.train.seed * 1000 + self.rank + 1
@@ -266,6 +309,7 @@ class Trainer:
             "grid_gen": self.grid_gen.get_state(),
             "config": config_to_dict(self.config),
             "channels": self.channels,
+            "wavelengths_nm": self.train_wavelengths if self.spectral else None,
             "scene_bbox": torch.as_tensor(self.dataset.scene_bbox).cpu(),
             "world_size": self.world_size,
         }
@@ -326,8 +370,21 @@ class Trainer:
         idx = torch.randint(len(self.rays), (batch,), generator=self.ray_gen, device=self.device)
         rays = self.rays.index(idx)
         net = self.ddp if self.ddp is not None else self.model
-        pred, stats = net(rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen)
-        loss = self.model.loss(pred, rays.stokes, self.weights, rays.mask)
+        target, mask, wavelengths = rays.stokes, rays.mask, None
+        if self.spectral:  # (ray, band) pairs: bands_per_ray distinct training bands per ray
+            k = len(self.train_wavelengths)
+            m = min(cfg.train.bands_per_ray, k)
+            pick = torch.rand(batch, k, generator=self.ray_gen, device=self.device)
+            pick = pick.argsort(dim=-1)[:, :m]  # (B, m) indices into the training bands
+            channel = self.band_channels[pick]
+            target = target.gather(1, channel.unsqueeze(-1).expand(-1, -1, 4))
+            if mask is not None:
+                mask = mask.gather(1, channel.unsqueeze(-1).expand(-1, -1, 4))
+            wavelengths = self.band_nm[pick]
+        pred, stats = net(
+            rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen, wavelengths
+        )
+        loss = self.model.loss(pred, target, self.weights, mask)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         for group in self.optimizer.param_groups:
@@ -337,8 +394,29 @@ class Trainer:
         self.rays_done += batch
         return float(loss.detach())
 
+    def eval_wavelengths(self) -> list[float] | None:
+        """A spectral model's evaluation wavelengths (``eval.bands_nm`` or the training
+        bands); None otherwise."""
+        if not self.spectral:
+            return None
+        return list(self.config.eval.bands_nm or self.train_wavelengths)
+
+    def eval_views(self) -> tuple[list, list[float] | None, list[str] | None]:
+        """(views of the eval split, the wavelengths a spectral model renders them at, the
+        channel names for per-band metrics) — the views hold just those bands."""
+        cfg = self.config
+        lam = self.eval_wavelengths()
+        dataset = self.dataset
+        if lam is not None:
+            dataset = select_bands(dataset, lam, "eval.bands_nm")
+        views = dataset.splits.get(cfg.data.eval_split) or []
+        if cfg.eval.max_views:
+            views = views[: cfg.eval.max_views]
+        names = None if dataset.wavelengths_nm is None else dataset.channels
+        return views, lam, names
+
     def quick_eval(self) -> dict | None:
-        views = self.dataset.splits.get(self.config.data.eval_split) or []
+        views, lam, _ = self.eval_views()
         if not views or not self.is_main:
             return None
         m = evaluate_views(
@@ -347,8 +425,15 @@ class Trainer:
             self.config.eval.chunk,
             self.config.eval.band_degrees,
             self.device,
+            wavelengths_nm=lam,
+            extrapolate=self.config.eval.extrapolate,
         )
-        return {"step": self.step, "s0_psnr": m["s0_psnr"], "stokes_psnr": m["stokes_psnr"]}
+        return {
+            "step": self.step,
+            "elapsed": self.elapsed,
+            "s0_psnr": m["s0_psnr"],
+            "stokes_psnr": m["stokes_psnr"],
+        }
 
     def train(self) -> dict:
         """Train until the budget is spent, then evaluate and write ``metrics.json``.
@@ -434,14 +519,23 @@ class Trainer:
         total_samples = self.samples * self.world_size
         metrics: dict = {}
         if self.is_main:
-            views = self.dataset.splits.get(cfg.data.eval_split) or []
-            if cfg.eval.max_views:
-                views = views[: cfg.eval.max_views]
+            views, lam, names = self.eval_views()
             if not views:
                 raise ValueError(f"data.eval_split = {cfg.data.eval_split!r}: no views to evaluate")
             metrics = evaluate_views(
-                self.model, views, cfg.eval.chunk, cfg.eval.band_degrees, self.device
+                self.model,
+                views,
+                cfg.eval.chunk,
+                cfg.eval.band_degrees,
+                self.device,
+                wavelengths_nm=lam,
+                extrapolate=cfg.eval.extrapolate,
+                channel_names=names,
             )
+            if self.train_wavelengths is not None:
+                metrics["spectral"] = self.spectral
+                metrics["train_wavelengths_nm"] = self.train_wavelengths
+                metrics["eval_wavelengths_nm"] = lam or self.train_wavelengths
             metrics.update(
                 {
                     "head": cfg.model.head,
@@ -490,7 +584,8 @@ def load_trained_model(
     config = load_config(run_dir / "config.yaml")
     dev = resolve_device(device or config.train.device)
     state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
-    model = model_of(config, state["scene_bbox"], int(state["channels"])).to(dev)
+    wavelengths = state.get("wavelengths_nm")
+    model = model_of(config, state["scene_bbox"], int(state["channels"]), wavelengths).to(dev)
     model.load_state_dict(state["model"])
     return config, model.eval()
 

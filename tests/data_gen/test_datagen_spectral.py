@@ -20,14 +20,17 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
+import torch
 
 from data_gen.config import ConfigError, parse_config
 from data_gen.dataset import generate
 from data_gen.variant import SCALAR_VARIANT, choose_variant
 from nesp_s2l2.data import load_dataset
+from nesp_s2l2.io.exr import read_exr_channels, read_stokes_exr, write_exr_channels
 
 pytestmark = pytest.mark.mitsuba
 
@@ -232,11 +235,18 @@ def test_spectral_refuses_a_dofp_capture(make_config):
         parse_config(data, "x.yaml")
 
 
-def test_spectral_tiny_preset_layout_resume_and_overwrite(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def spectral_tiny(tmp_path_factory):
+    """The spectral_tiny preset generated with the CLI defaults (variant auto)."""
     from data_gen.cli import main
 
-    out = tmp_path / "st"
+    out = tmp_path_factory.mktemp("spectral_tiny") / "st"
     assert main(["--config", "spectral_tiny", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_spectral_tiny_layout_and_loader(spectral_tiny):
+    out = spectral_tiny
     doc = json.loads((out / "transforms.json").read_text())
     assert doc["channels"] == ["500", "550", "600"]
     assert doc["spectral"]["bands_nm"] == [500.0, 550.0, 600.0]
@@ -244,6 +254,7 @@ def test_spectral_tiny_preset_layout_resume_and_overwrite(tmp_path, capsys):
     views = [f["file_path"] for f in doc["frames"]]
     for band in doc["channels"]:
         assert all((out / band / v).is_file() for v in views)
+        assert set(read_exr_channels(out / band / views[0])) == {"S0", "S1", "S2", "S3"}
     assert (out / "previews" / "train_000.png").is_file()
     ds = load_dataset(out)
     assert ds.wavelengths_nm == [500.0, 550.0, 600.0]
@@ -251,12 +262,53 @@ def test_spectral_tiny_preset_layout_resume_and_overwrite(tmp_path, capsys):
     assert tuple(stokes.shape) == (16, 16, 3, 4)
     dop = stokes[..., 1:].norm(dim=-1) / stokes[..., 0].clamp_min(1e-6)
     assert float(dop.max()) < 1.01  # physically valid in every band
+    # the sky (dome under a falling spectrum): 0.95, 0.80, 0.65 = half the emitter's value
+    sky = stokes[0, :, :, 0].mean(0).double().numpy()
+    np.testing.assert_allclose(sky, [0.95, 0.80, 0.65], atol=0.01)
+
+
+def test_spectral_tiny_rewritten_in_nespof_layout_loads_the_same(spectral_tiny, tmp_path):
+    """NeSpoF's own files: transforms_<split>.json, file_path './<split>/r_<i>' without
+    extension, lower-case s0..s3 EXRs in <band>/<split>/: the same views, bands, targets."""
+    ours = load_dataset(spectral_tiny)
+    doc = json.loads((spectral_tiny / "transforms.json").read_text())
+    root = tmp_path / "nespof"
+    for split in ("train", "val", "test"):
+        frames = []
+        for i, frame in enumerate(f for f in doc["frames"] if f["split"] == split):
+            for band in doc["channels"]:
+                image = read_stokes_exr(spectral_tiny / band / frame["file_path"], [""])
+                (root / band / split).mkdir(parents=True, exist_ok=True)
+                write_exr_channels(
+                    root / band / split / f"r_{i}.exr",
+                    {f"s{k}": image[:, :, 0, k] for k in range(4)},
+                )
+            frames.append(
+                {"file_path": f"./{split}/r_{i}", "transform_matrix": frame["transform_matrix"]}
+            )
+        meta = {"camera_angle_x": doc["camera_angle_x"], "scene_bbox": doc["scene_bbox"]}
+        (root / f"transforms_{split}.json").write_text(json.dumps({**meta, "frames": frames}))
+    theirs = load_dataset(root)
+    assert theirs.channels == ours.channels and theirs.wavelengths_nm == ours.wavelengths_nm
+    for split in ("train", "val", "test"):
+        for a, b in zip(ours.splits[split], theirs.splits[split], strict=True):
+            torch.testing.assert_close(a.stokes, b.stokes, rtol=0, atol=0)
+            torch.testing.assert_close(a.c2w, b.c2w)
+
+
+def test_spectral_resume_and_overwrite(spectral_tiny, tmp_path, capsys):
+    from data_gen.cli import main
+
+    out = tmp_path / "st"
+    shutil.copytree(spectral_tiny, out)
+    views = [f["file_path"] for f in json.loads((out / "transforms.json").read_text())["frames"]]
     # resume re-renders only the view whose band file is missing
     (out / "550" / views[0]).unlink()
+    capsys.readouterr()
     assert main(["--config", "spectral_tiny", "--out", str(out), "--resume", "--quiet"]) == 0
     assert "1/9 views rendered" in capsys.readouterr().out
+    assert (out / "550" / views[0]).is_file()
     # overwrite removes band folders the new config does not have
-    stale = out / "700" / "train"
-    stale.mkdir(parents=True)
+    (out / "700" / "train").mkdir(parents=True)
     assert main(["--config", "spectral_tiny", "--out", str(out), "--overwrite", "--quiet"]) == 0
     assert not (out / "700").exists() and (out / "500" / views[0]).is_file()
