@@ -15,7 +15,7 @@ from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 
-__all__ = ["render_view", "evaluate_views"]
+__all__ = ["render_view", "evaluate_views", "ViewScorer"]
 
 
 def _wavelength_input(
@@ -74,6 +74,55 @@ def render_view(
     }
 
 
+class ViewScorer:
+    """Metrics of predicted Stokes images against views' ground truth (:mod:`.metrics`),
+    pooled and, with ``channel_names``, per channel (``per_channel``: ``{name: metrics}``).
+
+    Args:
+        singular: the singular set of the band metrics (``singular_set(head)``).
+        band_degrees: half-width of the singular bands.
+        channel_names: one name per channel of the images (e.g. the wavelength bands).
+    """
+
+    def __init__(
+        self,
+        singular: str = "duff_plane",
+        band_degrees: float = 2.0,
+        channel_names: list[str] | None = None,
+    ) -> None:
+        self.singular = singular
+        self.channel_names = None if channel_names is None else list(channel_names)
+        self.pooled = MetricAccumulator(band_degrees)
+        self.per = [MetricAccumulator(band_degrees) for _ in self.channel_names or []]
+
+    def add(self, view: View, stokes: torch.Tensor, directions: torch.Tensor) -> None:
+        """One view's prediction ``stokes`` ``(H, W, C, 4)`` (camera frames), its camera ray
+        ``directions`` ``(H, W, 3)``; only the entries ``view.mask`` marks observed count."""
+        if view.stokes is None:
+            raise ValueError(f"view {view.name!r} has no ground-truth image to evaluate against")
+        target = torch.as_tensor(view.stokes, dtype=torch.float32)
+        if stokes.shape != target.shape:
+            raise ValueError(
+                f"view {view.name!r}: rendered {tuple(stokes.shape)}, its image is "
+                f"{tuple(target.shape)} (H, W, C, 4): one wavelength per channel needed"
+            )
+        if self.channel_names is not None and len(self.channel_names) != target.shape[2]:
+            raise ValueError(f"channel_names: {self.channel_names} for {target.shape[2]} channels")
+        self.pooled.add(stokes, target, directions, view.mask)
+        for c, acc in enumerate(self.per):
+            mask = None if view.mask is None else view.mask[:, :, c : c + 1]
+            acc.add(stokes[:, :, c : c + 1], target[:, :, c : c + 1], directions, mask)
+
+    def result(self) -> dict:
+        out = self.pooled.result(self.singular)
+        if self.channel_names is not None:
+            out["per_channel"] = {
+                name: acc.result(self.singular)
+                for name, acc in zip(self.channel_names, self.per, strict=True)
+            }
+        return out
+
+
 def evaluate_views(
     model: PolarRadianceModel,
     views: list[View],
@@ -91,37 +140,14 @@ def evaluate_views(
     to write images). A spectral model renders at ``wavelengths_nm``, one per channel of the
     views' images. With ``channel_names`` (one per channel) the result also holds
     ``per_channel``: ``{name: metrics of that channel alone}`` (e.g. per wavelength band)."""
-    singular = singular_set(model.head.name)
-    acc = MetricAccumulator(band_degrees)
-    per = (
-        None if channel_names is None else [MetricAccumulator(band_degrees) for _ in channel_names]
-    )
+    scorer = ViewScorer(singular_set(model.head.name), band_degrees, channel_names)
     for view in views:
         if view.stokes is None:
             raise ValueError(f"view {view.name!r} has no ground-truth image to evaluate against")
         out = render_view(
             model, view, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
         )
-        target = torch.as_tensor(view.stokes, dtype=torch.float32)
-        if out["stokes"].shape != target.shape:
-            raise ValueError(
-                f"view {view.name!r}: rendered {tuple(out['stokes'].shape)}, its image is "
-                f"{tuple(target.shape)} (H, W, C, 4): one wavelength per channel needed"
-            )
-        acc.add(out["stokes"], target, out["directions"], view.mask)
-        for c, channel_acc in enumerate(per or []):
-            mask = None if view.mask is None else view.mask[:, :, c : c + 1]
-            channel_acc.add(
-                out["stokes"][:, :, c : c + 1], target[:, :, c : c + 1], out["directions"], mask
-            )
+        scorer.add(view, out["stokes"], out["directions"])
         if on_view is not None:
             on_view(view, out)
-    result = acc.result(singular)
-    if per is not None:
-        if len(channel_names) != target.shape[2]:
-            raise ValueError(f"channel_names: {channel_names} for {target.shape[2]} channels")
-        result["per_channel"] = {
-            name: channel_acc.result(singular)
-            for name, channel_acc in zip(channel_names, per, strict=True)
-        }
-    return result
+    return scorer.result()
