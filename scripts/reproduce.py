@@ -13,6 +13,8 @@ Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
     world_pose           Fig. 13: direction-only over 50 poses + full training over poses
     camera_motion        Fig. 14: the Duff seam under camera translation and roll
     stability            gradients at singular directions, float32 vs float64
+    spectral             spectral fields: S2L2 vs Duff per band, held-out wavelengths,
+                         λ-conditioned vs band-as-channel (refreshes docs/figures/spectral_*)
 
 --quick runs CI sizes (a few minutes in all; the envmap figures that render Mitsuba cubes
 are left out) into the same folders with a ``_quick`` suffix, and leaves the envmap figures
@@ -169,6 +171,22 @@ STEPS = [
         "stability.py",
         ["--out", "results/stability"],
         ["--out", "results/stability_quick", "--steps", "20"],
+    ),
+    Step(
+        "spectral",
+        "spectral_evidence.py",
+        ["--out", "results/spectral", "--figures", "docs/figures", "--no-progress"],
+        [
+            "--config",
+            "configs/experiments/spectral_tiny.yaml",
+            "--out",
+            "results/spectral_quick",
+            "--no-progress",
+            "train.steps=20",
+            "train.eval_every=10",
+        ],
+        timeout_full=1800.0,
+        figures=("spectral_*.png",),
     ),
 ]
 

@@ -33,12 +33,12 @@ sampler:
   grid_update_fraction: 0.25
 train:
   steps: 8000
-  max_seconds: 120
+  max_seconds: 180
   batch_rays: 1024
   bands_per_ray: 1
   lr: 5.0e-3
   lr_final: 5.0e-4
-  eval_every: 200
+  eval_every: 20
   checkpoint_every: 500
   log_every: 20
   bare_mlp_every: 0

@@ -298,18 +298,25 @@ def _plot_pixels(
     gt_t = torch.as_tensor(gt, dtype=torch.float64)
     for j, (r, c, label) in enumerate(pixels):
         s = gt_t[r, c]
+        gt_aolp = np.degrees(aolp(s).numpy())
+        centre = float(np.degrees(np.angle(np.exp(2j * np.radians(gt_aolp)).mean())) / 2)
+
+        def near(a: np.ndarray, centre: float = centre) -> np.ndarray:
+            """AoLP (mod 180°) in the 180° window around the ground truth's mean."""
+            return (a - centre + 90.0) % 180.0 - 90.0 + centre
+
         axes[0, j].plot(bands, degree_of_polarization(s).numpy(), "ko", ms=4, label="ground truth")
-        axes[1, j].plot(bands, np.degrees(aolp(s).numpy()), "ko", ms=4, label="ground truth")
+        axes[1, j].plot(bands, near(gt_aolp), "ko", ms=4, label="ground truth")
         for name, (nm, image) in renders.items():
             run = runs[name]
             p = torch.as_tensor(image[r, c], dtype=torch.float64)
             style = "-" if run.kind == "lambda" else "--"
             kw = dict(color=COLOURS.get(run.head, "k"), label=run.label)
             axes[0, j].plot(nm, degree_of_polarization(p).numpy(), style, **kw)
-            axes[1, j].plot(nm, np.degrees(aolp(p).numpy()), style, **kw)
+            axes[1, j].plot(nm, near(np.degrees(aolp(p).numpy())), style, **kw)
         axes[0, j].set_title(f"pixel (row {r}, col {c}): {label}", fontsize=9)
         axes[0, j].set_ylabel("DoP")
-        axes[1, j].set_ylabel("AoLP (deg, camera frame)")
+        axes[1, j].set_ylabel("AoLP (deg, camera frame, mod 180)")
         axes[1, j].set_xlabel("wavelength (nm)")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()

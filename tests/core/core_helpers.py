@@ -131,3 +131,11 @@ frames = st.one_of(rotations, st.builds(frame_with_z, st.sampled_from(SPECIAL_DI
 components = st.floats(-5, 5, allow_nan=False, allow_infinity=False)
 stokes_vectors = st.tuples(*[components] * 4).map(lambda t: np.array(t, dtype=np.float64))
 seeds = st.integers(0, 2**32 - 1)
+
+
+def euler_xyz_deg(rot: np.ndarray) -> list[float]:
+    """Angles (a, b, c) in degrees with rot = Rz(c) Ry(b) Rx(a) (a config's ``euler_xyz_deg``)."""
+    b = -math.asin(rot[2, 0])
+    a = math.atan2(rot[2, 1], rot[2, 2])
+    c = math.atan2(rot[1, 0], rot[0, 0])
+    return [math.degrees(v) for v in (a, b, c)]

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from core_helpers import euler_xyz_deg
 
 from data_gen.config import parse_config
 from data_gen.dataset import generate
@@ -24,14 +25,6 @@ from nesp_s2l2.data import load_dataset, view_rays
 from nesp_s2l2.stokes import aolp, degree_of_polarization
 
 pytestmark = pytest.mark.mitsuba
-
-
-def _euler_xyz_deg(rot: np.ndarray) -> list[float]:
-    """Angles (a, b, c) with rot = Rz(c) Ry(b) Rx(a)."""
-    b = -math.asin(rot[2, 0])
-    a = math.atan2(rot[2, 1], rot[2, 2])
-    c = math.atan2(rot[1, 0], rot[0, 0])
-    return [math.degrees(v) for v in (a, b, c)]
 
 
 def _rotation_to(n: np.ndarray) -> np.ndarray:
@@ -74,7 +67,7 @@ def test_mirror_reflection_is_s_polarized(tmp_path, make_config, incidence_deg, 
                     "shape": "rectangle",
                     "center": [3.0, 0.0, 0.0],
                     "size": [4, 4],
-                    "euler_xyz_deg": _euler_xyz_deg(rot),
+                    "euler_xyz_deg": euler_xyz_deg(rot),
                     "material": "mirror",
                 }
             ],

@@ -25,6 +25,7 @@ import shutil
 import numpy as np
 import pytest
 import torch
+from core_helpers import euler_xyz_deg
 
 from data_gen.config import ConfigError, parse_config
 from data_gen.dataset import generate
@@ -102,16 +103,6 @@ def _fresnel(n: np.ndarray, k: np.ndarray, theta: float) -> tuple[np.ndarray, np
     return np.abs(rs) ** 2, np.abs(rp) ** 2
 
 
-def _euler_xyz_deg(rot: np.ndarray) -> list[float]:
-    """Angles (a, b, c) with rot = Rz(c) Ry(b) Rx(a)."""
-    b = -math.asin(rot[2, 0])
-    return [
-        math.degrees(math.atan2(rot[2, 1], rot[2, 2])),
-        math.degrees(b),
-        math.degrees(math.atan2(rot[1, 0], rot[0, 0])),
-    ]
-
-
 def test_conductor_mirror_bands_follow_the_fresnel_equations(tmp_path, make_config, variant):
     nm = [400.0, 500.0, 600.0, 700.0]
     n_values, k_values = [1.6, 1.0, 0.25, 0.15], [1.9, 1.9, 3.0, 4.0]  # gold-like dispersion
@@ -152,7 +143,7 @@ def test_conductor_mirror_bands_follow_the_fresnel_equations(tmp_path, make_conf
                     "shape": "rectangle",
                     "center": [3.0, 0.0, 0.0],
                     "size": [4, 4],
-                    "euler_xyz_deg": _euler_xyz_deg(rot),
+                    "euler_xyz_deg": euler_xyz_deg(rot),
                     "material": "mirror",
                 }
             ],

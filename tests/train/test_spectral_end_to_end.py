@@ -91,84 +91,31 @@ def test_spectral_run_metrics_and_checkpoint(spectral_run):
     assert float(s0[2] / s0[0]) < 0.9, s0  # ground truth 0.69; a wavelength-blind field: 1
 
 
+def _render(run: Path, out: Path, *args: str) -> int:
+    """``nesp-render --run <run> --split test --out <out> <args>``: its exit status."""
+    return render_cli.main(["--run", str(run), "--split", "test", "--out", str(out), *args])
+
+
 @pytest.mark.slow
 def test_nesp_render_any_wavelength_in_range_and_refuses_others(spectral_run, tmp_path, capsys):
     run, _ = spectral_run
     out = tmp_path / "r525"
-    assert (
-        render_cli.main(
-            [
-                "--run",
-                str(run),
-                "--split",
-                "test",
-                "--out",
-                str(out),
-                "--wavelengths",
-                "525,575.5",
-                "--s2l2-channels",
-            ]
-        )
-        == 0
-    )
+    assert _render(run, out, "--wavelengths", "525,575.5", "--s2l2-channels") == 0
     assert not (out / "metrics.json").exists()  # no ground truth at 525 nm
     channels = read_exr_channels(out / "test_000.exr")
     for name in ("S0.525", "S3.575.5", "S2L2_00.525", "S2L2_11.575.5"):
         assert name in channels and bool(torch.isfinite(torch.as_tensor(channels[name])).all())
     capsys.readouterr()
-    assert (
-        render_cli.main(
-            [
-                "--run",
-                str(run),
-                "--split",
-                "test",
-                "--out",
-                str(tmp_path / "x"),
-                "--wavelengths",
-                "650",
-            ]
-        )
-        == 2
-    )
+    assert _render(run, tmp_path / "x", "--wavelengths", "650") == 2
     err = capsys.readouterr().err
     assert "650 nm is outside the trained range [500, 600] nm" in err and "--extrapolate" in err
-    assert (
-        render_cli.main(
-            [
-                "--run",
-                str(run),
-                "--split",
-                "test",
-                "--out",
-                str(tmp_path / "x"),
-                "--wavelengths",
-                "0.55",
-            ]
-        )
-        == 2
-    )
+    assert _render(run, tmp_path / "x", "--wavelengths", "0.55") == 2
     assert "micrometres" in capsys.readouterr().err
     out = tmp_path / "r650"
-    assert (
-        render_cli.main(
-            [
-                "--run",
-                str(run),
-                "--split",
-                "test",
-                "--out",
-                str(out),
-                "--wavelengths",
-                "650",
-                "--extrapolate",
-            ]
-        )
-        == 0
-    )
+    assert _render(run, out, "--wavelengths", "650", "--extrapolate") == 0
     assert "S0.650" in read_exr_channels(out / "test_000.exr")
     out = tmp_path / "default"  # default: eval.bands_nm, all in the dataset: scored
-    assert render_cli.main(["--run", str(run), "--split", "test", "--out", str(out)]) == 0
+    assert _render(run, out) == 0
     rendered = json.loads((out / "metrics.json").read_text())
     assert rendered["wavelengths_nm"] == [500.0, 550.0, 600.0]
     assert sorted(rendered["per_channel"]) == ["500", "550", "600"]
@@ -198,21 +145,7 @@ def test_band_as_channel_on_the_same_data(spectral_run, tmp_path, capsys):
     _, model, _ = load_run(run, "cpu")
     assert not model.spectral and model.head.num_outputs == 3 * 12  # one channel per band
     capsys.readouterr()
-    assert (
-        render_cli.main(
-            [
-                "--run",
-                str(run),
-                "--split",
-                "test",
-                "--out",
-                str(tmp_path / "x"),
-                "--wavelengths",
-                "550",
-            ]
-        )
-        == 2
-    )
+    assert _render(run, tmp_path / "x", "--wavelengths", "550") == 2
     assert "no wavelength input" in capsys.readouterr().err
 
 
