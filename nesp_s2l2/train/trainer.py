@@ -107,6 +107,8 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     other settings than ``data.generate`` now gives is refused (``nesp-datagen --check``)."""
     root = Path(data.root)
     has_data = root.is_dir() and any(root.glob("transforms*.json"))
+    # .nesp_datagen.json: nesp-datagen's manifest (data_gen.dataset.MANIFEST); a folder without
+    # one was not made by nesp-datagen and is never second-guessed
     if has_data and data.generate is not None and (root / ".nesp_datagen.json").is_file():
         _refuse_stale_dataset(root, data.generate)
     if not has_data:
