@@ -37,9 +37,8 @@ PHASES = (
     "forward",
     "  sample_rays",
     "  field",
-    "  head.linear",
     "  render_weights",
-    "  accumulate",
+    "  head.composite",
     "  background",
     "  head.to_camera",
     "loss",
@@ -58,10 +57,10 @@ def _labelled(name: str, fn):
 
 
 def _label_stages(model) -> None:
-    for name in ("sample_rays", "render_weights", "accumulate"):
+    for name in ("sample_rays", "render_weights"):
         setattr(pipeline, name, _labelled(f"  {name}", getattr(pipeline, name)))
     model.field.forward = _labelled("  field", model.field.forward)
-    model.head.linear = _labelled("  head.linear", model.head.linear)
+    model.head.composite = _labelled("  head.composite", model.head.composite)
     model.head.to_camera = _labelled("  head.to_camera", model.head.to_camera)
     if model.background is not None:
         model.background.forward = _labelled("  background", model.background.forward)

@@ -7,6 +7,9 @@ under :class:`torch.utils.flop_counter.FlopCounterMode`; the total is divided by
 rays. FlopCounterMode counts the matrix products (``mm``, ``addmm``, ``bmm``, convolutions,
 attention) at 2 FLOPs per multiply-add, and ignores element-wise work (activations,
 encodings, the S2L2 or frame-rotation arithmetic), which is a few per cent of an MLP's cost.
+The fused compositing of the bounded heads (``s2l2``, ``duff_linear``) does its per-channel
+sums as products with a small 0/1 matrix, and those count: 4·K·C FLOPs forward per composited
+value (K head outputs, C channels), about 1 % of the 2×64 field's.
 
 The number depends on the model's occupancy grid (empty cells are skipped), so count on the
 trained model to get what a training step costs at the end of training.

@@ -33,6 +33,7 @@ Compositing valid Stokes vectors of one direction with non-negative weights keep
 
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -40,6 +41,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.render.volume import accumulate
 from nesp_s2l2.s2l2 import NUM_S2L2, S2L2Inv
 
 __all__ = [
@@ -95,6 +97,72 @@ def _bounded_stokes(a: torch.Tensor) -> torch.Tensor:
     return _BoundedStokes.apply(a)
 
 
+@functools.lru_cache(maxsize=32)
+def _selectors(
+    per_channel: int, channels: int, device: torch.device, dtype: torch.dtype
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(S ``(C, C·P)``, Sᵀ contiguous): the 0/1 matrix whose row c marks the polarized entries
+    1 … P−1 of channel c in a channel-major row of C·P values (P = ``per_channel``)."""
+    k = torch.arange(channels * per_channel, device=device)
+    c = torch.arange(channels, device=device)[:, None]
+    select = ((k // per_channel == c) & (k % per_channel != 0)).to(dtype)
+    return select, select.T.contiguous()
+
+
+class _BoundedComposite(torch.autograd.Function):
+    """Σ_i w_i · bounded(a_i) per ray: :func:`_bounded_stokes` of every channel of packed raw
+    outputs ``a`` ``(M, C·P)`` composited with weights ``w`` ``(M,)`` into ``(N, C·P)``, fused.
+
+    The unfused chain (the head's map, then :func:`nesp_s2l2.render.accumulate`) makes about
+    twice as many passes over the ``(M, C·P)`` samples, and its per-channel reductions and
+    broadcasts over ``(M, C, P)`` views run far slower than whole-row ones on a CPU. Here every
+    per-channel quantity is an ``(M, C)`` matrix, reduced from and spread back to the rows by
+    one small matmul with the 0/1 selector S ``(C, C·P)`` of the polarized entries. With
+    r = (1 + |v|²)^(−1/2), c = s0 r per channel and G the ray gradient of each sample:
+
+        ∂/∂v = w c (g − r² (v·g) v),   ∂/∂a0 = w sigmoid(a0) (g0 + r (v·g)),
+        ∂/∂w = Σ_c g0 s0 + c (v·g).
+    """
+
+    @staticmethod
+    def forward(ctx, a, w, ray_indices, num_rays, per_channel):
+        p = int(per_channel)
+        select, select_t = _selectors(p, a.shape[-1] // p, a.device, a.dtype)
+        s0_raw = a[:, ::p].contiguous()  # (M, C)
+        s0 = F.softplus(s0_raw)
+        r = torch.rsqrt(1.0 + (a * a) @ select_t)
+        c = s0 * r
+        w_col = w[:, None]
+        y = a * ((w_col * c) @ select)  # polarized entries w c v; zero at the s0 entries
+        y[:, ::p] = w_col * s0
+        out = a.new_zeros((num_rays, a.shape[-1])).index_add_(0, ray_indices, y)
+        ctx.save_for_backward(a, w, ray_indices, s0, torch.sigmoid(s0_raw), r, c)
+        ctx.selectors = select, select_t
+        ctx.per_channel = p
+        return out
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_out):
+        a, w, ray_indices, s0, ds0, r, c = ctx.saved_tensors
+        select, select_t = ctx.selectors
+        p = ctx.per_channel
+        g = grad_out.index_select(0, ray_indices)  # (M, C·P) gradient reaching each sample
+        vg = (g * a) @ select_t  # (M, C): v·g per channel
+        g0 = g[:, ::p]
+        grad_w = None
+        if ctx.needs_input_grad[1]:  # Σ over channels as a product with ones: a fast reduction
+            grad_w = torch.addcmul(g0 * s0, c, vg) @ select_t.new_ones(select_t.shape[1])
+        grad_a = None
+        if ctx.needs_input_grad[0]:
+            w_col = w[:, None]
+            wc = w_col * c
+            grad_a = g * (wc @ select)
+            grad_a.addcmul_(a, (wc * r * r * vg) @ select, value=-1.0)
+            grad_a[:, ::p] = w_col * ds0 * torch.addcmul(g0, r, vg)
+        return grad_a, grad_w, None, None, None
+
+
 class PolarHead(nn.Module):
     """Base class: ``num_outputs`` raw values per sample → ``K`` compositable → ``(C, 4)``.
 
@@ -137,6 +205,30 @@ class PolarHead(nn.Module):
         """
         raise NotImplementedError
 
+    def composite(
+        self,
+        raw: torch.Tensor,
+        directions: torch.Tensor,
+        weights: torch.Tensor,
+        ray_indices: torch.Tensor,
+        num_rays: int,
+    ) -> torch.Tensor:
+        """Σ_i w_i · linear(raw_i) per ray, the volume-rendered head quantity of packed samples.
+
+        Args:
+            raw: ``(M, *, num_outputs)`` raw outputs of M samples (``*``: e.g. a wavelength
+                axis, each slice a head input of its own).
+            directions: ``(M, 3)`` world propagation directions of the samples.
+            weights: ``(M,)`` volume-rendering weights; ray_indices ``(M,)`` as in
+                :func:`nesp_s2l2.render.accumulate`.
+
+        Returns:
+            ``(N, prod(*)·K)``, the ``*`` slices in order (for one slice: ``(N, K)``).
+        """
+        shape = (raw.shape[0],) + (1,) * (raw.dim() - 2) + (3,)
+        lin = self.linear(raw, directions.reshape(shape)).flatten(1)
+        return accumulate(lin, weights, ray_indices, num_rays)
+
     def to_camera(
         self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
     ) -> torch.Tensor:
@@ -165,6 +257,10 @@ class S2L2Head(PolarHead):
 
     def linear(self, raw: torch.Tensor, directions: torch.Tensor | None = None) -> torch.Tensor:
         return _bounded_stokes(self._split(raw)).flatten(-2)
+
+    def composite(self, raw, directions, weights, ray_indices, num_rays):
+        self._split(raw)  # shape check
+        return _BoundedComposite.apply(raw.flatten(1), weights, ray_indices, num_rays, NUM_S2L2)
 
     def to_camera(
         self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
@@ -200,6 +296,69 @@ class _WorldFrameHead(PolarHead):
         return f"channels={self.channels}, frame_field={self.frame_field!r}"
 
 
+class _AngleComposite(torch.autograd.Function):
+    """Σ_i w_i · Stokes(a_i) per ray for NeSpoF's angle parameterization (:class:`AngleHead`):
+    raw ``a`` ``(M, C·4)`` → (s0, DoP, χ, ψ) → s0·(1, ρ cos2χ cos2ψ, ρ cos2χ sin2ψ, ρ sin2χ),
+    composited with weights ``w`` ``(M,)`` into ``(N, C·4)``, fused with a hand-written
+    backward (the autograd chain of the same map keeps a dozen ``(M, C)`` temporaries). With
+    the gradient G = (g0 … g3) reaching a sample, h = cos2ψ g1 + sin2ψ g2 and the activations'
+    derivatives s0' = sigmoid(a0), ρ' = ρ(1 − ρ), χ' = (π/4)(1 − tanh²a2), ψ' = πσ(1 − σ):
+
+        ∂/∂a0 = w s0' (g0 + ρ (cos2χ h + sin2χ g3)),   ∂/∂a1 = w s0 ρ' (cos2χ h + sin2χ g3),
+        ∂/∂a2 = 2 w s0 ρ χ' (cos2χ g3 − sin2χ h),
+        ∂/∂a3 = 2 w s0 ρ cos2χ ψ' (cos2ψ g2 − sin2ψ g1),   ∂/∂w = Σ G · Stokes.
+    """
+
+    @staticmethod
+    def forward(ctx, a, w, ray_indices, num_rays):
+        m, k = a.shape
+        comp = a.view(m, k // 4, 4).movedim(-1, 0).contiguous()  # (4, M, C): whole-row ops
+        s0 = F.softplus(comp[0])
+        rho = torch.sigmoid(comp[1])
+        tanh_chi = torch.tanh(comp[2])
+        sig_psi = torch.sigmoid(comp[3])
+        two_chi = (0.5 * math.pi) * tanh_chi
+        two_psi = (2.0 * math.pi) * sig_psi
+        cos_chi, sin_chi = torch.cos(two_chi), torch.sin(two_chi)
+        cos_psi, sin_psi = torch.cos(two_psi), torch.sin(two_psi)
+        ws0 = s0 * w[:, None]
+        lin = ws0 * rho
+        lin_c = lin * cos_chi
+        y = torch.stack((ws0, lin_c * cos_psi, lin_c * sin_psi, lin * sin_chi), dim=-1)
+        out = a.new_zeros((num_rays, k)).index_add_(0, ray_indices, y.view(m, k))
+        ctx.save_for_backward(
+            comp[0], w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi
+        )
+        return out
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_out):
+        a0, w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi = (
+            ctx.saved_tensors
+        )
+        m, c = s0.shape
+        g = grad_out.index_select(0, ray_indices).view(m, c, 4).movedim(-1, 0).contiguous()
+        h = torch.addcmul(cos_psi * g[1], sin_psi, g[2])
+        pol = torch.addcmul(cos_chi * h, sin_chi, g[3])  # (cos2χ h + sin2χ g3)
+        grad_w = None
+        if ctx.needs_input_grad[1]:  # G · Stokes = s0 (g0 + ρ pol), summed over channels
+            grad_w = (s0 * torch.addcmul(g[0], rho, pol)).sum(-1)
+        grad_a = None
+        if ctx.needs_input_grad[0]:
+            ws0 = s0 * w[:, None]
+            wr = ws0 * rho
+            grad = torch.empty((4, m, c), dtype=s0.dtype, device=s0.device)
+            grad[0] = torch.sigmoid(a0) * w[:, None] * torch.addcmul(g[0], rho, pol)
+            grad[1] = ws0 * rho * (1.0 - rho) * pol
+            dchi = (0.5 * math.pi) * (1.0 - tanh_chi * tanh_chi)
+            grad[2] = wr * dchi * torch.addcmul(cos_chi * g[3], sin_chi, h, value=-1.0)
+            dpsi = (2.0 * math.pi) * sig_psi * (1.0 - sig_psi)
+            grad[3] = wr * cos_chi * dpsi * torch.addcmul(cos_psi * g[2], sin_psi, g[1], value=-1.0)
+            grad_a = grad.movedim(0, -1).reshape(m, c * 4)
+        return grad_a, grad_w, None, None
+
+
 class AngleHead(_WorldFrameHead):
     """NeSpoF's (s0, DoP, χ, ψ) per channel in a world frame field (Duff or θφ)."""
 
@@ -222,6 +381,10 @@ class AngleHead(_WorldFrameHead):
         psi = math.pi * torch.sigmoid(a[3])
         return s0, rho, chi, psi
 
+    def composite(self, raw, directions, weights, ray_indices, num_rays):
+        self._split(raw)  # shape check
+        return _AngleComposite.apply(raw.flatten(1), weights, ray_indices, num_rays)
+
     def stokes(self, raw: torch.Tensor) -> torch.Tensor:
         s0, rho, chi, psi = self.angles(self._split(raw))
         lin = s0 * rho * torch.cos(2 * chi)
@@ -239,6 +402,10 @@ class LinearFrameHead(_WorldFrameHead):
 
     def stokes(self, raw: torch.Tensor) -> torch.Tensor:
         return _bounded_stokes(self._split(raw))
+
+    def composite(self, raw, directions, weights, ray_indices, num_rays):
+        self._split(raw)  # shape check
+        return _BoundedComposite.apply(raw.flatten(1), weights, ray_indices, num_rays, 4)
 
 
 def build_head(name: str, channels: int = 3) -> PolarHead:

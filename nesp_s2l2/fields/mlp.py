@@ -133,6 +133,7 @@ class RadianceField(nn.Module):
         self.depth = depth
 
     def _trunk(self, positions: torch.Tensor, wavelengths: torch.Tensor | None) -> torch.Tensor:
+        """The last hidden trunk activation ``(..., width)``."""
         enc = self.pos_encoding(positions)
         h = enc
         if self.wavelength_in_trunk:
@@ -143,7 +144,7 @@ class RadianceField(nn.Module):
             if i == self.skip:
                 h = torch.cat((h, enc), dim=-1)
             h = F.relu(layer(h), inplace=True)
-        return self.density_feature(h)
+        return h
 
     def _activate_density(self, raw: torch.Tensor) -> torch.Tensor:
         return F.softplus(raw + self.density_bias)
@@ -152,8 +153,11 @@ class RadianceField(nn.Module):
         self, positions: torch.Tensor, wavelengths: torch.Tensor | None = None
     ) -> torch.Tensor:
         """``(..., 3)`` normalized positions → ``(...)`` densities σ ≥ 0 (per world unit);
-        ``wavelengths`` ``(...)`` nm only for a field with the wavelength in its trunk."""
-        return self._activate_density(self._trunk(positions, wavelengths)[..., 0])
+        ``wavelengths`` ``(...)`` nm only for a field with the wavelength in its trunk.
+        Only the density row of the last layer is evaluated (the occupancy grid's pass)."""
+        layer = self.density_feature
+        raw = F.linear(self._trunk(positions, wavelengths), layer.weight[:1], layer.bias[:1])
+        return self._activate_density(raw[..., 0])
 
     def forward(
         self,
@@ -177,7 +181,9 @@ class RadianceField(nn.Module):
                 f"wavelengths: a field with the wavelength in its trunk takes one per sample, "
                 f"got {tuple(wavelengths.shape)}"
             )
-        out = self._trunk(positions, None if wavelengths is None else wavelengths[..., 0])
+        out = self.density_feature(
+            self._trunk(positions, None if wavelengths is None else wavelengths[..., 0])
+        )
         sigma = self._activate_density(out[..., 0])
         h = torch.cat((out[..., 1:], self.dir_encoding(directions)), dim=-1)
         if wavelengths is None:

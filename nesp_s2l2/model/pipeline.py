@@ -5,9 +5,10 @@ Data flow for a batch of rays (``d`` camera ray directions, ``z = −d`` propaga
 1. :func:`nesp_s2l2.render.sample_rays` — stratified samples in the scene box, minus empty
    occupancy cells (packed);
 2. :class:`nesp_s2l2.fields.RadianceField` — density σ and raw head outputs per sample;
-3. ``head.linear`` — the compositable quantity (S2L2 values, or Stokes in the head's world
-   frame of z); composited with the volume weights, plus the background field's value at z
-   times the remaining transmittance;
+3. ``head.composite`` — the compositable quantity (S2L2 values, or Stokes in the head's world
+   frame of z) of each sample (``head.linear``), composited with the volume weights in one
+   fused pass, with the background field's value at z as each ray's last sample (weight:
+   the remaining transmittance);
 4. ``head.to_camera`` — Stokes in the rays' Mitsuba camera frames.
 
 A spectral model (``model.spectral``) takes the wavelengths of each ray ``(N, m)`` in nm as
@@ -33,7 +34,7 @@ from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
-from nesp_s2l2.render.volume import accumulate, render_weights, transmittance_before
+from nesp_s2l2.render.volume import render_weights, transmittance_before
 
 __all__ = ["PolarRadianceModel", "padded_box", "stokes_loss", "build_model"]
 
@@ -228,24 +229,22 @@ class PolarRadianceModel(nn.Module):
             samples = self._skip_invisible(samples, n, sample_wl)
             ri = samples.ray_indices
             sample_wl = None if wavelengths is None else wavelengths[ri]
-        zs = z[ri]
+        zs = z.index_select(0, ri)
         if sample_wl is None:
             sigma, raw = self.field(samples.normalized, zs)
         else:
             sigma, raw = self.field(samples.normalized, zs, sample_wl)
-        if self.spectral:  # (M, m, outputs): the wavelength axis as leading dimension
-            lin = self.head.linear(raw, zs.unsqueeze(-2)).flatten(-2)
-        else:
-            lin = self.head.linear(raw, zs)
         weights, trans = render_weights(sigma, samples.deltas, ri, n)
-        out = accumulate(lin, weights, ri, n)
         if self.background is not None:
-            if self.spectral:
-                bg_raw = self.background(z, wavelengths)
-                bg = self.head.linear(bg_raw, z.unsqueeze(-2)).flatten(-2)
-            else:
-                bg = self.head.linear(self.background(z), z)
-            out = out + trans.unsqueeze(-1) * bg
+            # The background is each ray's last sample, weighted by the light that is left:
+            # one packed compositing pass over the M samples and the N background values.
+            bg = self.background(z) if wavelengths is None else self.background(z, wavelengths)
+            raw = torch.cat((raw, bg))
+            zs = torch.cat((zs, z))
+            weights = torch.cat((weights, trans))
+            ri = torch.cat((ri, torch.arange(n, device=ri.device)))
+        # raw (M, outputs), or (M, m, outputs) spectral: composited wavelength-major
+        out = self.head.composite(raw, zs, weights, ri, n)
         return out, {"samples": len(samples), "opacity": 1.0 - trans}
 
     def forward(

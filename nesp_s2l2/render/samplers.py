@@ -23,30 +23,37 @@ class RaySamples:
     """Packed samples of N rays.
 
     Attributes:
-        positions: ``(M, 3)`` world positions.
-        normalized: ``(M, 3)`` positions in box coordinates, [−1, 1]³.
+        normalized: ``(M, 3)`` positions in box coordinates, [−1, 1]³ (what the field takes).
         deltas: ``(M,)`` interval lengths (world units).
         ray_indices: ``(M,)`` int64 ray of each sample, ascending; samples of a ray in order.
         num_rays: N.
+        aabb: ``(2, 3)`` the box of the box coordinates.
+
+    ``positions`` ``(M, 3)``: the world positions, computed from ``normalized`` on demand.
     """
 
-    positions: torch.Tensor
     normalized: torch.Tensor
     deltas: torch.Tensor
     ray_indices: torch.Tensor
     num_rays: int
+    aabb: torch.Tensor
 
     def __len__(self) -> int:
         return int(self.deltas.shape[0])
 
+    @property
+    def positions(self) -> torch.Tensor:
+        box = self.aabb.to(self.normalized.dtype)
+        return torch.addcmul(box[0], self.normalized + 1.0, 0.5 * (box[1] - box[0]))
+
     def subset(self, keep: torch.Tensor) -> RaySamples:
         """The samples where ``keep`` ``(M,)`` is True (order preserved)."""
         return RaySamples(
-            self.positions[keep],
             self.normalized[keep],
             self.deltas[keep],
             self.ray_indices[keep],
             self.num_rays,
+            self.aabb,
         )
 
 
@@ -103,27 +110,29 @@ def sample_rays(
     n = origins.shape[0]
     t_near, t_far, hit = ray_aabb(origins, directions, aabb)
     step = torch.where(hit, (t_far - t_near) / num_samples, torch.zeros_like(t_far))  # (N,)
-    bins = torch.arange(num_samples, device=origins.device, dtype=origins.dtype)
-    if jitter:
-        u = torch.rand(
-            (n, num_samples), generator=generator, device=origins.device, dtype=origins.dtype
-        )
+    if jitter:  # one offset per ray, as nerfacc's stratified marching: every bin shifted by it
+        u = torch.rand(n, generator=generator, device=origins.device, dtype=origins.dtype)
     else:
-        u = torch.full((n, num_samples), 0.5, device=origins.device, dtype=origins.dtype)
-    t = torch.addcmul(t_near[:, None], bins + u, step[:, None])  # (N, S)
-    pos = torch.addcmul(origins[:, None, :], t[..., None], directions[:, None, :])  # (N, S, 3)
-    keep = hit[:, None].expand(n, num_samples)
+        u = torch.full((n,), 0.5, device=origins.device, dtype=origins.dtype)
+    t_first = torch.addcmul(t_near, u, step)  # (N,) distance of each ray's first sample
+    keep = hit[:, None]
     if grid is not None:
-        keep = keep & grid.occupied_at(pos)
-    ray_idx, sample_idx = keep.nonzero(as_tuple=True)
-    positions = pos[ray_idx, sample_idx]
-    return RaySamples(
-        positions=positions,
-        normalized=normalize_positions(positions, aabb),
-        deltas=step[ray_idx],
-        ray_indices=ray_idx,
-        num_rays=n,
+        keep = keep & grid.occupied_along(origins, directions, t_first, step, num_samples)
+    # Packed by flat (ray, bin) index: one nonzero and 1-D gathers (index_select is several
+    # times faster than 2-D advanced indexing on a CPU); positions go straight to box
+    # coordinates, the affine map of the ray applied to the kept samples only.
+    flat = keep.expand(n, num_samples).reshape(-1).nonzero().squeeze(1)
+    ray_idx = torch.div(flat, num_samples, rounding_mode="floor")
+    bin_idx = (flat - ray_idx * num_samples).to(origins.dtype)
+    deltas = step.index_select(0, ray_idx)
+    t = torch.addcmul(t_first.index_select(0, ray_idx), bin_idx, deltas)  # (M,)
+    box = aabb.to(origins.dtype)
+    scale = 2.0 / (box[1] - box[0])
+    o_box = torch.addcmul(torch.full_like(scale, -1.0), origins - box[0], scale)  # (N, 3)
+    normalized = torch.addcmul(
+        o_box.index_select(0, ray_idx), (directions * scale).index_select(0, ray_idx), t[:, None]
     )
+    return RaySamples(normalized, deltas, ray_idx, n, aabb)
 
 
 class OccupancyGrid(nn.Module):
@@ -171,6 +180,32 @@ class OccupancyGrid(nn.Module):
     def occupied_at(self, positions: torch.Tensor) -> torch.Tensor:
         """``(..., 3)`` world positions → ``(...)`` bool, True in occupied cells."""
         return self.occupied[self.cell_index(positions)]
+
+    def occupied_along(
+        self,
+        origins: torch.Tensor,
+        directions: torch.Tensor,
+        t_first: torch.Tensor,
+        step: torch.Tensor,
+        num_samples: int,
+    ) -> torch.Tensor:
+        """Occupancy at the evenly spaced distances t_first + k·step, k = 0 … S−1, along
+        rays ``(N, 3)`` (``t_first``, ``step`` ``(N,)``): ``(N, S)`` bool, the same as
+        :meth:`occupied_at` of the points o + t·d. Each axis's cell coordinate is affine in k,
+        so it is one ``(N, S)`` product per axis and no point is made in world space."""
+        r = self.resolution
+        aabb = self.aabb.to(origins.dtype)
+        scale = r / (aabb[1] - aabb[0])
+        start = torch.addcmul((origins - aabb[0]) * scale, directions * scale, t_first[:, None])
+        slope = directions * (scale * step[:, None])  # (N, 3): cell units per bin
+        k = torch.arange(num_samples, device=origins.device, dtype=origins.dtype)
+        cells = None
+        for axis, stride in enumerate((r * r, r, 1)):
+            c = torch.addcmul(start[:, axis, None], k, slope[:, axis, None])  # (N, S)
+            c.clamp_(0, r - 1).trunc_()
+            cells = c.mul_(stride) if cells is None else cells.add_(c, alpha=stride)
+        flat = cells.to(torch.int64).reshape(-1)
+        return self.occupied.index_select(0, flat).reshape(-1, num_samples)
 
     @property
     def occupied_fraction(self) -> float:

@@ -56,6 +56,7 @@ from nesp_s2l2.train.config import (
     load_config,
     save_config,
 )
+from nesp_s2l2.train.memory import keep_freed_memory
 
 __all__ = [
     "Trainer",
@@ -250,6 +251,8 @@ class Trainer:
         self.device = resolve_device(config.train.device)
         if config.train.threads:
             torch.set_num_threads(config.train.threads)
+        if self.device.type == "cpu":
+            keep_freed_memory()  # CPU steps allocate MB-sized temporaries op after op
         self.distributed = self.world_size > 1
         if self.distributed and not torch.distributed.is_initialized():
             backend = "nccl" if self.device.type == "cuda" else "gloo"

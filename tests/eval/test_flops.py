@@ -29,10 +29,15 @@ def test_forward_count_equals_shape_count_and_backward_about_doubles_it():
         model = model_of(cfg, ds.scene_bbox, 3)
         rays = split_rays(ds, "train").index(slice(0, 64))
         c = count_step_flops(model, rays)
-        # Forward matmuls: the field per sample, the background per ray (exact).
+        # Forward matmuls: the field per sample, the background per ray (exact), and for the
+        # bounded heads the fused compositing's two products per composited value (samples
+        # and the background) with its 0/1 selector (C, K): 2 · 2·K·C FLOPs.
         per_ray = model.field.flops_per_sample() * c["samples_per_ray"] + _linear_flops(
             model.background
         )
+        if head == "s2l2":
+            k = model.head.num_outputs
+            per_ray += 2 * 2 * k * 3 * (c["samples_per_ray"] + 1)
         assert abs(c["forward_flops_per_ray"] - per_ray) <= 1e-9 * per_ray
         # Backward: weight and input gradients (2x forward) minus the first layers' input
         # gradients, which are not needed (inputs do not require grad).

@@ -194,3 +194,50 @@ def test_bounded_stokes_backward_matches_autograd_of_the_formula():
     torch.testing.assert_close(g_new, g_ref)
     assert torch.autograd.gradcheck(_bounded_stokes, (a[:2].detach().requires_grad_(),))
     assert bool((out[..., 1:].norm(dim=-1) < out[..., 0]).all())
+
+
+@pytest.mark.parametrize("name", HEAD_NAMES)
+@pytest.mark.parametrize("channels", [1, 3])
+def test_fused_compositing_equals_the_head_map_then_accumulate(name, channels):
+    """Every head's ``composite`` (fused passes with hand-written backward) against the plain
+    chain it replaces: ``linear`` per sample, then the weighted per-ray sum written out here
+    as a loop over rays (an independent oracle); values, the gradients of raw outputs and
+    weights, and a finite-difference Jacobian (float64). Unsorted ray indices and a ray with
+    no samples included, as the pipeline's appended background values give."""
+    g = torch.Generator().manual_seed(5)
+    head = build_head(name, channels)
+    m, n = 40, 7
+    raw = (2 * torch.randn(m, head.num_outputs, generator=g, dtype=torch.float64)).requires_grad_()
+    w = torch.rand(m, generator=g, dtype=torch.float64).requires_grad_()
+    ri = torch.randint(0, n - 1, (m,), generator=g)  # ray n-1 gets nothing
+    z = _dirs(m)
+    out = head.composite(raw, z, w, ri, n)
+    lin = head.linear(raw, z)
+    ref = torch.stack([(w[ri == r, None] * lin[ri == r]).sum(0) for r in range(n)])
+    torch.testing.assert_close(out, ref)
+    assert float(out[n - 1].detach().abs().max()) == 0.0
+    up = torch.randn(out.shape, generator=g, dtype=torch.float64)
+    got = torch.autograd.grad((out * up).sum(), (raw, w))
+    want = torch.autograd.grad((ref * up).sum(), (raw, w))
+    for a, b in zip(got, want, strict=True):
+        torch.testing.assert_close(a, b)
+    small = (raw[:6].detach().requires_grad_(), w[:6].detach().requires_grad_())
+    assert torch.autograd.gradcheck(lambda r, ww: head.composite(r, z[:6], ww, ri[:6], n), small)
+
+
+def test_fused_compositing_keeps_a_wavelength_axis_wavelength_major():
+    """A spectral model's raw outputs ``(M, m, outputs)``: each wavelength slice is composited
+    on its own and the slices come out in order."""
+    g = torch.Generator().manual_seed(6)
+    for name in HEAD_NAMES:
+        head = build_head(name, 1)
+        raw = torch.randn(30, 4, head.num_outputs, generator=g, dtype=torch.float64)
+        w = torch.rand(30, generator=g, dtype=torch.float64)
+        ri = torch.sort(torch.randint(0, 5, (30,), generator=g))[0]
+        z = _dirs(30)
+        out = head.composite(raw, z, w, ri, 5)
+        k = head.num_linear
+        for j in range(4):
+            torch.testing.assert_close(
+                out[:, j * k : (j + 1) * k], head.composite(raw[:, j], z, w, ri, 5)
+            )

@@ -144,7 +144,7 @@ def test_view_branch_wavelength_input_is_one_linear_layer_on_the_concatenation()
         joint = joint.double()
         joint.weight.copy_(torch.cat((first.weight, field.view_wavelength.weight), dim=1))
         joint.bias.copy_(first.bias)
-        feature = field._trunk(x, None)[..., 1:]
+        feature = field.density_feature(field._trunk(x, None))[..., 1:]
         for j in range(3):
             lam = field.wavelength_encoding(nm[:, j])
             h = torch.cat((feature, field.dir_encoding(d), lam), dim=-1)

@@ -108,14 +108,22 @@ def test_stratified_samples_cover_the_chord_inside_the_box():
     # One sample per bin: sorted along the ray, one in each of the 16 bins.
     bins = ((s.positions[:, 0] + 1) / 2 * 16).floor()
     assert bins.tolist() == [float(i) for i in range(16)]
-    # Jittered: uniform in each bin, a new draw per generator state; rendering (no jitter)
-    # takes the bin centres.
+    # Jittered as nerfacc's stratified marching: one uniform offset per ray shifts all its
+    # bins alike (evenly spaced samples), a new draw per ray and generator state; rendering
+    # (no jitter) takes the bin centres.
     offsets = (s.positions[:, 0] + 1) / 2 * 16 - bins  # position within its bin, in [0, 1)
+    assert float(offsets.max() - offsets.min()) < 1e-4
     centres = sample_rays(o, d, box, 16, jitter=False)
     assert torch.allclose(((centres.positions[:, 0] + 1) / 2 * 16) % 1, torch.tensor(0.5))
-    assert float((offsets - 0.5).abs().min()) > 1e-4 and float(offsets.std()) > 0.15
     again = sample_rays(o, d, box, 16, jitter=True, generator=torch.Generator().manual_seed(1))
     assert not torch.allclose(again.positions, s.positions)
+    many = torch.tensor([[-3.0, 0.0, 0.0]]).expand(4000, 3)
+    m = sample_rays(many, d[:1].expand(4000, 3), box, 16, generator=torch.Generator())
+    per_ray = ((m.positions[:, 0] + 1) / 2 * 16 % 1).reshape(4000, 16)
+    assert float((per_ray - per_ray[:, :1]).abs().max()) < 1e-4
+    first = per_ray[:, 0]  # uniform on [0, 1): mean 1/2, variance 1/12, every decile filled
+    assert abs(float(first.mean()) - 0.5) < 0.02 and abs(float(first.var()) - 1 / 12) < 0.006
+    assert torch.histc(first, 10, 0, 1).min() > 300
 
 
 def test_occupancy_grid_skips_empty_space_and_keeps_the_object():
@@ -195,3 +203,32 @@ def test_occupancy_cell_index_is_the_floor_of_the_box_coordinates():
     got = grid.cell_index(pts)
     assert torch.equal(got, expected)
     assert torch.equal(grid.cell_index(pts.reshape(11, 500, 3)), expected.reshape(11, 500))
+
+
+def test_occupancy_along_rays_equals_the_lookup_of_the_points():
+    """``occupied_along`` (cell coordinates affine in the bin index, per axis) against
+    ``occupied_at`` of the world points o + (t_first + k·step)·d, on a random grid over an
+    off-centre box, rays that start inside, outside and leave the box."""
+    from nesp_s2l2.render.samplers import OccupancyGrid
+
+    g = torch.Generator().manual_seed(2)
+    aabb = torch.tensor([[-2.0, -1.0, 0.0], [3.0, 1.5, 2.0]])
+    grid = OccupancyGrid(aabb, 12)
+    grid.occupied.copy_(torch.rand(12**3, generator=g) < 0.3)
+    n, s = 300, 40
+    o = (
+        aabb[0]
+        + torch.rand(n, 3, generator=g) * 1.6 * (aabb[1] - aabb[0])
+        - 0.3 * (aabb[1] - aabb[0])
+    )
+    d = torch.nn.functional.normalize(torch.randn(n, 3, generator=g), dim=-1)
+    t_first = torch.rand(n, generator=g) * 0.5
+    step = 0.02 + 0.2 * torch.rand(n, generator=g)
+    t = t_first[:, None] + torch.arange(s) * step[:, None]
+    points = o.double()[:, None, :] + t.double()[..., None] * d.double()[:, None, :]
+    expected = grid.occupied[grid.cell_index(points)]
+    got = grid.occupied_along(o, d, t_first, step, s)
+    assert got.shape == (n, s)
+    # float32 rounding may move a point that lies within 1e-5 of a cell face
+    assert float((got != expected).float().mean()) < 2e-3
+    assert 0.1 < float(got.float().mean()) < 0.5
