@@ -245,7 +245,18 @@ class PolarHead(nn.Module):
         return f"channels={self.channels}"
 
 
-class S2L2Head(PolarHead):
+class _BoundedCompositeMixin:
+    """``composite`` of the heads whose per-sample map is :func:`_bounded_stokes` of each
+    channel's ``per_channel`` outputs (``s2l2``, ``duff_linear``): :class:`_BoundedComposite`."""
+
+    def composite(self, raw, directions, weights, ray_indices, num_rays):
+        self._split(raw)  # shape check
+        return _BoundedComposite.apply(
+            raw.flatten(1), weights, ray_indices, num_rays, self.per_channel
+        )
+
+
+class S2L2Head(_BoundedCompositeMixin, PolarHead):
     """12 S2L2 values per channel; ``to_camera`` is S2L2Inv in the camera frame."""
 
     name = "s2l2"
@@ -257,10 +268,6 @@ class S2L2Head(PolarHead):
 
     def linear(self, raw: torch.Tensor, directions: torch.Tensor | None = None) -> torch.Tensor:
         return _bounded_stokes(self._split(raw)).flatten(-2)
-
-    def composite(self, raw, directions, weights, ray_indices, num_rays):
-        self._split(raw)  # shape check
-        return _BoundedComposite.apply(raw.flatten(1), weights, ray_indices, num_rays, NUM_S2L2)
 
     def to_camera(
         self, linear: torch.Tensor, directions: torch.Tensor, camera_frames: torch.Tensor
@@ -302,7 +309,8 @@ class _AngleComposite(torch.autograd.Function):
     composited with weights ``w`` ``(M,)`` into ``(N, C·4)``, fused with a hand-written
     backward (the autograd chain of the same map keeps a dozen ``(M, C)`` temporaries). With
     the gradient G = (g0 … g3) reaching a sample, h = cos2ψ g1 + sin2ψ g2 and the activations'
-    derivatives s0' = sigmoid(a0), ρ' = ρ(1 − ρ), χ' = (π/4)(1 − tanh²a2), ψ' = πσ(1 − σ):
+    derivatives s0' = sigmoid(a0) = 1 − exp(−s0), ρ' = ρ(1 − ρ), χ' = (π/4)(1 − tanh²a2),
+    ψ' = πσ(1 − σ):
 
         ∂/∂a0 = w s0' (g0 + ρ (cos2χ h + sin2χ g3)),   ∂/∂a1 = w s0 ρ' (cos2χ h + sin2χ g3),
         ∂/∂a2 = 2 w s0 ρ χ' (cos2χ g3 − sin2χ h),
@@ -312,29 +320,25 @@ class _AngleComposite(torch.autograd.Function):
     @staticmethod
     def forward(ctx, a, w, ray_indices, num_rays):
         m, k = a.shape
-        comp = a.view(m, k // 4, 4).movedim(-1, 0).contiguous()  # (4, M, C): whole-row ops
-        s0 = F.softplus(comp[0])
-        rho = torch.sigmoid(comp[1])
-        tanh_chi = torch.tanh(comp[2])
-        sig_psi = torch.sigmoid(comp[3])
-        two_chi = (0.5 * math.pi) * tanh_chi
-        two_psi = (2.0 * math.pi) * sig_psi
-        cos_chi, sin_chi = torch.cos(two_chi), torch.sin(two_chi)
-        cos_psi, sin_psi = torch.cos(two_psi), torch.sin(two_psi)
+        s0, rho, chi, psi = AngleHead.angles(a.view(m, k // 4, 4))  # each (M, C)
+        tanh_chi = chi * (4.0 / math.pi)  # χ = (π/4) tanh(a2), ψ = π sigmoid(a3)
+        sig_psi = psi * (1.0 / math.pi)
+        cos_chi, sin_chi = torch.cos(2.0 * chi), torch.sin(2.0 * chi)
+        cos_psi, sin_psi = torch.cos(2.0 * psi), torch.sin(2.0 * psi)
         ws0 = s0 * w[:, None]
         lin = ws0 * rho
         lin_c = lin * cos_chi
         y = torch.stack((ws0, lin_c * cos_psi, lin_c * sin_psi, lin * sin_chi), dim=-1)
         out = a.new_zeros((num_rays, k)).index_add_(0, ray_indices, y.view(m, k))
         ctx.save_for_backward(
-            comp[0], w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi
+            w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi
         )
         return out
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_out):
-        a0, w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi = (
+        w, ray_indices, s0, rho, tanh_chi, sig_psi, cos_chi, sin_chi, cos_psi, sin_psi = (
             ctx.saved_tensors
         )
         m, c = s0.shape
@@ -349,7 +353,8 @@ class _AngleComposite(torch.autograd.Function):
             ws0 = s0 * w[:, None]
             wr = ws0 * rho
             grad = torch.empty((4, m, c), dtype=s0.dtype, device=s0.device)
-            grad[0] = torch.sigmoid(a0) * w[:, None] * torch.addcmul(g[0], rho, pol)
+            ds0 = -torch.expm1(-s0)  # sigmoid(a0) = 1 − exp(−softplus(a0))
+            grad[0] = ds0 * w[:, None] * torch.addcmul(g[0], rho, pol)
             grad[1] = ws0 * rho * (1.0 - rho) * pol
             dchi = (0.5 * math.pi) * (1.0 - tanh_chi * tanh_chi)
             grad[2] = wr * dchi * torch.addcmul(cos_chi * g[3], sin_chi, h, value=-1.0)
@@ -394,7 +399,7 @@ class AngleHead(_WorldFrameHead):
         )
 
 
-class LinearFrameHead(_WorldFrameHead):
+class LinearFrameHead(_BoundedCompositeMixin, _WorldFrameHead):
     """Stokes output linearly (bounded polarized part) in the Duff frame field."""
 
     name = "duff_linear"
@@ -402,10 +407,6 @@ class LinearFrameHead(_WorldFrameHead):
 
     def stokes(self, raw: torch.Tensor) -> torch.Tensor:
         return _bounded_stokes(self._split(raw))
-
-    def composite(self, raw, directions, weights, ray_indices, num_rays):
-        self._split(raw)  # shape check
-        return _BoundedComposite.apply(raw.flatten(1), weights, ray_indices, num_rays, 4)
 
 
 def build_head(name: str, channels: int = 3) -> PolarHead:

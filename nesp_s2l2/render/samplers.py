@@ -127,10 +127,11 @@ def sample_rays(
     deltas = step.index_select(0, ray_idx)
     t = torch.addcmul(t_first.index_select(0, ray_idx), bin_idx, deltas)  # (M,)
     box = aabb.to(origins.dtype)
-    scale = 2.0 / (box[1] - box[0])
-    o_box = torch.addcmul(torch.full_like(scale, -1.0), origins - box[0], scale)  # (N, 3)
+    d_box = directions * (2.0 / (box[1] - box[0]))  # (N, 3): box units per world unit
     normalized = torch.addcmul(
-        o_box.index_select(0, ray_idx), (directions * scale).index_select(0, ray_idx), t[:, None]
+        normalize_positions(origins, box).index_select(0, ray_idx),
+        d_box.index_select(0, ray_idx),
+        t[:, None],
     )
     return RaySamples(normalized, deltas, ray_idx, n, aabb)
 
