@@ -3,8 +3,10 @@
 machine's matmul rate (to compare this CPU with others): the occupancy-grid refresh of
 ``sampler.grid_update_fraction`` of the cells, the trunk's density on 65 536 points (the bulk
 of a refresh), and ``sample_rays`` of ``train.batch_rays`` rays with and without the grid, for
-an untrained model of ``--config`` (docs/quality.md, "Throughput"). Times are means over
-``--repeats`` calls after one untimed call; compare them only within one run.
+an untrained model of ``--config`` (docs/quality.md, "Throughput"), and each head's fused
+compositing against the unfused chain. Times are means over ``--repeats`` calls after one
+untimed call; compare them only within one run. ``--glibc-defaults`` skips the trainer's heap
+setting, for an A/B of two runs.
 
     python scripts/bench_step_parts.py --config configs/experiments/demo.yaml
 """
@@ -17,9 +19,11 @@ from collections.abc import Callable
 
 import torch
 
+from nesp_s2l2.fields.heads import PolarHead, build_head
 from nesp_s2l2.model.pipeline import build_model
 from nesp_s2l2.render.samplers import sample_rays
 from nesp_s2l2.train.config import load_config
+from nesp_s2l2.train.memory import keep_freed_memory
 
 
 def _ms(fn: Callable[[], object], repeats: int) -> float:
@@ -34,7 +38,15 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--config", default="configs/experiments/demo.yaml")
     p.add_argument("--repeats", type=int, default=10)
+    p.add_argument(
+        "--glibc-defaults",
+        action="store_true",
+        help="leave glibc's heap thresholds as they are (the trainer raises them on CPU: "
+        "nesp_s2l2.train.memory.keep_freed_memory); compare the two runs' timings",
+    )
     args = p.parse_args(argv)
+    if not args.glibc_defaults:
+        keep_freed_memory()
     cfg = load_config(args.config)
     a = torch.randn(4096, 4096)
     for threads in (2, 1):
@@ -72,7 +84,35 @@ def main(argv: list[str] | None = None) -> int:
         f"sample_rays, {n} rays x {s} bins: {with_grid:.1f} ms with the grid, "
         f"{without:.1f} ms without"
     )
+    _compositing(args.repeats)
     return 0
+
+
+def _composite_step(composite, head, raw, z, w, ray_indices, rays, up) -> None:
+    composite(head, raw, z, w, ray_indices, rays).backward(up)
+
+
+def _compositing(repeats: int, samples: int = 14000, rays: int = 1024) -> None:
+    """Forward + backward of each head's fused ``composite`` against the unfused chain it
+    replaces (``PolarHead.composite``: ``linear``, then ``accumulate``), interleaved."""
+    g = torch.Generator().manual_seed(1)
+    ray_indices = torch.sort(torch.randint(rays, (samples,), generator=g))[0]
+    z = torch.nn.functional.normalize(torch.randn(samples, 3, generator=g), dim=-1)
+    for name in ("s2l2", "duff"):
+        head = build_head(name, 3)
+        raw = torch.randn(samples, head.num_outputs, generator=g).requires_grad_()
+        w = torch.rand(samples, generator=g).requires_grad_()
+        up = torch.randn(rays, head.num_linear, generator=g)
+        ways = {"fused": type(head).composite, "unfused": PolarHead.composite}
+        times = dict.fromkeys(ways, 0.0)
+        for _ in range(repeats):
+            for key, composite in ways.items():
+                args = (composite, head, raw, z, w, ray_indices, rays, up)
+                times[key] += _ms(lambda a=args: _composite_step(*a), 1)
+        print(
+            f"{name} compositing, {samples} samples, forward + backward: "
+            f"{times['fused'] / repeats:.1f} ms fused, {times['unfused'] / repeats:.1f} ms unfused"
+        )
 
 
 if __name__ == "__main__":
