@@ -20,7 +20,7 @@ import torch
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.eval.throughput import BareMLP
 from nesp_s2l2.model import adam
-from nesp_s2l2.train.trainer import load_run
+from nesp_s2l2.train.runs import load_run
 
 
 def main() -> None:

@@ -157,7 +157,9 @@ MUTANTS: list[Mutant] = [
         "nesp_s2l2/model/pipeline.py",
         "return self.head.to_camera(lin, -directions, camera_frames), stats",
         "return self.head.to_camera(lin, directions, camera_frames), stats",
-        ("tests/experiments/test_sweep.py::test_micro_sweep_writes_results_and_skips_finished_points",),
+        (
+            "tests/experiments/test_sweep.py::test_micro_sweep_writes_results_and_skips_finished_points",
+        ),
         listed=True,
     ),
     _m(

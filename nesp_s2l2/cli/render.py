@@ -67,7 +67,7 @@ def _wavelengths(text: str | None) -> list[float] | None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from nesp_s2l2.eval.export import render_orbit, render_split
-    from nesp_s2l2.train.trainer import load_run
+    from nesp_s2l2.train.runs import load_run
 
     try:
         wavelengths = _wavelengths(args.wavelengths)

@@ -34,8 +34,7 @@ from nesp_s2l2.eval.views import render_view
 from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 from nesp_s2l2.model import PolarRadianceModel
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.runs import train_or_reuse
-from nesp_s2l2.train.trainer import load_run
+from nesp_s2l2.train.runs import load_run, train_or_reuse
 
 __all__ = [
     "QUICK_OVERRIDES",

@@ -33,6 +33,7 @@ import numpy as np
 import yaml
 
 from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.report import METRICS, metrics_table
 from nesp_s2l2.eval.seam import pick_view
@@ -43,7 +44,6 @@ from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
 from nesp_s2l2.train.runs import run_is_finished, train_or_reuse
-from nesp_s2l2.train.trainer import prepare_dataset
 
 __all__ = [
     "REALISTIC_EXPOSURE",

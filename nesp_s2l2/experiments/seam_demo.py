@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.eval.export import render_split
 from nesp_s2l2.eval.report import metrics_table
 from nesp_s2l2.eval.seam import pick_view
@@ -28,8 +29,7 @@ from nesp_s2l2.experiments.seam_figure import seam_figure
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
-from nesp_s2l2.train.runs import run_is_finished
-from nesp_s2l2.train.trainer import load_run, prepare_dataset
+from nesp_s2l2.train.runs import load_run, run_is_finished
 
 __all__ = ["DEFAULT_HEADS", "ALL_HEADS", "run_rf_demo"]
 

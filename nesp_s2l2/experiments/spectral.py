@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.spectral import band_name, select_bands
 from nesp_s2l2.data.types import View
@@ -45,8 +46,7 @@ from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_tex
 from nesp_s2l2.stokes import aolp, degree_of_polarization
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
-from nesp_s2l2.train.runs import run_is_finished
-from nesp_s2l2.train.trainer import load_run, prepare_dataset
+from nesp_s2l2.train.runs import load_run, run_is_finished
 
 __all__ = [
     "EvidenceRun",

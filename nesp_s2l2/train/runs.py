@@ -9,13 +9,21 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.model import PolarRadianceModel
 from nesp_s2l2.train.checkpoints import checkpoint_path, load_checkpoint
 from nesp_s2l2.train.config import ExperimentConfig, config_to_dict, load_config
-from nesp_s2l2.train.trainer import Trainer, TrainerCallback, load_trained_model
+from nesp_s2l2.train.trainer import Trainer, TrainerCallback, model_of, resolve_device
 
-__all__ = ["TrainedRun", "same_experiment", "run_is_finished", "train_or_reuse"]
+__all__ = [
+    "TrainedRun",
+    "same_experiment",
+    "run_is_finished",
+    "train_or_reuse",
+    "load_run",
+    "load_trained_model",
+]
 
 
 @dataclass
@@ -85,3 +93,35 @@ def train_or_reuse(
     )
     metrics = trainer.train() if trainer.progress() < 1.0 else trainer.finish()
     return TrainedRun(run_dir, metrics, trainer.model.eval(), reused=False)
+
+
+def load_trained_model(
+    run_dir: str | os.PathLike, device: str | None = None
+) -> tuple[ExperimentConfig, PolarRadianceModel]:
+    """(config, trained model in eval mode) of a run folder written by :class:`Trainer`;
+    the dataset is not needed (the checkpoint holds the scene box and channel count).
+
+    Args:
+        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
+    """
+    run_dir = Path(run_dir)
+    config = load_config(run_dir / "config.yaml")
+    dev = resolve_device(device or config.train.device)
+    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
+    wavelengths = state.get("wavelengths_nm")
+    model = model_of(config, state["scene_bbox"], int(state["channels"]), wavelengths).to(dev)
+    model.load_state_dict(state["model"])
+    return config, model.eval()
+
+
+def load_run(
+    run_dir: str | os.PathLike, device: str | None = None, dataset: PolarDataset | None = None
+) -> tuple[ExperimentConfig, PolarRadianceModel, PolarDataset]:
+    """(config, trained model in eval mode, dataset) of a run folder written by :class:`Trainer`.
+
+    Args:
+        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
+        dataset: an already loaded dataset (default: ``config.data``).
+    """
+    config, model = load_trained_model(run_dir, device)
+    return config, model, dataset if dataset is not None else prepare_dataset(config.data)

@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 import time
 from pathlib import Path
 from typing import Protocol
@@ -35,14 +34,13 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.eval.views import evaluate_views
 from nesp_s2l2.io.atomic import write_json_atomic
-from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.model import PolarRadianceModel, adam, build_model
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
@@ -50,10 +48,8 @@ from nesp_s2l2.train.checkpoints import (
     save_checkpoint,
 )
 from nesp_s2l2.train.config import (
-    DataConfig,
     ExperimentConfig,
     config_to_dict,
-    load_config,
     save_config,
 )
 from nesp_s2l2.train.memory import keep_freed_memory
@@ -64,12 +60,9 @@ __all__ = [
     "default_callbacks",
     "resolve_device",
     "lr_at",
-    "prepare_dataset",
     "model_of",
     "training_bands",
     "loss_fell",
-    "load_run",
-    "load_trained_model",
 ]
 
 
@@ -83,73 +76,6 @@ def resolve_device(name: str) -> torch.device:
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"train.device = {name!r}, but CUDA is not available")
     return dev
-
-
-def _refuse_stale_dataset(root: Path, generate: str) -> None:
-    """ValueError when the nesp-datagen folder ``root`` was made from other settings than the
-    dataset config ``generate`` now gives (e.g. the YAML changed since): training on it would
-    silently use the old scene."""
-    cmd = [*console_script("nesp-datagen"), "--config", generate, "--out", str(root), "--check"]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        reason = (done.stdout.strip() or done.stderr.strip()).splitlines()[-1:]
-        raise ValueError(
-            f"data.root = {str(root)!r} does not match data.generate = {generate!r}: "
-            f"{reason[0] if reason else 'nesp-datagen --check failed'}. Delete {root} to "
-            "generate it again, or set data.root to another folder"
-        )
-
-
-def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
-    """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
-    from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
-    ``data.generate`` names a dataset config, create it first with ``nesp-datagen`` (a
-    subprocess: this package never imports Mitsuba). A folder that nesp-datagen made from
-    other settings than ``data.generate`` now gives is refused (``nesp-datagen --check``)."""
-    root = Path(data.root)
-    has_data = root.is_dir() and any(root.glob("transforms*.json"))
-    # .nesp_datagen.json: nesp-datagen's manifest (data_gen.dataset.MANIFEST); a folder without
-    # one was not made by nesp-datagen and is never second-guessed
-    if has_data and data.generate is not None and (root / ".nesp_datagen.json").is_file():
-        _refuse_stale_dataset(root, data.generate)
-    if not has_data:
-        if data.generate is None:
-            raise FileNotFoundError(
-                f"data.root = {data.root!r}: no dataset there (no transforms*.json) and no "
-                "data.generate config to create it with nesp-datagen"
-            )
-        if rank == 0:
-            cmd = [*console_script("nesp-datagen"), "--config", data.generate, "--out", str(root)]
-            print(f"[nesp-train] generating the dataset: {' '.join(cmd)}", flush=True)
-            # Not as a shard of this data-parallel job: nesp-datagen splits its views across
-            # ranks when it sees torchrun's variables, and only rank 0 runs it here.
-            dist_vars = (
-                "RANK",
-                "WORLD_SIZE",
-                "LOCAL_RANK",
-                "LOCAL_WORLD_SIZE",
-                "GROUP_RANK",
-                "ROLE_RANK",
-                "ROLE_WORLD_SIZE",
-                "MASTER_ADDR",
-                "MASTER_PORT",
-            )
-            env = {
-                k: v
-                for k, v in os.environ.items()
-                if k not in dist_vars and not k.startswith("TORCHELASTIC_")
-            }
-            subprocess.run(cmd, check=True, env=env)
-        if torch.distributed.is_available() and torch.distributed.is_initialized():
-            torch.distributed.barrier()
-    return load_training_dataset(
-        root,
-        train_split=data.train_split,
-        image_key=data.image_key,
-        eval_image_key=data.eval_image_key,
-        raw_pattern=data.sensor,
-        channels=data.channels,
-    )
 
 
 def model_of(
@@ -592,35 +518,3 @@ class Trainer:
 def loss_fell(metrics: dict) -> bool:
     """True when the last logged training loss is below the first one."""
     return (metrics.get("final_loss") or math.inf) < (metrics.get("first_loss") or -math.inf)
-
-
-def load_trained_model(
-    run_dir: str | os.PathLike, device: str | None = None
-) -> tuple[ExperimentConfig, PolarRadianceModel]:
-    """(config, trained model in eval mode) of a run folder written by :class:`Trainer`;
-    the dataset is not needed (the checkpoint holds the scene box and channel count).
-
-    Args:
-        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
-    """
-    run_dir = Path(run_dir)
-    config = load_config(run_dir / "config.yaml")
-    dev = resolve_device(device or config.train.device)
-    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
-    wavelengths = state.get("wavelengths_nm")
-    model = model_of(config, state["scene_bbox"], int(state["channels"]), wavelengths).to(dev)
-    model.load_state_dict(state["model"])
-    return config, model.eval()
-
-
-def load_run(
-    run_dir: str | os.PathLike, device: str | None = None, dataset: PolarDataset | None = None
-) -> tuple[ExperimentConfig, PolarRadianceModel, PolarDataset]:
-    """(config, trained model in eval mode, dataset) of a run folder written by :class:`Trainer`.
-
-    Args:
-        device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
-        dataset: an already loaded dataset (default: ``config.data``).
-    """
-    config, model = load_trained_model(run_dir, device)
-    return config, model, dataset if dataset is not None else prepare_dataset(config.data)

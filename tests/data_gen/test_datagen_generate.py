@@ -13,9 +13,9 @@ from data_gen.cli import main, resolve_config
 from data_gen.config import load_config, parse_config
 from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, split_rays
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.io.exr import read_exr_channels, stokes_channel_names
 from nesp_s2l2.train.config import DataConfig
-from nesp_s2l2.train.trainer import prepare_dataset
 
 pytestmark = pytest.mark.mitsuba
 

@@ -26,12 +26,13 @@ import pytest
 import torch
 
 from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.report import metrics_table, summary_line
 from nesp_s2l2.eval.views import render_view
 from nesp_s2l2.model import stokes_loss
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.trainer import Trainer, prepare_dataset
+from nesp_s2l2.train.trainer import Trainer
 
 REPO = Path(__file__).resolve().parents[2]
 TINY_DOFP = "configs/experiments/tiny_dofp.yaml"

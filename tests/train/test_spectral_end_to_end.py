@@ -26,7 +26,8 @@ from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.views import render_view
 from nesp_s2l2.io.exr import read_exr_channels
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.trainer import Trainer, load_run
+from nesp_s2l2.train.runs import load_run
+from nesp_s2l2.train.trainer import Trainer
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = "configs/experiments/spectral_tiny.yaml"

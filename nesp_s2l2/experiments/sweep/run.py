@@ -11,6 +11,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.flops import count_step_flops
@@ -27,7 +28,6 @@ from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.io.config import config_yaml
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.runs import train_or_reuse
-from nesp_s2l2.train.trainer import prepare_dataset
 
 __all__ = ["run_point", "run_sweep", "finish_sweep"]
 
