@@ -119,7 +119,7 @@ def _parser() -> argparse.ArgumentParser:
         "--check",
         action="store_true",
         help="render nothing: exit 0 if --out holds a complete dataset of these settings, "
-        "else 1 and say why (nesp-train uses it to refuse a stale data.root)",
+        "else 1 and say why (its manifest, data_gen.manifest)",
     )
     parser.add_argument("--no-previews", action="store_true", help="skip the PNG previews")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -130,7 +130,11 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parse_config_args(_parser(), argv)
     try:
-        from data_gen.dataset import apply_overrides, dataset_mismatch, generate, parse_shard
+        from data_gen.config import with_overrides
+        from data_gen.dataset import generate
+        from data_gen.flags import flag_overrides, parse_shard
+        from data_gen.manifest import dataset_mismatch
+        from nesp_s2l2.io.manifest import source_fingerprint
 
         shard = None
         if args.shard is not None:
@@ -138,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         elif int(os.environ.get("WORLD_SIZE", "1")) > 1 and "RANK" in os.environ:
             shard = parse_shard(f"{os.environ['RANK']}/{os.environ['WORLD_SIZE']}")
 
-        cfg = load_config(resolve_config(args.config), args.overrides)
+        config_path = resolve_config(args.config)
+        cfg = load_config(config_path, args.overrides)
         pose = None
         if args.world_pose is not None:
             try:
@@ -147,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(
                     f"--world-pose: expected AX,AY,AZ in degrees, got {args.world_pose!r}"
                 ) from exc
-        cfg = apply_overrides(
+        flags = flag_overrides(
             cfg,
             views=args.views,
             res=args.res,
@@ -156,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             variant=args.variant,
             world_pose=pose,
         )
+        cfg = with_overrides(cfg, flags)
         if args.show_config:
             print(config_yaml(cfg.to_yaml_dict()), end="")
             return 0
@@ -174,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet,
             shard=shard,
             renders_from=args.renders_from,
+            source_fingerprint=source_fingerprint(config_path, [*args.overrides, *flags]),
         )
     except (ConfigError, ValueError, RuntimeError, FileNotFoundError) as exc:
         print(f"nesp-datagen: error: {exc}", file=sys.stderr)

@@ -9,7 +9,8 @@ Output layout (``<out>/``)::
     val/…, test/…
     previews/<view>.png      s0 | DoP | AoLP | s1/s0 | s2/s0 (nesp_s2l2.viz.stokes_panel)
     dataset_config.yaml      the resolved config
-    .nesp_datagen.json       manifest: settings fingerprint (for --resume)
+    .nesp_datagen.json       manifest: fingerprints of the settings and source YAML
+                             (data_gen.manifest)
 
 With ``render.spectral`` (narrow-band rendering, :mod:`data_gen.spectral`) the Stokes images
 are stored NeSpoF's way, one folder per band (named by its centre in nm)::
@@ -36,8 +37,6 @@ resume by construction). Whichever shard finds every view complete when it finis
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import json
 import math
 import os
@@ -52,24 +51,28 @@ import yaml
 
 from data_gen.cameras import PlacedCamera, euler_xyz_matrix, place_cameras
 from data_gen.capture import capture_metadata, simulate_dofp
-from data_gen.config import DatasetConfig, with_overrides
+from data_gen.config import DatasetConfig
+from data_gen.manifest import (
+    renders_source_mismatch,
+    resume_mismatch,
+    settings_fingerprint,
+    write_dataset_manifest,
+)
 from nesp_s2l2.data.spectral import band_name
 from nesp_s2l2.io.atomic import write_text_atomic
 from nesp_s2l2.io.exr import read_stokes_exr, write_stokes_exr
+from nesp_s2l2.io.manifest import DATASET_MANIFEST
 from nesp_s2l2.io.raw import write_raw_png
 from nesp_s2l2.viz import save_stokes_panel
 
 __all__ = [
     "GenerationResult",
-    "apply_overrides",
-    "flag_overrides",
     "generate",
-    "parse_shard",
     "MANIFEST",
     "OUTPUT_ENTRIES",
 ]
 
-MANIFEST = ".nesp_datagen.json"
+MANIFEST = DATASET_MANIFEST
 OUTPUT_ENTRIES = (
     "transforms.json",
     "dataset_config.yaml",
@@ -97,125 +100,6 @@ class GenerationResult:
     complete: bool = True  # every view present and transforms.json written
 
 
-def flag_overrides(
-    cfg: DatasetConfig,
-    *,
-    views: int | None = None,
-    res: int | None = None,
-    spp: int | None = None,
-    seed: int | None = None,
-    variant: str | None = None,
-    world_pose: list[float] | None = None,
-) -> list[str]:
-    """The ``key.sub=value`` overrides that nesp-datagen's convenience flags stand for.
-
-    ``views`` is the number of TRAIN views, spread over the train camera groups in
-    proportion to their counts (at least one each; explicit azimuth lists are replaced by
-    even spacing from the group's offset; with fewer views than train groups the last
-    groups are dropped): one ``cameras.groups=[...]`` override. ``res`` sets
-    ``render.width``; ``render.height`` keeps the config's aspect ratio. ``spp``, ``seed``,
-    ``variant`` set ``render.*``; ``world_pose`` sets ``world_pose.euler_xyz_deg`` (degrees).
-    """
-    out: list[str] = []
-    if views is not None:
-        if views < 1:
-            raise ValueError(f"--views: need at least 1 train view, got {views}")
-        groups = [g for g in cfg.cameras.groups if g.split == "train"]
-        if not groups:
-            raise ValueError(f"{cfg.source}: --views given but the config has no train cameras")
-        groups = groups[:views]
-        total = sum(g.count for g in groups)
-        counts = [max(1, math.floor(views * g.count / total)) for g in groups]
-        order = sorted(range(len(groups)), key=lambda i: -groups[i].count)
-        i = 0
-        while sum(counts) < views:
-            counts[order[i % len(order)]] += 1
-            i += 1
-        while sum(counts) > views:
-            j = max(range(len(counts)), key=lambda k: counts[k])
-            counts[j] -= 1
-        new = {
-            id(g): {"count": n, "azimuths_deg": None} for g, n in zip(groups, counts, strict=True)
-        }
-        kept = [  # identity: two groups may be equal dataclasses
-            {**dataclasses.asdict(g), **new.get(id(g), {})}
-            for g in cfg.cameras.groups
-            if g.split != "train" or id(g) in new
-        ]
-        out.append(f"cameras.groups={json.dumps(kept)}")
-    if res is not None:
-        if res < 1:
-            raise ValueError(f"--res: width must be positive, got {res}")
-        h = cfg.render.height or cfg.render.width
-        out += [f"render.width={res}", f"render.height={max(1, round(res * h / cfg.render.width))}"]
-    if spp is not None:
-        if spp < 1:
-            raise ValueError(f"--spp: must be positive, got {spp}")
-        out.append(f"render.spp={spp}")
-    if seed is not None:
-        out.append(f"render.seed={seed}")
-    if variant is not None:
-        out.append(f"render.variant={json.dumps(variant)}")
-    if world_pose is not None:
-        if len(world_pose) != 3:
-            raise ValueError(f"--world-pose: need 3 Euler angles in degrees, got {world_pose}")
-        out.append(f"world_pose.euler_xyz_deg={json.dumps([float(a) for a in world_pose])}")
-    return out
-
-
-def apply_overrides(cfg: DatasetConfig, **flags: Any) -> DatasetConfig:
-    """A copy of ``cfg`` with nesp-datagen's convenience flags applied (:func:`flag_overrides`:
-    ``views``, ``res``, ``spp``, ``seed``, ``variant``, ``world_pose``)."""
-    return with_overrides(cfg, flag_overrides(cfg, **flags))
-
-
-def _fingerprint(cfg: DatasetConfig, with_capture: bool = True) -> str:
-    data = cfg.to_dict()
-    data.pop("source", None)
-    data["render"].pop("variant", None)  # any variant renders the same images
-    if data["render"].get("spectral") is None:  # colour datasets: as before the bands
-        data["render"].pop("spectral", None)
-    if data["capture"]["kind"] == "stokes" or not with_capture:
-        data.pop("capture")  # the fingerprint of datasets made before the camera model
-    for group in data["cameras"]["groups"]:  # groups without their own spp: as before
-        if group.get("spp") is None:
-            group.pop("spp", None)
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def dataset_mismatch(cfg: DatasetConfig, out: str | Path) -> str | None:
-    """Why ``out`` is not a complete nesp-datagen dataset of ``cfg``'s settings, or None when
-    it is (its manifest's fingerprint matches and ``transforms.json`` exists). Renders nothing."""
-    out = Path(out)
-    manifest = out / MANIFEST
-    if not manifest.is_file():
-        return f"{out} has no {MANIFEST} (not made by nesp-datagen)"
-    if json.loads(manifest.read_text()).get("fingerprint") != _fingerprint(cfg):
-        return (
-            f"{out} was generated with other settings than {cfg.source} (scene, cameras, "
-            "resolution, spp, seed or capture)"
-        )
-    if not (out / "transforms.json").is_file():
-        return f"{out} is incomplete (no transforms.json: views are missing)"
-    return None
-
-
-def _check_renders_source(src: Path, out: Path, cfg: DatasetConfig) -> None:
-    """ValueError unless ``src`` is a dataset rendered with ``cfg``'s settings (capture aside)."""
-    manifest = src / MANIFEST
-    if not manifest.is_file():
-        raise ValueError(f"--renders-from: {src} has no {MANIFEST}; not a nesp-datagen folder")
-    if src.resolve() == out.resolve():
-        raise ValueError(f"--renders-from: {src} is the output folder itself")
-    info = json.loads(manifest.read_text())
-    # a capture.kind stokes set's fingerprint leaves the capture out already
-    if info.get("render_fingerprint", info.get("fingerprint")) != _fingerprint(cfg, False):
-        raise ValueError(
-            f"--renders-from: {src} was rendered with other settings (scene, cameras, "
-            "resolution, spp or seed; only the capture may differ)"
-        )
-
-
 def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -> None:
     if overwrite and resume:
         raise ValueError("--overwrite and --resume exclude each other")
@@ -223,15 +107,9 @@ def _prepare_out(out: Path, cfg: DatasetConfig, overwrite: bool, resume: bool) -
         raise ValueError(f"--out: {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
         if resume:
-            manifest = out / MANIFEST
-            if not manifest.is_file():
-                raise ValueError(f"--resume: {out} has no {MANIFEST}; not a nesp-datagen folder")
-            old = json.loads(manifest.read_text()).get("fingerprint")
-            if old != _fingerprint(cfg):
-                raise ValueError(
-                    f"--resume: {out} was generated with different settings (config, views, "
-                    "resolution, spp or seed); use --overwrite to start again"
-                )
+            reason = resume_mismatch(out, cfg)
+            if reason is not None:
+                raise ValueError(f"--resume: {reason}")
         elif overwrite:
             for name in (*OUTPUT_ENTRIES, *_band_folders(out)):
                 target = out / name
@@ -266,18 +144,6 @@ def _view_files(out: Path, split: str, name: str, bands: list[str] | None) -> li
     return [out / rel] if bands is None else [out / b / rel for b in bands]
 
 
-def parse_shard(text: str) -> tuple[int, int]:
-    """``"K/N"`` → (k, n) with 0 <= k < n; ``ValueError`` naming the bad value otherwise."""
-    try:
-        k_text, n_text = text.split("/")
-        k, n = int(k_text), int(n_text)
-    except ValueError:
-        raise ValueError(f"--shard: expected K/N (e.g. 0/2), got {text!r}") from None
-    if n < 1 or not 0 <= k < n:
-        raise ValueError(f"--shard: need 0 <= K < N, got {text!r}")
-    return k, n
-
-
 def _view_names(cameras: list[PlacedCamera]) -> list[str]:
     counters: dict[str, int] = {}
     names = []
@@ -298,6 +164,7 @@ def generate(
     progress: bool = True,
     shard: tuple[int, int] | None = None,
     renders_from: str | os.PathLike | None = None,
+    source_fingerprint: str | None = None,
 ) -> GenerationResult:
     """Render every camera of ``cfg`` into ``out`` (see the module docstring for the layout).
 
@@ -306,6 +173,8 @@ def generate(
     the views i with i % n == k (implies ``resume``; ``overwrite`` is refused, since shards
     started together would delete each other's views). ``renders_from`` reads the clean
     renders from that dataset instead of rendering (see the module docstring).
+    ``source_fingerprint``: :func:`nesp_s2l2.io.manifest.source_fingerprint` of the YAML and
+    overrides ``cfg`` was read from, recorded in the manifest (nesp-train compares it).
     """
     from data_gen.render import COLOURS, ViewRenderer
     from data_gen.spectral import rgb_stokes_preview
@@ -324,7 +193,9 @@ def generate(
         resume = True
     if renders_from is not None:
         renders_from = Path(renders_from)
-        _check_renders_source(renders_from, out, cfg)
+        reason = renders_source_mismatch(renders_from, out, cfg)
+        if reason is not None:
+            raise ValueError(f"--renders-from: {reason}")
     _prepare_out(out, cfg, overwrite, resume)
     width = int(cfg.render.width)
     height = int(cfg.render.height or cfg.render.width)
@@ -338,18 +209,7 @@ def generate(
     names = _view_names(cameras)
     variant, llvm_path = choose_variant(cfg.render.variant)
 
-    fingerprint = _fingerprint(cfg)
-    write_text_atomic(
-        out / MANIFEST,
-        json.dumps(
-            {
-                "fingerprint": fingerprint,
-                "render_fingerprint": _fingerprint(cfg, False),
-                "generator": "nesp-datagen",
-            },
-            indent=1,
-        ),
-    )
+    write_dataset_manifest(out, cfg, source_fingerprint)
     # The resolved config in the YAML form nesp-datagen reads (it regenerates this dataset).
     write_text_atomic(
         out / "dataset_config.yaml", yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False)
@@ -473,7 +333,7 @@ def generate(
         },
         "spp": spp,
         "seed": cfg.render.seed,
-        "fingerprint": fingerprint,
+        "fingerprint": settings_fingerprint(cfg),
         "splits": {s: sum(c.split == s for c in cameras) for s in ("train", "val", "test")},
         "frames": frames,
     }

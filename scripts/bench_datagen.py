@@ -33,7 +33,7 @@ def bench_one(config: str, variant: str, res: int, spp: int, views: int) -> dict
     from data_gen.cameras import euler_xyz_matrix, place_cameras
     from data_gen.cli import resolve_config
     from data_gen.config import load_config
-    from data_gen.dataset import apply_overrides
+    from data_gen.flags import apply_overrides
     from data_gen.render import ViewRenderer
     from data_gen.variant import choose_variant
 

@@ -41,7 +41,7 @@ def main() -> None:
     def step(batch: int) -> int:
         b = rays.index(torch.randint(len(rays), (batch,), generator=g))
         pred, stats = model(b.origins, b.directions, b.camera_frames, True, g)
-        loss = model.loss(pred, b.stokes, torch.ones(4))
+        loss = model.loss(pred, b.stokes)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

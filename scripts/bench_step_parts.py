@@ -5,8 +5,7 @@ machine's matmul rate (to compare this CPU with others): the occupancy-grid refr
 of a refresh), and ``sample_rays`` of ``train.batch_rays`` rays with and without the grid, for
 an untrained model of ``--config`` (docs/quality.md, "Throughput"), and each head's fused
 compositing against the unfused chain. Times are means over ``--repeats`` calls after one
-untimed call; compare them only within one run. ``--glibc-defaults`` skips the trainer's heap
-setting, for an A/B of two runs.
+untimed call; compare them only within one run.
 
     python scripts/bench_step_parts.py --config configs/experiments/demo.yaml
 """
@@ -23,7 +22,6 @@ from nesp_s2l2.fields.heads import PolarHead, build_head
 from nesp_s2l2.model.pipeline import build_model
 from nesp_s2l2.render.samplers import sample_rays
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.memory import keep_freed_memory
 
 
 def _ms(fn: Callable[[], object], repeats: int) -> float:
@@ -38,15 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--config", default="configs/experiments/demo.yaml")
     p.add_argument("--repeats", type=int, default=10)
-    p.add_argument(
-        "--glibc-defaults",
-        action="store_true",
-        help="leave glibc's heap thresholds as they are (the trainer raises them on CPU: "
-        "nesp_s2l2.train.memory.keep_freed_memory); compare the two runs' timings",
-    )
     args = p.parse_args(argv)
-    if not args.glibc_defaults:
-        keep_freed_memory()
     cfg = load_config(args.config)
     a = torch.randn(4096, 4096)
     for threads in (2, 1):

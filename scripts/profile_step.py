@@ -68,16 +68,14 @@ def _label_stages(model) -> None:
 
 def _step(tr: Trainer) -> int:
     """One training step as Trainer.train runs it, with phase labels; returns samples."""
-    cfg = tr.config
     with record_function("grid schedule"):
         tr.model.before_train_step(tr.step, tr.grid_gen)
     with record_function("ray batch"):
-        idx = torch.randint(len(tr.rays), (cfg.train.batch_rays,), generator=tr.ray_gen)
-        rays = tr.rays.index(idx)
+        rays = tr.batcher.next_train(tr.step)
     with record_function("forward"):
         pred, stats = tr.model(rays.origins, rays.directions, rays.camera_frames, True, tr.ray_gen)
     with record_function("loss"):
-        loss = tr.model.loss(pred, rays.stokes, tr.weights)
+        loss = tr.model.loss(pred, rays.target, rays.mask)
     with record_function("backward"):
         tr.optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -26,10 +26,12 @@ def build_parser() -> argparse.ArgumentParser:
         prog="nesp-train",
         description=(
             "Train a polarimetric radiance field (heads: s2l2, duff, duff_linear, theta_phi) on "
-            "a Stokes dataset. Writes <out>/config.yaml (resolved config), "
-            "<out>/checkpoints/last.pt, <out>/train_log.jsonl and <out>/metrics.json "
-            "(held-out metrics incl. the singular-band jump metrics, timing, world_size). "
-            "Ctrl-C saves the last checkpoint; continue with --resume."
+            "a Stokes dataset. Writes <out>/config.yaml (resolved config; data.root and "
+            "data.generate saved absolute, so the run folder works from any folder), "
+            "<out>/checkpoints/last.pt (and previous.pt, the one before), "
+            "<out>/train_log.jsonl and <out>/metrics.json (held-out metrics incl. the "
+            "singular-band jump metrics, timing, world_size). Ctrl-C saves the last "
+            "checkpoint; continue with --resume."
         ),
         epilog=(
             "Overrides: key.sub=value pairs, values parsed as YAML (1e-3 is a float), e.g. "
@@ -44,7 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", help="run folder to write (required unless --show-config)")
     parser.add_argument(
-        "--resume", action="store_true", help="continue from <out>/checkpoints/last.pt"
+        "--resume",
+        action="store_true",
+        help="continue from <out>/checkpoints/last.pt (previous.pt when last.pt is damaged)",
     )
     parser.add_argument(
         "--reuse",
@@ -64,11 +68,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parse_config_args(build_parser(), argv)
     config_path = args.config
+    if args.out is None and not args.show_config:
+        print("nesp-train: error: --out is required (the run folder)", file=sys.stderr)
+        return 2
     if config_path is None:
         if not args.resume:
             print("nesp-train: error: --config is required (unless --resume)", file=sys.stderr)
             return 2
         config_path = str(Path(args.out) / "config.yaml")
+        if not Path(config_path).is_file():
+            print(
+                f"nesp-train: error: --resume: {args.out} is not a run folder (no config.yaml)",
+                file=sys.stderr,
+            )
+            return 2
     try:
         config = load_config(config_path, args.overrides)
     except (ValueError, FileNotFoundError) as exc:

@@ -18,10 +18,12 @@ axis takes the place of the colour channels, and the head works on one channel (
 buffer, so checkpoints carry it) and refuses others outside their range unless asked to
 extrapolate (:meth:`PolarRadianceModel.check_wavelengths`).
 
-The model also owns its training policy, as nerfacc's estimators do: the loss
-(:meth:`PolarRadianceModel.loss`) and the occupancy-grid schedule
-(:meth:`PolarRadianceModel.before_train_step`: coarse sampling during the warm-up, then a grid
-refresh every ``sampler.grid_update_every`` steps). The training loop only calls them.
+The model also owns its training policy, as nerfstudio's models do: the loss with its
+weights (:meth:`PolarRadianceModel.loss`, ``train.loss_weights``), the step hook
+(:meth:`PolarRadianceModel.before_train_step`: the occupancy grid's own schedule,
+:meth:`OccupancyGrid.update_every_n_steps`, as in nerfacc), its training statistics
+(:meth:`PolarRadianceModel.train_stats`) and the end of training
+(:meth:`PolarRadianceModel.end_training`). The training loop only calls them.
 """
 
 from __future__ import annotations
@@ -84,6 +86,7 @@ class PolarRadianceModel(nn.Module):
         aabb: ``(2, 3)`` scene box used for sampling (already padded).
         channels: colour channels C (1 for a spectral model).
         wavelengths_nm: a spectral model's training wavelengths (nm); None otherwise.
+        loss_weights: the loss weight of s0, s1, s2, s3 (default: all 1).
     """
 
     def __init__(
@@ -93,6 +96,7 @@ class PolarRadianceModel(nn.Module):
         aabb: torch.Tensor,
         channels: int,
         wavelengths_nm: list[float] | None = None,
+        loss_weights: list[float] | None = None,
     ) -> None:
         super().__init__()
         self.spectral = bool(model.spectral)
@@ -139,19 +143,27 @@ class PolarRadianceModel(nn.Module):
         self.num_samples = sampler.num_samples
         self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
-        self.grid_warmup = sampler.grid_warmup
-        self.grid_update_every = sampler.grid_update_every
-        self.grid_update_fraction = sampler.grid_update_fraction
         self.early_stop_eps = sampler.early_stop_eps
         self.alpha_threshold = sampler.alpha_threshold
         self.grid = (
             OccupancyGrid(
-                self.aabb, sampler.grid_resolution, sampler.grid_threshold, sampler.grid_decay
+                self.aabb,
+                sampler.grid_resolution,
+                sampler.grid_threshold,
+                sampler.grid_decay,
+                warmup_steps=sampler.grid_warmup,
+                update_every=sampler.grid_update_every,
+                update_fraction=sampler.grid_update_fraction,
             )
             if sampler.occupancy
             else None
         )
         self.channels = channels
+        weights = [1.0, 1.0, 1.0, 1.0] if loss_weights is None else [float(w) for w in loss_weights]
+        if len(weights) != 4:
+            raise ValueError(f"loss_weights: needs 4 weights (s0, s1, s2, s3), got {weights}")
+        # not persistent: a run's weights come from its config, not from its checkpoint
+        self.register_buffer("loss_weights", torch.tensor(weights), persistent=False)
 
     @property
     def wavelength_range_nm(self) -> tuple[float, float] | None:
@@ -292,40 +304,49 @@ class PolarRadianceModel(nn.Module):
         self,
         pred: torch.Tensor,
         target: torch.Tensor,
-        weights: torch.Tensor,
         mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """The training loss of a batch: :func:`stokes_loss` (shapes there)."""
-        return stokes_loss(pred, target, weights, mask)
+        """The training loss of a batch: :func:`stokes_loss` with the model's
+        ``loss_weights`` (shapes there)."""
+        return stokes_loss(pred, target, self.loss_weights, mask)
 
     def before_train_step(self, step: int, generator: torch.Generator | None = None) -> None:
-        """The occupancy-grid schedule, called before training step ``step`` (0-based).
-
-        Until ``grid_warmup`` steps every cell counts as occupied and rays use the coarse
-        ``warmup_samples``; from then on the grid is refreshed (``grid_update_fraction`` of its
-        cells) every ``grid_update_every`` steps, starting at step ``grid_warmup``.
-        """
+        """Called before training step ``step`` (0-based): the occupancy grid's schedule
+        (:meth:`OccupancyGrid.update_every_n_steps`); coarse ``warmup_samples`` per ray while
+        the grid is warming up (every cell counts as occupied then)."""
         if self.grid is None:
             self.warming_up = False
             return
-        self.warming_up = step < self.grid_warmup
-        if not self.warming_up and (step - self.grid_warmup) % self.grid_update_every == 0:
-            self.update_grid(generator, self.grid_update_fraction)
+        self.warming_up = self.grid.warming_up(step)
+        self.grid.update_every_n_steps(step, self.grid_density_fn(), self.step_size, generator)
+
+    def end_training(self) -> None:
+        """Training is over: full sampling from now on (the grid's warm-up no longer
+        applies)."""
+        self.warming_up = False
+
+    def train_stats(self) -> dict[str, float]:
+        """Training statistics for logs and metrics: ``occupied_fraction`` of the occupancy
+        grid (1 without a grid)."""
+        return {"occupied_fraction": self.grid.occupied_fraction if self.grid is not None else 1.0}
+
+    def grid_density_fn(self):
+        """The density the occupancy grid is estimated from (box positions ``(M, 3)`` →
+        ``(M,)``); with the wavelength in the trunk, at the middle of the trained range."""
+        if not (self.spectral and self.field.wavelength_in_trunk):
+            return self.field.density
+        middle = 0.5 * sum(self.wavelength_range_nm)
+
+        def density(x: torch.Tensor) -> torch.Tensor:
+            return self.field.density(x, torch.full(x.shape[:-1], middle, device=x.device))
+
+        return density
 
     @torch.no_grad()
     def update_grid(self, generator: torch.Generator | None = None, fraction: float = 1.0) -> None:
-        """Refresh the occupancy grid from the current density (no-op without a grid). With
-        the wavelength in the trunk, the density at the middle of the trained range."""
-        if self.grid is None:
-            return
-        density = self.field.density
-        if self.spectral and self.field.wavelength_in_trunk:
-            middle = 0.5 * sum(self.wavelength_range_nm)
-
-            def density(x: torch.Tensor) -> torch.Tensor:
-                return self.field.density(x, torch.full(x.shape[:-1], middle, device=x.device))
-
-        self.grid.update(density, self.step_size, generator, fraction)
+        """Refresh the occupancy grid from the current density now (no-op without a grid)."""
+        if self.grid is not None:
+            self.grid.update(self.grid_density_fn(), self.step_size, generator, fraction)
 
 
 def build_model(
@@ -334,10 +355,16 @@ def build_model(
     scene_bbox: torch.Tensor,
     channels: int,
     wavelengths_nm: list[float] | None = None,
+    loss_weights: list[float] | None = None,
 ) -> PolarRadianceModel:
     """The model of a config over a dataset's ``(2, 3)`` scene box (grown by
     ``sampler.box_padding``), for ``channels`` colour channels (a spectral model: 1 channel
-    and its training ``wavelengths_nm``)."""
+    and its training ``wavelengths_nm``), with the loss weights of s0..s3."""
     return PolarRadianceModel(
-        model, sampler, padded_box(scene_bbox, sampler.box_padding), channels, wavelengths_nm
+        model,
+        sampler,
+        padded_box(scene_bbox, sampler.box_padding),
+        channels,
+        wavelengths_nm,
+        loss_weights,
     )

@@ -144,15 +144,29 @@ class OccupancyGrid(nn.Module):
     1 − exp(−d · step) > threshold, ``step`` the sampler's bin length (nerfacc's rule). All
     cells start occupied. Buffers travel with ``state_dict``.
 
+    The grid owns its training schedule, as nerfacc's ``OccupancyGrid.update_every_n_steps``
+    does: nothing is estimated during ``warmup_steps`` steps, then ``update_fraction`` of the
+    cells are refreshed every ``update_every`` steps, starting at step ``warmup_steps``.
+
     Args:
         aabb: ``(2, 3)`` scene box.
         resolution: R cells per axis.
         threshold: opacity threshold of one sampling step.
         decay: per-update decay of the running density.
+        warmup_steps: training steps before the first estimate.
+        update_every: training steps between refreshes.
+        update_fraction: share of the cells refreshed each time.
     """
 
     def __init__(
-        self, aabb: torch.Tensor, resolution: int = 64, threshold: float = 0.01, decay: float = 0.95
+        self,
+        aabb: torch.Tensor,
+        resolution: int = 64,
+        threshold: float = 0.01,
+        decay: float = 0.95,
+        warmup_steps: int = 0,
+        update_every: int = 16,
+        update_fraction: float = 1.0,
     ) -> None:
         super().__init__()
         if resolution < 1:
@@ -162,6 +176,11 @@ class OccupancyGrid(nn.Module):
         self.resolution = int(resolution)
         self.threshold = float(threshold)
         self.decay = float(decay)
+        if update_every < 1:
+            raise ValueError(f"update_every: must be positive, got {update_every}")
+        self.warmup_steps = int(warmup_steps)
+        self.update_every = int(update_every)
+        self.update_fraction = float(update_fraction)
         self.register_buffer("aabb", torch.as_tensor(aabb, dtype=torch.float32).clone())
         r = self.resolution
         self.register_buffer("density", torch.full((r * r * r,), float("inf")))
@@ -211,6 +230,25 @@ class OccupancyGrid(nn.Module):
     @property
     def occupied_fraction(self) -> float:
         return float(self.occupied.float().mean())
+
+    def warming_up(self, step: int) -> bool:
+        """True before training step ``warmup_steps`` (no estimate yet: every cell counts)."""
+        return step < self.warmup_steps
+
+    def update_every_n_steps(
+        self,
+        step: int,
+        density_fn: Callable[[torch.Tensor], torch.Tensor],
+        step_size: float,
+        generator: torch.Generator | None = None,
+    ) -> bool:
+        """The schedule, called before training step ``step`` (0-based): :meth:`update`
+        with ``update_fraction`` at steps ``warmup_steps + k · update_every``; returns whether
+        it updated."""
+        if self.warming_up(step) or (step - self.warmup_steps) % self.update_every:
+            return False
+        self.update(density_fn, step_size, generator, self.update_fraction)
+        return True
 
     @torch.no_grad()
     def update(

@@ -1,3 +1,5 @@
-"""Training: configs (:mod:`.config`), the assembled model (:mod:`.model`), the loop
-(:mod:`.trainer`), metrics (:mod:`.metrics`), evaluation (:mod:`.evaluation`) and
-checkpoints (:mod:`.checkpoints`)."""
+"""Training: the experiment config (:mod:`.config`), what it builds (:mod:`.experiment`), the
+loop (:mod:`.trainer`) with its learning-rate schedule (:mod:`.schedule`), device choice
+(:mod:`.devices`), data-parallel parts (:mod:`.data_parallel`), callbacks (:mod:`.callbacks`),
+checkpoints (:mod:`.checkpoints`) and ``metrics.json`` (:mod:`.run_metrics`); run folders
+and their identity (:mod:`.identity`, :mod:`.runs`), runs side by side (:mod:`.parallel`)."""

@@ -12,9 +12,17 @@ from pathlib import Path
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.model import PolarRadianceModel
-from nesp_s2l2.train.checkpoints import checkpoint_path, load_checkpoint
-from nesp_s2l2.train.config import ExperimentConfig, config_to_dict, load_config
-from nesp_s2l2.train.trainer import Trainer, TrainerCallback, model_of, resolve_device
+from nesp_s2l2.train.callbacks import TrainerCallback
+from nesp_s2l2.train.checkpoints import (
+    checkpoint_path,
+    load_run_checkpoint,
+    previous_checkpoint_path,
+)
+from nesp_s2l2.train.config import ExperimentConfig, load_config
+from nesp_s2l2.train.devices import resolve_device
+from nesp_s2l2.train.experiment import model_of
+from nesp_s2l2.train.identity import experiment_fingerprint, run_mismatch
+from nesp_s2l2.train.trainer import Trainer
 
 __all__ = [
     "TrainedRun",
@@ -36,30 +44,24 @@ class TrainedRun:
     reused: bool  # True: nothing was trained in this call
 
 
-def _comparable(values: dict) -> dict:
-    """A config dict without the keys that say how a run ran rather than what it is."""
-    return {**values, "train": {k: v for k, v in values["train"].items() if k != "threads"}}
-
-
 def same_experiment(a: ExperimentConfig, b: ExperimentConfig) -> bool:
-    """True when two configs describe the same training (``train.threads`` aside)."""
-    return _comparable(config_to_dict(a)) == _comparable(config_to_dict(b))
+    """True when two configs describe the same training (``train.threads`` aside; relative
+    data paths are taken from the current working directory)."""
+    return experiment_fingerprint(a) == experiment_fingerprint(b)
 
 
 def run_is_finished(config: ExperimentConfig, run_dir: str | os.PathLike) -> bool:
-    """``run_dir`` holds a finished run (``metrics.json``) of exactly ``config``."""
+    """``run_dir`` holds a finished run (``metrics.json``) of exactly ``config`` (its run
+    manifest, :mod:`nesp_s2l2.train.identity`)."""
     run_dir = Path(run_dir)
-    if not (run_dir / "metrics.json").is_file() or not (run_dir / "config.yaml").is_file():
-        return False
-    return same_experiment(load_config(run_dir / "config.yaml"), config)
+    return (run_dir / "metrics.json").is_file() and run_mismatch(run_dir, config) is None
 
 
 def _resumable(config: ExperimentConfig, run_dir: Path) -> bool:
-    path = checkpoint_path(run_dir)
-    if not path.is_file():
-        return False
-    saved = load_checkpoint(path).get("config")
-    return saved is not None and _comparable(saved) == _comparable(config_to_dict(config))
+    """An interrupted run of ``config`` is in ``run_dir`` (a checkpoint and its manifest)."""
+    paths = (checkpoint_path(run_dir), previous_checkpoint_path(run_dir))
+    has_checkpoint = any(p.is_file() for p in paths)
+    return has_checkpoint and run_mismatch(run_dir, config) is None
 
 
 def train_or_reuse(
@@ -99,15 +101,18 @@ def load_trained_model(
     run_dir: str | os.PathLike, device: str | None = None
 ) -> tuple[ExperimentConfig, PolarRadianceModel]:
     """(config, trained model in eval mode) of a run folder written by :class:`Trainer`;
-    the dataset is not needed (the checkpoint holds the scene box and channel count).
+    the dataset is not needed (the checkpoint holds the scene box and channel count). A
+    damaged ``last.pt`` falls back to ``previous.pt`` with a warning.
 
     Args:
         device: override of ``train.device`` (default: the config's, ``auto``: CUDA if present).
     """
     run_dir = Path(run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise FileNotFoundError(f"{run_dir}: not a run folder (no config.yaml)")
     config = load_config(run_dir / "config.yaml")
     dev = resolve_device(device or config.train.device)
-    state = load_checkpoint(checkpoint_path(run_dir), map_location=dev)
+    state, _ = load_run_checkpoint(run_dir, map_location=dev)
     wavelengths = state.get("wavelengths_nm")
     model = model_of(config, state["scene_bbox"], int(state["channels"]), wavelengths).to(dev)
     model.load_state_dict(state["model"])

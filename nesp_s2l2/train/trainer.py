@@ -1,24 +1,28 @@
-"""Training loop: random ray batches → the model's loss → Adam, with an exponential or cosine
-learning-rate schedule (optional warm-up), periodic evaluation, atomic checkpoints, resume, and
+"""The training loop: batches from a :class:`nesp_s2l2.data.batches.RayBatcher` → the
+model's loss → Adam at the scheduled learning rate (:func:`nesp_s2l2.train.schedule.lr_at`),
+with logging and a progress bar, periodic quick evaluations, checkpoints (resume) and
 data-parallel training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on
 CPU, nccl on CUDA).
 
-The loop owns no model policy: the loss is :meth:`PolarRadianceModel.loss` and the
-occupancy-grid schedule :meth:`PolarRadianceModel.before_train_step`.
+The loop owns no model policy: it calls the model's step hook
+(:meth:`PolarRadianceModel.before_train_step`, the occupancy grid's schedule), its loss (with
+its own weights), its :meth:`~PolarRadianceModel.train_stats` and
+:meth:`~PolarRadianceModel.end_training`. Optional measurements (the bare-MLP throughput probe)
+ride along as callbacks (:mod:`nesp_s2l2.train.callbacks`); ``metrics.json`` is assembled by
+:mod:`nesp_s2l2.train.run_metrics`.
 
-Spectral datasets (one channel per wavelength band): a band-as-channel model fits every
-training band (``data.bands_nm``, default all) as a colour channel; a spectral model
-(``model.spectral``) draws (ray, band) pairs — ``train.bands_per_ray`` distinct training bands
-per ray — and is scored at ``eval.bands_nm`` (default: the training bands), with per-band
-metrics under ``per_channel`` in metrics.json. Optional measurements
-(the bare-MLP throughput probe) ride along as callbacks (:class:`TrainerCallback`).
+A spectral model (``model.spectral``) trains on (ray, band) pairs; a band-as-channel model
+on the training bands (``data.bands_nm``) as colour channels.
 
-Run folder layout::
+Run folder layout (self-contained: ``data.root`` and ``data.generate`` are saved as absolute
+paths, so the folder is read the same from any working directory)::
 
-    <run_dir>/config.yaml            resolved config
-    <run_dir>/checkpoints/last.pt    model, optimizer, grid, step, RNG states, counters
-    <run_dir>/metrics.json           final held-out metrics + timing
-    <run_dir>/train_log.jsonl        one line per progress update / quick evaluation
+    <run_dir>/config.yaml                resolved config
+    <run_dir>/checkpoints/last.pt        model, optimizer, grid, step, RNG states, counters
+    <run_dir>/checkpoints/previous.pt    the checkpoint before it (fallback when last.pt is damaged)
+    <run_dir>/metrics.json               final held-out metrics + timing
+    <run_dir>/train_log.jsonl            one line per progress update / quick evaluation
+    <run_dir>/.nesp_run.json             manifest: the experiment's fingerprint
 """
 
 from __future__ import annotations
@@ -28,31 +32,30 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Protocol
 
 import torch
-from torch import nn
 from tqdm import tqdm
 
+from nesp_s2l2.data.batches import RayBatcher
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
-from nesp_s2l2.eval.throughput import ThroughputProbe
-from nesp_s2l2.eval.views import evaluate_views
 from nesp_s2l2.io.atomic import write_json_atomic
-from nesp_s2l2.model import PolarRadianceModel, adam, build_model
+from nesp_s2l2.model import adam
+from nesp_s2l2.train.callbacks import TrainerCallback, default_callbacks
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
-    load_checkpoint,
+    load_run_checkpoint,
     save_checkpoint,
 )
-from nesp_s2l2.train.config import (
-    ExperimentConfig,
-    config_to_dict,
-    save_config,
-)
-from nesp_s2l2.train.memory import keep_freed_memory
+from nesp_s2l2.train.config import ExperimentConfig, config_to_dict
+from nesp_s2l2.train.data_parallel import init_process_group, max_over_ranks, wrap_ddp
+from nesp_s2l2.train.devices import resolve_device
+from nesp_s2l2.train.experiment import model_of, training_bands
+from nesp_s2l2.train.identity import run_config, start_run_folder
+from nesp_s2l2.train.run_metrics import eval_split, quick_metrics, run_metrics
+from nesp_s2l2.train.schedule import lr_at
 
 __all__ = [
     "Trainer",
@@ -66,96 +69,16 @@ __all__ = [
 ]
 
 
-def resolve_device(name: str) -> torch.device:
-    """``auto`` → CUDA when available (the local rank's GPU under torchrun), else CPU."""
-    if name == "auto":
-        if torch.cuda.is_available():
-            return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
-        return torch.device("cpu")
-    dev = torch.device(name)
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"train.device = {name!r}, but CUDA is not available")
-    return dev
-
-
-def model_of(
-    config: ExperimentConfig,
-    scene_bbox: torch.Tensor,
-    channels: int,
-    wavelengths_nm: list[float] | None = None,
-) -> PolarRadianceModel:
-    """The (untrained) model of an experiment config over a dataset's scene box (a spectral
-    model: 1 channel and its training ``wavelengths_nm``)."""
-    return build_model(config.model, config.sampler, scene_bbox, channels, wavelengths_nm)
-
-
-def training_bands(config: ExperimentConfig, dataset: PolarDataset) -> list[float] | None:
-    """The wavelengths (nm) a run trains on: ``data.bands_nm`` or all bands of a spectral
-    dataset; None for a colour dataset. ValueError (naming the key) when ``model.spectral``
-    needs a spectral dataset or a band is not in the dataset."""
-    bands = dataset.wavelengths_nm
-    if bands is None:
-        if config.model.spectral or config.data.bands_nm is not None:
-            key = "model.spectral" if config.model.spectral else "data.bands_nm"
-            raise ValueError(
-                f"{key}: needs a spectral dataset (one channel per wavelength band, named in "
-                f"nm); {dataset.root} has channels {dataset.channels}"
-            )
-        return None
-    if config.data.bands_nm is None:
-        return list(bands)
-    return [bands[i] for i in band_indices(bands, config.data.bands_nm, "data.bands_nm")]
-
-
-def lr_at(config: ExperimentConfig, progress: float, step: int) -> float:
-    """Learning rate at ``progress`` (share of the budget, 0 … 1) and optimizer ``step``:
-    ``train.lr`` → ``train.lr_final`` along ``train.lr_schedule`` (exponential, or cosine),
-    times a linear warm-up from 1/100 over the first ``train.lr_warmup_steps`` steps."""
-    t = config.train
-    p = min(max(progress, 0.0), 1.0)
-    if t.lr_schedule == "cosine":
-        lr = t.lr_final + (t.lr - t.lr_final) * 0.5 * (1.0 + math.cos(math.pi * p))
-    else:
-        lr = t.lr * (t.lr_final / t.lr) ** p
-    if t.lr_warmup_steps > 0 and step < t.lr_warmup_steps:
-        lr *= 0.01 + 0.99 * step / t.lr_warmup_steps
-    return lr
-
-
-class TrainerCallback(Protocol):
-    """An optional measurement riding along training (e.g.
-    :class:`nesp_s2l2.eval.throughput.ThroughputProbe`). ``name`` keys its checkpoint state."""
-
-    name: str
-
-    def on_step(self, trainer: Trainer, samples: int, seconds: float) -> None:
-        """After each training step: network ``samples`` evaluated, the step's ``seconds``."""
-
-    def metrics(self) -> dict:
-        """Entries merged into ``metrics.json``."""
-
-    def state_dict(self) -> dict: ...
-
-    def load_state_dict(self, state: dict) -> None: ...
-
-
-def default_callbacks(config: ExperimentConfig) -> list[TrainerCallback]:
-    """The measurements a config asks for: the bare-MLP throughput probe every
-    ``train.bare_mlp_every`` steps (off when 0, or when ``train.bare_mlp_seconds`` is 0)."""
-    t = config.train
-    if t.bare_mlp_every > 0 and t.bare_mlp_seconds != 0:
-        return [ThroughputProbe(t.bare_mlp_every)]
-    return []
-
-
 class Trainer:
     """Fit a :class:`PolarRadianceModel` to a dataset and write a run folder.
 
     Args:
-        config: the experiment.
+        config: the experiment (its relative ``data.root`` / ``data.generate`` are taken
+            from the current working directory and saved absolute).
         run_dir: output folder.
         dataset: an already loaded dataset (default: :func:`prepare_dataset` of ``config.data``).
-        resume: continue from ``<run_dir>/checkpoints/last.pt``.
+        resume: continue from the run folder's checkpoint (``last.pt``, or ``previous.pt``
+            when ``last.pt`` is damaged).
         progress: show a tqdm progress bar.
         callbacks: measurements riding along (default: :func:`default_callbacks` of the
             config).
@@ -170,6 +93,7 @@ class Trainer:
         progress: bool = True,
         callbacks: list[TrainerCallback] | None = None,
     ) -> None:
+        config = run_config(config)
         self.config = config
         self.run_dir = Path(run_dir)
         self.world_size = int(os.environ.get("WORLD_SIZE", "1"))
@@ -177,14 +101,9 @@ class Trainer:
         self.device = resolve_device(config.train.device)
         if config.train.threads:
             torch.set_num_threads(config.train.threads)
-        if self.device.type == "cpu":
-            keep_freed_memory()  # CPU steps allocate MB-sized temporaries op after op
         self.distributed = self.world_size > 1
-        if self.distributed and not torch.distributed.is_initialized():
-            backend = "nccl" if self.device.type == "cuda" else "gloo"
-            if self.device.type == "cuda":
-                torch.cuda.set_device(self.device)
-            torch.distributed.init_process_group(backend=backend)
+        if self.distributed:
+            init_process_group(self.device)
         self.is_main = self.rank == 0
         self.show_progress = progress and self.is_main
         self.dataset = dataset if dataset is not None else prepare_dataset(config.data, self.rank)
@@ -201,47 +120,36 @@ class Trainer:
             self.train_wavelengths if self.spectral else None,
         ).to(self.device)
         self.optimizer = adam(self.model.parameters(), config.train.lr)
-        self.ddp: nn.Module | None = None
-        if self.distributed:
-            ids = [self.device.index] if self.device.type == "cuda" else None
-            try:  # the grid buffers are updated identically on every rank: no per-step sync
-                self.ddp = nn.parallel.DistributedDataParallel(
-                    self.model, device_ids=ids, forward_sync_buffers=False
-                )
-            except TypeError:  # older torch
-                self.ddp = nn.parallel.DistributedDataParallel(
-                    self.model, device_ids=ids, broadcast_buffers=False
-                )
+        self.ddp = wrap_ddp(self.model, self.device) if self.distributed else None
         self.rays = split_rays(self.dataset, config.data.train_split).to(self.device)
-        if self.rays.stokes is None:
-            raise ValueError(f"split {config.data.train_split!r} has no images to train on")
-        if self.rays.mask is not None and not bool(self.rays.mask.any()):
-            raise ValueError(
-                f"split {config.data.train_split!r}: every target entry is masked (not observed)"
-            )
-        self.weights = torch.tensor(config.train.loss_weights, device=self.device)
-        if self.spectral:  # dataset channel of each training band, and its wavelength
-            idx = band_indices(self.dataset.wavelengths_nm, self.train_wavelengths, "bands")
-            self.band_channels = torch.tensor(idx, device=self.device)
-            self.band_nm = torch.tensor(self.train_wavelengths, device=self.device)
         # Ray choice differs per rank; grid updates use the same seed everywhere.
         self.ray_gen = torch.Generator(device=self.device).manual_seed(
             config.train.seed * 1000 + self.rank + 1
         )
         self.grid_gen = torch.Generator(device=self.device).manual_seed(config.train.seed + 7)
+        lam = self.train_wavelengths if self.spectral else None  # (ray, band) batches
+        self.batcher = RayBatcher(
+            self.rays,
+            config.train.batch_rays // self.world_size,
+            self.ray_gen,
+            band_channels=None
+            if lam is None
+            else band_indices(self.dataset.wavelengths_nm, lam, "bands"),
+            band_nm=lam,
+            bands_per_ray=config.train.bands_per_ray,
+            split=config.data.train_split,
+        )
         self.step = 0
         self.elapsed = 0.0  # training seconds so far (all sessions), evaluation excluded
         self.samples = 0  # network evaluations (this rank) so far
         self.rays_done = 0
         self.losses: list[float] = []
         self.callbacks = default_callbacks(config) if callbacks is None else list(callbacks)
+        self._keep_previous = True  # False after falling back from a damaged last.pt
         if resume:
-            self._load(checkpoint_path(self.run_dir))
+            self._load()
         if self.is_main:
-            self.run_dir.mkdir(parents=True, exist_ok=True)
-            save_config(config, self.run_dir / "config.yaml")
-            if not resume:  # a fresh run starts a fresh log
-                (self.run_dir / "train_log.jsonl").unlink(missing_ok=True)
+            start_run_folder(self.run_dir, config, fresh=not resume)
 
     # ---------------------------------------------------------------- checkpoints
     def _state(self) -> dict:
@@ -264,11 +172,14 @@ class Trainer:
         }
 
     def save(self) -> None:
+        """Write ``last.pt`` (the one it replaces becomes ``previous.pt``)."""
         if self.is_main:
-            save_checkpoint(checkpoint_path(self.run_dir), self._state())
+            save_checkpoint(checkpoint_path(self.run_dir), self._state(), self._keep_previous)
+            self._keep_previous = True
 
-    def _load(self, path: Path) -> None:
-        state = load_checkpoint(path, map_location=self.device)
+    def _load(self) -> None:
+        state, path = load_run_checkpoint(self.run_dir, map_location=self.device)
+        self._keep_previous = path == checkpoint_path(self.run_dir)
         self.model.load_state_dict(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.step = int(state["step"])
@@ -292,17 +203,9 @@ class Trainer:
                 fh.write(json.dumps(record) + "\n")
 
     def _synced_seconds(self, seconds: float) -> float:
-        """The step's duration, the same on every rank (the slowest rank's) under DDP.
-
-        The lr schedule and the end of training follow ``elapsed`` when
-        ``train.max_seconds`` is set; ranks with different clocks would otherwise get
-        different learning rates or stop at different steps (and hang in all-reduce).
-        """
-        if not self.distributed:
-            return seconds
-        t = torch.tensor([seconds], dtype=torch.float64, device=self.device)
-        torch.distributed.all_reduce(t, op=torch.distributed.ReduceOp.MAX)
-        return float(t.item())
+        """The step's duration, the slowest rank's under DDP: the lr schedule and the end of
+        training follow ``elapsed``, which must agree on every rank (else all-reduce hangs)."""
+        return max_over_ranks(seconds, self.device) if self.distributed else seconds
 
     def progress(self) -> float:
         """Share of the budget used: the further of steps and seconds."""
@@ -312,77 +215,39 @@ class Trainer:
         return p
 
     def train_step(self) -> float:
-        """One optimizer step on a random batch (this rank's share of ``train.batch_rays``);
-        returns the loss. The caller runs the model's grid schedule first."""
-        cfg = self.config
-        batch = max(1, cfg.train.batch_rays // self.world_size)
-        idx = torch.randint(len(self.rays), (batch,), generator=self.ray_gen, device=self.device)
-        rays = self.rays.index(idx)
+        """One optimizer step on the batcher's next batch (this rank's share of
+        ``train.batch_rays``); returns the loss. The caller runs the model's step hook first."""
+        batch = self.batcher.next_train(self.step)
         net = self.ddp if self.ddp is not None else self.model
-        target, mask, wavelengths = rays.stokes, rays.mask, None
-        if self.spectral:  # (ray, band) pairs: bands_per_ray distinct training bands per ray
-            k = len(self.train_wavelengths)
-            m = min(cfg.train.bands_per_ray, k)
-            pick = torch.rand(batch, k, generator=self.ray_gen, device=self.device)
-            pick = pick.argsort(dim=-1)[:, :m]  # (B, m) indices into the training bands
-            channel = self.band_channels[pick]
-            target = target.gather(1, channel.unsqueeze(-1).expand(-1, -1, 4))
-            if mask is not None:
-                mask = mask.gather(1, channel.unsqueeze(-1).expand(-1, -1, 4))
-            wavelengths = self.band_nm[pick]
         pred, stats = net(
-            rays.origins, rays.directions, rays.camera_frames, True, self.ray_gen, wavelengths
+            batch.origins,
+            batch.directions,
+            batch.camera_frames,
+            True,
+            self.batcher.generator,
+            batch.wavelengths,
         )
-        loss = self.model.loss(pred, target, self.weights, mask)
+        loss = self.model.loss(pred, batch.target, batch.mask)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         for group in self.optimizer.param_groups:
-            group["lr"] = lr_at(cfg, self.progress(), self.step)
+            group["lr"] = lr_at(self.config, self.progress(), self.step)
         self.optimizer.step()
         self.samples += stats["samples"]
-        self.rays_done += batch
+        self.rays_done += len(batch)
         return float(loss.detach())
 
-    def eval_wavelengths(self) -> list[float] | None:
-        """A spectral model's evaluation wavelengths (``eval.bands_nm`` or the training
-        bands); None otherwise."""
-        if not self.spectral:
-            return None
-        return list(self.config.eval.bands_nm or self.train_wavelengths)
-
-    def eval_views(self) -> tuple[list, list[float] | None, list[str] | None]:
-        """(views of the eval split, the wavelengths a spectral model renders them at, the
-        channel names for per-band metrics) — the views hold just those bands."""
-        cfg = self.config
-        lam = self.eval_wavelengths()
-        dataset = self.dataset
-        if lam is not None:
-            dataset = select_bands(dataset, lam, "eval.bands_nm")
-        views = dataset.splits.get(cfg.data.eval_split) or []
-        if cfg.eval.max_views:
-            views = views[: cfg.eval.max_views]
-        names = None if dataset.wavelengths_nm is None else dataset.channels
-        return views, lam, names
+    def eval_split(self):
+        """The views of the eval split, as :func:`nesp_s2l2.train.run_metrics.eval_split`."""
+        return eval_split(self.config, self.dataset, self.spectral, self.train_wavelengths)
 
     def quick_eval(self) -> dict | None:
-        views, lam, _ = self.eval_views()
-        if not views or not self.is_main:
+        """s0 and Stokes PSNR on the eval split's first view (main rank; None elsewhere)."""
+        split = self.eval_split()
+        if not split.views or not self.is_main:
             return None
-        m = evaluate_views(
-            self.model,
-            views[:1],
-            self.config.eval.chunk,
-            self.config.eval.band_degrees,
-            self.device,
-            wavelengths_nm=lam,
-            extrapolate=self.config.eval.extrapolate,
-        )
-        return {
-            "step": self.step,
-            "elapsed": self.elapsed,
-            "s0_psnr": m["s0_psnr"],
-            "stokes_psnr": m["stokes_psnr"],
-        }
+        m = quick_metrics(self.config, self.model, split, self.device)
+        return {"step": self.step, "elapsed": self.elapsed, **m}
 
     def train(self) -> dict:
         """Train until the budget is spent, then evaluate and write ``metrics.json``.
@@ -422,7 +287,7 @@ class Trainer:
                         "loss": loss,
                         "rays_per_s": window_rays / dt,
                         "samples_per_ray": window_samples / max(window_rays / self.world_size, 1),
-                        "occupied": self.model.grid.occupied_fraction if self.model.grid else 1.0,
+                        "occupied": self.model.train_stats()["occupied_fraction"],
                         "lr": self.optimizer.param_groups[0]["lr"],
                         "elapsed": self.elapsed,
                     }
@@ -457,55 +322,20 @@ class Trainer:
                 )
             raise
         bar.close()
-        self.model.warming_up = False
+        self.model.end_training()
         self.save()
         return self.finish()
 
     def finish(self) -> dict:
         """Evaluate on the eval split, add the callbacks' measurements, write
-        ``metrics.json``."""
-        cfg = self.config
-        total_samples = self.samples * self.world_size
+        ``metrics.json`` (:func:`nesp_s2l2.train.run_metrics.run_metrics`)."""
         metrics: dict = {}
         if self.is_main:
-            views, lam, names = self.eval_views()
-            if not views:
-                raise ValueError(f"data.eval_split = {cfg.data.eval_split!r}: no views to evaluate")
-            metrics = evaluate_views(
-                self.model,
-                views,
-                cfg.eval.chunk,
-                cfg.eval.band_degrees,
-                self.device,
-                wavelengths_nm=lam,
-                extrapolate=cfg.eval.extrapolate,
-                channel_names=names,
-            )
-            if self.train_wavelengths is not None:
-                metrics["spectral"] = self.spectral
-                metrics["train_wavelengths_nm"] = self.train_wavelengths
-                metrics["eval_wavelengths_nm"] = lam or self.train_wavelengths
-            metrics.update(
-                {
-                    "head": cfg.model.head,
-                    "name": cfg.name,
-                    "steps": self.step,
-                    "train_seconds": self.elapsed,
-                    "samples_per_second": total_samples / max(self.elapsed, 1e-9),
-                    "rays_per_second": self.rays_done * self.world_size / max(self.elapsed, 1e-9),
-                    "samples_per_ray": self.samples / max(self.rays_done, 1),
-                    "world_size": self.world_size,
-                    "eval_views": len(views),
-                    "eval_split": cfg.data.eval_split,
-                    "occupied_fraction": self.model.grid.occupied_fraction
-                    if self.model.grid is not None
-                    else 1.0,
-                    "flops_per_sample": self.model.field.flops_per_sample(),
-                    "parameters": sum(p.numel() for p in self.model.parameters()),
-                    "first_loss": self.losses[0] if self.losses else None,
-                    "final_loss": self.losses[-1] if self.losses else None,
-                    "device": str(self.device),
-                }
+            counters = {"steps": self.step, "elapsed": self.elapsed, "samples": self.samples}
+            counters.update(rays=self.rays_done, world_size=self.world_size, losses=self.losses)
+            split = self.eval_split()
+            metrics = run_metrics(
+                self.config, self.model, split, self.device, counters, self.train_wavelengths
             )
             for cb in self.callbacks:
                 metrics.update(cb.metrics())

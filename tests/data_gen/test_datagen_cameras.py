@@ -9,7 +9,7 @@ import pytest
 
 from data_gen.cameras import euler_xyz_matrix, mitsuba_to_world, place_cameras
 from data_gen.config import parse_config
-from data_gen.dataset import apply_overrides
+from data_gen.flags import apply_overrides
 from nesp_s2l2.data.poses import look_at
 
 

@@ -206,7 +206,7 @@ def test_recapture_from_renders_equals_a_fresh_capture(tmp_path, make_config):
     )
     assert (tmp_path / "b" / raws[0]).read_bytes() != (tmp_path / "fresh" / raws[0]).read_bytes()
     other = parse_config(make_config(render={**render, "spp": 8}, capture=dofp), "spp8.yaml")
-    with pytest.raises(ValueError, match="renders-from: .*clean was rendered with other settings"):
+    with pytest.raises(ValueError, match="renders-from: .*clean was made from other settings"):
         generate(
             other, tmp_path / "x", previews=False, progress=False, renders_from=tmp_path / "clean"
         )

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
 
 import numpy as np
 import pytest
@@ -184,28 +182,23 @@ def test_cli_malformed_yaml_is_one_line_with_file_and_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "Traceback" not in err
 
 
-def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config):
-    """A group's own spp reaches its placed cameras (the others keep None: render.spp); a
-    config without any group spp keeps the fingerprint it had before the key existed."""
+def test_group_spp_is_per_camera_and_part_of_the_fingerprints(make_config):
+    """A group's own spp reaches its placed cameras (the others keep None: render.spp), and
+    changes both manifest fingerprints (the renders differ); the variant changes neither."""
     from data_gen.cameras import place_cameras
-    from data_gen.dataset import _fingerprint
+    from data_gen.manifest import renders_fingerprint, settings_fingerprint
 
     data = make_config()
     data["cameras"]["groups"].append({"split": "test", "placement": "orbit", "count": 1})
     plain = parse_config(copy.deepcopy(data), "x.yaml")
     data["cameras"]["groups"][0]["spp"] = 512
-    cfg = parse_config(data, "x.yaml")
+    cfg = parse_config(copy.deepcopy(data), "x.yaml")
     cams = place_cameras(cfg.cameras, np.eye(3), seed=0)
     first = cfg.cameras.groups[0].count
     assert [c.spp for c in cams[:first]] == [512] * first
     assert len(cams) > first and all(c.spp is None for c in cams[first:])
-    legacy = plain.to_dict()
-    for g in legacy["cameras"]["groups"]:
-        del g["spp"]
-    legacy["render"].pop("variant")
-    legacy["render"].pop("spectral")  # None: a colour dataset, as before the bands
-    legacy.pop("source", None)
-    legacy.pop("capture")  # kind: stokes, as before the camera model
-    expected = hashlib.sha256(json.dumps(legacy, sort_keys=True).encode()).hexdigest()[:16]
-    assert _fingerprint(plain) == expected
-    assert _fingerprint(cfg) != expected
+    assert settings_fingerprint(plain) != settings_fingerprint(cfg)
+    assert renders_fingerprint(plain) != renders_fingerprint(cfg)
+    data["render"]["variant"] = "scalar_spectral_polarized"
+    other_variant = parse_config(data, "y.yaml")
+    assert settings_fingerprint(other_variant) == settings_fingerprint(cfg)

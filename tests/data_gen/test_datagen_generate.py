@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import subprocess
 
 import numpy as np
 import pytest
@@ -90,7 +91,7 @@ def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
     assert len(load_dataset(out).splits["train"]) == 3
     # resuming with other settings is refused; --overwrite starts again
     other = parse_config({**cfg_dict, "render": {**cfg_dict["render"], "spp": 3}}, "x.yaml")
-    with pytest.raises(ValueError, match="different settings"):
+    with pytest.raises(ValueError, match="--resume: .* was made from other settings"):
         generate(other, out, resume=True, progress=False)
     assert generate(other, out, overwrite=True, progress=False).views_rendered == 3
     # the CLI reports the same refusals as errors (exit code 2)
@@ -98,7 +99,7 @@ def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
     assert code == 2 and "not empty" in capsys.readouterr().err
 
 
-def test_check_and_training_refuse_a_dataset_of_other_settings(tiny, tmp_path, capsys):
+def test_check_and_training_refuse_a_dataset_of_other_settings(tiny, tmp_path, capsys, monkeypatch):
     """``nesp-datagen --check`` passes the folder it made and names why another config's
     settings (here only the spp) do not match; nesp-train's dataset step then refuses the
     stale folder instead of training on the old scene."""
@@ -109,13 +110,26 @@ def test_check_and_training_refuse_a_dataset_of_other_settings(tiny, tmp_path, c
     assert main(["--config", "tiny", "--out", str(tmp_path), "--check"]) == 1
     assert ".nesp_datagen.json" in capsys.readouterr().out
 
+    # nesp-train's side reads the manifest, never nesp-datagen: no subprocess at all
+    def no_subprocess(*args, **kwargs):
+        raise AssertionError(f"prepare_dataset ran a subprocess: {args}")
+
+    monkeypatch.setattr(subprocess, "run", no_subprocess)
+    source = resolve_config("tiny")
+    assert prepare_dataset(DataConfig(root=str(tiny), generate=str(source)))
+    commented = tmp_path / "tiny_commented.yaml"  # same values, other comments and layout
+    commented.write_text("# a comment\n" + yaml.safe_dump(yaml.safe_load(source.read_text())))
+    assert prepare_dataset(DataConfig(root=str(tiny), generate=str(commented)))
     changed = tmp_path / "tiny_changed.yaml"
-    doc = yaml.safe_load(resolve_config("tiny").read_text())
+    doc = yaml.safe_load(source.read_text())
     doc["render"]["spp"] += 1
     changed.write_text(yaml.safe_dump(doc))
-    assert prepare_dataset(DataConfig(root=str(tiny), generate=str(resolve_config("tiny"))))
-    with pytest.raises(ValueError, match="does not match data.generate.*other settings"):
+    with pytest.raises(ValueError) as info:
         prepare_dataset(DataConfig(root=str(tiny), generate=str(changed)))
+    message = str(info.value)
+    assert "\n" not in message
+    assert f"data.root = {str(tiny)!r} does not match data.generate = {str(changed)!r}" in message
+    assert "was made from other settings" in message and f"Delete {tiny}" in message
 
 
 def test_cli_help_lists_presets(capsys):

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from data_gen.config import parse_config
-from data_gen.dataset import generate, parse_shard
+from data_gen.dataset import generate
+from data_gen.flags import parse_shard
 from nesp_s2l2.io.exr import read_stokes_exr
 
 pytestmark = pytest.mark.mitsuba
