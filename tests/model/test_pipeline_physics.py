@@ -137,3 +137,26 @@ def test_world_frame_heads_jump_across_their_seam_and_s2l2_does_not():
         steps[head] = float((out[above, :, 1:3] - out[below, :, 1:3]).norm(dim=-1).max())
     assert steps["s2l2"] < 0.02 and steps["theta_phi"] < 0.02, steps
     assert steps["duff"] > 0.05 and steps["duff_linear"] > 0.05, steps
+
+
+def test_the_model_owns_its_loss_weights_and_training_policy():
+    """The loss weighs s0..s3 with the weights the model was built with (zero weights on
+    s1..s3: only the s0 error counts); train_stats reports the grid; end_training leaves the
+    grid's coarse warm-up sampling."""
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    sampler = SamplerConfig(num_samples=8, warmup_samples=4, grid_resolution=4, grid_warmup=5)
+    model = build_model(
+        ModelConfig(width=8, depth=2, skip=None), sampler, box, 1, loss_weights=[1, 0, 0, 0]
+    )
+    pred = torch.zeros(3, 1, 4)
+    target = torch.tensor([[[2.0, 5.0, -5.0, 9.0]]]).expand(3, 1, 4)
+    assert float(model.loss(pred, target)) == pytest.approx(4.0 / 4)  # mean over 4 entries
+    plain = build_model(ModelConfig(width=8, depth=2, skip=None), sampler, box, 1)
+    assert float(plain.loss(pred, target)) == pytest.approx((4 + 25 + 25 + 81) / 4)
+    assert "loss_weights" not in model.state_dict()  # from the config, not the checkpoint
+    model.before_train_step(0)
+    assert model.warming_up and model.train_stats() == {"occupied_fraction": 1.0}
+    model.end_training()
+    assert not model.warming_up
+    with pytest.raises(ValueError, match=r"loss_weights: needs 4 weights .*got \[1.0, 2.0\]"):
+        build_model(ModelConfig(width=8, depth=2, skip=None), sampler, box, 1, loss_weights=[1, 2])

@@ -232,3 +232,23 @@ def test_occupancy_along_rays_equals_the_lookup_of_the_points():
     # float32 rounding may move a point that lies within 1e-5 of a cell face
     assert float((got != expected).float().mean()) < 2e-3
     assert 0.1 < float(got.float().mean()) < 0.5
+
+
+def test_occupancy_grid_schedule_updates_at_warmup_plus_multiples_of_every():
+    """nerfacc's update_every_n_steps: no estimate during the warm-up, then a refresh at steps
+    warmup, warmup + every, ... (an off-by-one or a schedule counted from 0 updates at other
+    steps)."""
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    grid = OccupancyGrid(box, resolution=4, warmup_steps=3, update_every=4)
+    calls = []
+
+    def density(x):
+        calls.append(len(x))
+        return torch.zeros(len(x))
+
+    updated = [s for s in range(16) if grid.update_every_n_steps(s, density, 0.1)]
+    assert updated == [3, 7, 11, 15] and len(calls) == 4
+    assert [grid.warming_up(s) for s in (0, 2, 3)] == [True, True, False]
+    assert grid.occupied_fraction == 0.0  # the zero density was estimated everywhere
+    with pytest.raises(ValueError, match="update_every: must be positive, got 0"):
+        OccupancyGrid(box, update_every=0)
