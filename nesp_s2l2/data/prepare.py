@@ -84,6 +84,11 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
                 f"data.root = {data.root!r}: no dataset there (no transforms*.json) and no "
                 "data.generate config to create it with nesp-datagen"
             )
+        if not Path(data.generate).is_file():
+            raise FileNotFoundError(
+                f"data.root = {data.root!r}: no dataset there, and data.generate = "
+                f"{data.generate!r} is no such file"
+            )
         if rank == 0:
             _generate(root, data.generate)
         if torch.distributed.is_available() and torch.distributed.is_initialized():

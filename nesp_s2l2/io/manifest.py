@@ -36,6 +36,8 @@ __all__ = [
 # YAML and overrides it was made from)
 DATASET_MANIFEST = ".nesp_datagen.json"
 
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # the C parser when built
+
 
 def fingerprint(values: Any) -> str:
     """16 hex digits of the SHA-256 of ``values`` as canonical JSON (sorted keys; tuples as
@@ -65,8 +67,9 @@ def mismatch(path: str | os.PathLike, **expected: str) -> str | None:
     path = Path(path)
     recorded = read_manifest(path)
     if recorded is None:
-        what = "no" if not path.exists() else "an unreadable"
-        return f"{path.parent} has {what} manifest {path.name}"
+        if not path.exists():
+            return f"{path.parent} has no manifest {path.name}"
+        return f"{path.parent} has a manifest {path.name} of another format or an unreadable one"
     for key, value in expected.items():
         if key not in recorded:
             return f"{path.parent} records no {key} fingerprint (made by another version)"
@@ -84,7 +87,7 @@ def source_fingerprint(config_path: str | os.PathLike, overrides: list[str] | No
     naming the file when it is missing or not YAML."""
     path = Path(config_path)
     try:
-        parsed = yaml.safe_load(path.read_text())
+        parsed = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except OSError:
         raise ValueError(f"{path}: no such config file") from None
     except yaml.YAMLError as exc:

@@ -64,9 +64,10 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     try:
         state = torch.load(path, map_location=map_location, weights_only=False)
     except Exception as exc:  # truncated zip, bad pickle, wrong format: torch raises many kinds
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        text = " ".join(str(exc).split())
+        reason = text.split(". ")[0].rstrip(".")[:120] or type(exc).__name__
         raise CheckpointError(
-            f"checkpoint {path} is damaged (truncated or corrupt: {reason[:160]})"
+            f"checkpoint {path} is damaged (truncated or corrupt: {reason})"
         ) from None
     if not isinstance(state, dict) or "model" not in state:
         raise CheckpointError(f"checkpoint {path} is not a nesp-train checkpoint")

@@ -54,7 +54,7 @@ from nesp_s2l2.train.data_parallel import init_process_group, max_over_ranks, wr
 from nesp_s2l2.train.devices import resolve_device
 from nesp_s2l2.train.experiment import model_of, training_bands
 from nesp_s2l2.train.identity import run_config, start_run_folder
-from nesp_s2l2.train.run_metrics import eval_split, quick_metrics, run_metrics
+from nesp_s2l2.train.run_metrics import EvalSplit, eval_split, quick_metrics, run_metrics
 from nesp_s2l2.train.schedule import lr_at
 
 __all__ = [
@@ -237,7 +237,7 @@ class Trainer:
         self.rays_done += len(batch)
         return float(loss.detach())
 
-    def eval_split(self):
+    def eval_split(self) -> EvalSplit:
         """The views of the eval split, as :func:`nesp_s2l2.train.run_metrics.eval_split`."""
         return eval_split(self.config, self.dataset, self.spectral, self.train_wavelengths)
 

@@ -28,9 +28,9 @@ def test_mismatch_names_the_reason(tmp_path):
     )
     assert "records no source fingerprint" in mismatch(path, settings="abc", source="s")
     path.write_text("{truncated")
-    assert (
-        mismatch(path, settings="abc") == f"{path.parent} has an unreadable manifest .manifest.json"
-    )
+    assert "has a manifest .manifest.json of another format" in mismatch(path, settings="abc")
+    path.write_text('{"fingerprint": "abc"}')  # an older format: no "fingerprints" table
+    assert "has a manifest .manifest.json of another format" in mismatch(path, settings="abc")
 
 
 def test_source_fingerprint_counts_values_and_overrides_not_comments(tmp_path):
@@ -41,3 +41,41 @@ def test_source_fingerprint_counts_values_and_overrides_not_comments(tmp_path):
     assert source_fingerprint(a) == source_fingerprint(b)
     assert source_fingerprint(a) != source_fingerprint(c)
     assert source_fingerprint(a) != source_fingerprint(a, ["render.spp=5"])
+
+
+def test_prepare_dataset_refuses_a_stale_datagen_folder_without_a_subprocess(tmp_path, monkeypatch):
+    """The dataset step of nesp-train compares the folder's source fingerprint with the
+    data.generate YAML as it reads now: a comment does not count, a changed value does; it
+    never starts nesp-datagen on a folder that exists."""
+    import subprocess
+
+    import pytest
+
+    from nesp_s2l2.data import prepare
+    from nesp_s2l2.data.config import DataConfig
+    from nesp_s2l2.io.manifest import DATASET_MANIFEST
+
+    def no_subprocess(*args, **kwargs):
+        raise AssertionError(f"a subprocess was started: {args}")
+
+    monkeypatch.setattr(subprocess, "run", no_subprocess)
+    monkeypatch.setattr(prepare, "load_training_dataset", lambda root, **kw: ("loaded", root))
+    yaml_path, root = tmp_path / "scene.yaml", tmp_path / "ds"
+    yaml_path.write_text("render:\n  spp: 4\n")
+    root.mkdir()
+    (root / "transforms.json").write_text("{}")
+    write_manifest(root / DATASET_MANIFEST, "nesp-datagen", source=source_fingerprint(yaml_path))
+    data = DataConfig(root=str(root), generate=str(yaml_path))
+    assert prepare.prepare_dataset(data) == ("loaded", root)
+    yaml_path.write_text("# tuned later\nrender: {spp: 4}\n")
+    assert prepare.prepare_dataset(data) == ("loaded", root)
+    old = source_fingerprint(yaml_path)
+    yaml_path.write_text("render:\n  spp: 8\n")
+    with pytest.raises(ValueError) as info:
+        prepare.prepare_dataset(data)
+    assert str(info.value) == (
+        f"data.root = {str(root)!r} does not match data.generate = {str(yaml_path)!r}: "
+        f"{root} was made from other settings (its source fingerprint is {old}, expected "
+        f"{source_fingerprint(yaml_path)}). Delete {root} to generate it again, or set "
+        "data.root to another folder"
+    )
