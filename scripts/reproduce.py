@@ -52,7 +52,7 @@ TINY_RF = [
     "train.max_seconds=15",
     "train.batch_rays=1024",
     "sampler.num_samples=64",
-    "train.bare_mlp_seconds=0",
+    "train.bare_mlp_every=0",
     "train.threads=1",
 ]
 

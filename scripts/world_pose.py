@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         f"train.max_seconds={args.train_seconds}",
         "train.steps=100000",
         f"train.threads={args.threads}",
-        "train.bare_mlp_seconds=0",
+        "train.bare_mlp_every=0",
         "train.checkpoint_every=500",
     ]
     poses, seeds, steps = args.poses, args.seeds, args.steps

@@ -10,7 +10,7 @@ overrides:
   - train.steps=100000
   - train.checkpoint_every=200
   - train.eval_every=0
-  - train.bare_mlp_seconds=0
+  - train.bare_mlp_every=0
   - train.threads=1
 scenes:
   singularity:

@@ -16,7 +16,7 @@ overrides:
   - train.batch_rays=1024
   - train.checkpoint_every=100
   - train.eval_every=0
-  - train.bare_mlp_seconds=0
+  - train.bare_mlp_every=0
   - train.threads=1
   - model.skip=1
   - sampler.num_samples=64

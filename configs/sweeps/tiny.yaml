@@ -10,7 +10,7 @@ overrides:
   - train.batch_rays=256
   - train.checkpoint_every=0
   - train.eval_every=0
-  - train.bare_mlp_seconds=0
+  - train.bare_mlp_every=0
   - train.threads=1
   - sampler.num_samples=24
   - sampler.grid_resolution=24

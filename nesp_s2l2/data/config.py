@@ -5,13 +5,25 @@ Relative ``root`` / ``generate`` paths are resolved against the current working 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Annotated, Literal
 
-__all__ = ["DataConfig"]
+from pydantic import AfterValidator, Field, model_validator
+
+from nesp_s2l2.data.dofp import PATTERNS
+from nesp_s2l2.data.loaders import IMAGE_KEYS
+from nesp_s2l2.data.spectral import check_wavelengths_nm
+from nesp_s2l2.io.config import Schema, config_problem
+
+__all__ = ["DataConfig", "WavelengthsNm"]
+
+# A non-empty list of wavelengths in nanometres (units checked: a list mixing nm with µm or m
+# values is refused, :func:`nesp_s2l2.data.spectral.check_wavelengths_nm`).
+WavelengthsNm = Annotated[
+    list[float], Field(min_length=1), AfterValidator(lambda v: check_wavelengths_nm(v, ""))
+]
 
 
-@dataclass
-class DataConfig:
+class DataConfig(Schema):
     root: str = "data/singularity"  # dataset folder (transforms*.json + EXRs)
     generate: str | None = None  # nesp-datagen config that creates `root` when it is missing
     train_split: str = "train"  # split the model is fitted to
@@ -19,15 +31,21 @@ class DataConfig:
     # Frame key naming the training images: file_path (Stokes EXRs; raw DoFP mosaics when the
     # files are .png/.tif, as in a real camera's folder) or raw_file_path (the simulated
     # sensor mosaics of a dataset generated with capture.kind: dofp).
-    image_key: str = "file_path"
+    image_key: Literal[IMAGE_KEYS] = "file_path"
     # Frame key of the other splits' images (None: image_key); file_path scores a simulated
     # capture against its clean Stokes EXRs (in the sensor's colour channels).
-    eval_image_key: str | None = None
-    sensor: str | None = None  # DoFP sensor of raw mosaics (None: the file's capture.sensor)
+    eval_image_key: Literal[IMAGE_KEYS] | None = None
+    sensor: Literal[PATTERNS] | None = None  # DoFP sensor of raw mosaics (None: the file's)
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
     # as a mono polarization sensor sees them (their mean).
-    channels: list[str] | None = None
+    channels: Annotated[list[str], Field(min_length=1)] | None = None
     # Spectral datasets: the wavelength bands (nm) to train on (None: all). A band-as-channel
     # model gets these channels; a spectral model (model.spectral) samples (ray, band) pairs
     # from them and can be scored at the others (eval.bands_nm): held-out wavelengths.
-    bands_nm: list[float] | None = None
+    bands_nm: WavelengthsNm | None = None
+
+    @model_validator(mode="after")
+    def _channels_or_bands(self) -> DataConfig:
+        if self.bands_nm is not None and self.channels is not None:
+            raise config_problem("bands_nm", "give data.channels or data.bands_nm, not both")
+        return self

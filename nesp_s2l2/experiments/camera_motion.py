@@ -65,7 +65,7 @@ def train_heads(
             f"model.head={head}",
             f"train.max_seconds={seconds}",
             "train.steps=100000",
-            "train.bare_mlp_seconds=0",
+            "train.bare_mlp_every=0",
             *extra,
         ]
         run_dir = out / "runs" / head

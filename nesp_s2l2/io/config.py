@@ -1,25 +1,25 @@
-"""Typed configs: a dataclass schema + a YAML file + ``key.sub=value`` overrides → an instance.
+"""Typed configs: a pydantic schema + a YAML file + ``key.sub=value`` overrides → an instance.
 
-The one config system of the project (experiments, datasets, sweeps), built on OmegaConf
-structured configs: OmegaConf reads the YAML (``1e-2`` is the float 0.01, unlike plain
-YAML 1.1), parses the dotlist overrides and checks and converts every value against the
-dataclass field types; :func:`build` returns a plain dataclass instance
-(``OmegaConf.to_object``), so the code that uses a config never sees OmegaConf.
+The one config system of the project (experiments, datasets, sweeps). A schema is a
+:class:`Schema` (a pydantic model: unknown keys are refused, floats must be finite, every
+field's type and constraints are checked by pydantic); YAML is read with YAML 1.2 floats
+(``1e-2`` is the float 0.01, unlike plain PyYAML); overrides are dotted keys with YAML
+values, list items indexed as ``cameras.groups[0].count=3``.
 
-Every error is a :class:`ConfigError` of one line that names the source and the key::
+Every error is a :class:`ConfigError` of one line that names the source, the full key path
+and the bad value::
 
     configs/x.yaml: train.lr: expected float, got 'abc'
     configs/x.yaml: unknown key 'model.widht' (known keys under model: depth, head, ...)
     configs/x.yaml:3: malformed YAML: did not find expected ',' or ']' (while parsing a
         flow sequence from line 2)
-    configs/x.yaml + command-line overrides: unknown key 'train.stpes' (known keys ...)
+    configs/x.yaml + command-line overrides: objects[0].radius: must be > 0, got -1.0
 
-Semantics (those of the hand-written validators this replaces): a YAML section merges into
-the schema's defaults; a list or a mapping of entries replaces the default as a whole; a
-``null`` section or container means "empty"; fields marked ``metadata=NOT_A_KEY`` are set
-by code, never by YAML. Range checks that types cannot express stay in each schema's own
-``validate`` method. Values are plain data: a string holding ``${...}`` is an OmegaConf
-interpolation.
+Semantics: a YAML section merges into the schema's defaults; a list or a mapping of entries
+replaces the default as a whole; a ``null`` section, list or mapping means "the default".
+Fields declared with ``Field(exclude=True)`` (e.g. ``source``) are set by code, never by
+YAML, and are left out of the written YAML. Plain dataclass schemas (with ``NOT_A_KEY``
+fields) are checked the same way, through pydantic's ``TypeAdapter``.
 """
 
 from __future__ import annotations
@@ -29,19 +29,20 @@ import dataclasses
 import functools
 import os
 import re
-import types
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
+from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
 
 __all__ = [
     "ConfigError",
     "ConfigFileNotFound",
+    "Schema",
+    "config_problem",
     "NOT_A_KEY",
     "OVERRIDES_SOURCE",
     "read_yaml",
@@ -54,7 +55,7 @@ __all__ = [
 
 T = TypeVar("T")
 
-# Field metadata of a dataclass field that code fills in (e.g. ``source``): not a YAML key.
+# Field metadata of a plain dataclass schema's field that code fills in: not a YAML key.
 NOT_A_KEY = {"config_key": False}
 
 OVERRIDES_SOURCE = "command-line overrides"
@@ -68,6 +69,75 @@ class ConfigFileNotFound(ConfigError, FileNotFoundError):
     """The config file does not exist (also a ``FileNotFoundError``)."""
 
 
+def config_problem(key: str, why: str) -> PydanticCustomError:
+    """The error a schema's validator raises for a bad value of its field ``key``: the
+    one-line message becomes ``<source>: <section path>.<key>: <why>``."""
+    return PydanticCustomError("config", why, {"key": key})
+
+
+class Schema(BaseModel):
+    """Base of every config section: unknown keys are errors listing the known keys, floats
+    are finite, a ``null`` section, list or mapping keeps the field's default."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, coerce_numbers_to_str=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        known = [k for k, f in cls.model_fields.items() if not f.exclude]
+        for key in data:
+            if key not in known:
+                raise PydanticCustomError(
+                    "unknown_key", "unknown key", {"key": key, "known": ", ".join(sorted(known))}
+                )
+        return {k: v for k, v in data.items() if v is not None or not _is_container(cls, k)}
+
+
+@functools.cache
+def _container_fields(cls: type) -> frozenset[str]:
+    hints = typing.get_type_hints(cls)
+    return frozenset(
+        k
+        for k in cls.model_fields
+        if typing.get_origin(hints[k]) in (list, dict)
+        or (isinstance(hints[k], type) and issubclass(hints[k], BaseModel))
+    )
+
+
+def _is_container(cls: type, key: str) -> bool:
+    return key in _container_fields(cls)
+
+
+# ------------------------------------------------------------------ reading YAML
+class _Loader(yaml.CSafeLoader if hasattr(yaml, "CSafeLoader") else yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 floats (``1e-2``, ``.5``), as OmegaConf reads them."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[-+]?(?:[0-9][0-9_]*)"
+        r"(?:[eE][-+]?[0-9]+)|\.[0-9_]+(?:[eE][-+][0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+    ),
+    list("-+0123456789."),
+)
+
+
+def _yaml_value(text: str, where: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        mark, context = getattr(exc, "problem_mark", None), getattr(exc, "context", None)
+        where += f":{mark.line + 1}" if mark is not None else ""
+        what = getattr(exc, "problem", None) or str(exc).replace("\n", " ")
+        if context:
+            cmark = getattr(exc, "context_mark", None)
+            what += f" ({context}" + (f" from line {cmark.line + 1})" if cmark else ")")
+        raise ConfigError(f"{where}: malformed YAML: {what}") from None
+
+
 def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     """A YAML file's top-level mapping as plain data (empty file: ``{}``).
 
@@ -76,21 +146,17 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise ConfigFileNotFound(f"{path}: config file not found")
-    try:
-        loaded = OmegaConf.load(path)
-    except yaml.YAMLError as exc:
-        mark, context = getattr(exc, "problem_mark", None), getattr(exc, "context", None)
-        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
-        what = getattr(exc, "problem", None) or str(exc).replace("\n", " ")
-        if context:
-            cmark = getattr(exc, "context_mark", None)
-            what += f" ({context}" + (f" from line {cmark.line + 1})" if cmark else ")")
-        raise ConfigError(f"{where}: malformed YAML: {what}") from None
-    except OmegaConfBaseException as exc:
-        raise ConfigError(f"{path}: {_first_line(exc)}") from None
-    if not isinstance(loaded, DictConfig):
+    loaded = _yaml_value(path.read_text(), str(path))
+    if not isinstance(loaded, dict | None):
         raise ConfigError(f"{path}: expected a mapping at the top level")
-    return OmegaConf.to_container(loaded, resolve=False)
+    return loaded or {}
+
+
+# ------------------------------------------------------------------ overrides
+def _merged(old: Any, new: Any) -> Any:
+    if isinstance(old, dict) and isinstance(new, dict):
+        return {**old, **{k: _merged(old.get(k), v) for k, v in new.items()}}
+    return new
 
 
 def apply_dotlist(
@@ -98,35 +164,118 @@ def apply_dotlist(
 ) -> dict[str, Any]:
     """A copy of the plain mapping ``values`` with ``key.sub=value`` overrides applied.
 
-    Values are YAML (OmegaConf's rules: ``1e-2`` is a float, ``null`` is None, ``[1, 2]`` a
-    list); a mapping value merges into the section, anything else replaces. Keys may index
-    lists (``cameras.groups[0].count=3``). Unknown keys are caught by :func:`build`.
+    Values are YAML (``1e-2`` is a float, ``null`` is None, ``[1, 2]`` a list); a mapping
+    value merges into the section, anything else replaces. Keys may index lists
+    (``cameras.groups[0].count=3``). Unknown keys are caught by :func:`build`.
     """
-    node = OmegaConf.create(values)
+    out: dict[str, Any] = copy.deepcopy(values)
     for item in overrides:
-        if "=" not in item:
+        key, sep, text = (s.strip() for s in item.partition("="))
+        if not sep:
             raise ConfigError(f"{source}: override {item!r} is not of the form key.sub=value")
-        key = item.split("=", 1)[0].strip()
-        if not key or not all(key.split(".")):
-            raise ConfigError(f"{source}: override {item!r}: empty key component")
-        try:
-            node.merge_with_dotlist([item])
-        except (OmegaConfBaseException, yaml.YAMLError) as exc:
-            raise ConfigError(f"{source}: override {item!r}: {_first_line(exc)}") from None
-    return OmegaConf.to_container(node, resolve=False)
+        if not re.fullmatch(r"[^.\[\]]+(?:\.[^.\[\]]+|\[\d+\])*", key):
+            raise ConfigError(f"{source}: override {item!r}: empty or malformed key")
+        *parents, last = [
+            int(t[1:-1]) if t[0] == "[" else t for t in re.findall(r"[^.\[\]]+|\[\d+\]", key)
+        ]
+        value = _yaml_value(text, f"{source}: override {item!r}") if text else ""
+        node: Any = out
+        for token in parents:
+            node = _item(node, token, item, source, create=True)
+        node[last] = _merged(_item(node, last, item, source, create=False), value)
+    return out
 
 
-def build(schema: type[T], values: Any, source: str) -> T:
-    """Check ``values`` (plain data, as read from YAML) against the dataclass ``schema``
-    and return the typed instance; :class:`ConfigError` names ``source`` and the key."""
-    node = _structured(schema)
-    _merge(node, schema, values, "", source)
+def _item(node: Any, token: str | int, item: str, source: str, create: bool) -> Any:
+    """``node[token]`` for an override's key: a list item must exist; a missing (or plain)
+    mapping entry on the way becomes an empty mapping."""
+    if isinstance(token, int) != isinstance(node, list) or not isinstance(node, list | dict):
+        raise ConfigError(f"{source}: override {item!r}: {token!r} does not index {node!r}")
+    if isinstance(node, list):
+        if not 0 <= token < len(node):
+            raise ConfigError(f"{source}: override {item!r}: no item [{token}] in {node!r}")
+        return node[token]
+    if create and not isinstance(node.get(token), list | dict):
+        node[token] = {}
+    return node.get(token)
+
+
+# ------------------------------------------------------------------ checking
+def _error_line(exc: ValidationError, values: Any, source: str) -> str:
+    """pydantic's first error as one line: source, full key path, what is wrong, the value."""
+    err = exc.errors(include_url=False)[0]
+    path, node = "", values
+    for i, part in enumerate(err["loc"]):  # union tags and validator names are not keys
+        present = (isinstance(node, dict) and part in node) or (
+            isinstance(node, list) and isinstance(part, int) and part < len(node)
+        )
+        if present or i == len(err["loc"]) - 1 and err["type"] == "missing":
+            path += f"[{part}]" if isinstance(part, int) else f".{part}"
+            node = node[part] if present else None
+    ctx, kind, value = err.get("ctx") or {}, err["type"], err.get("input")
+    section = path[1:] or "the top level"
+    if "key" in ctx:
+        path += f".{ctx['key']}"
+    if kind == "unknown_key":
+        known = f"known keys under {section}: {ctx['known']}"
+        return f"{source}: unknown key {path[1:]!r} ({known})"
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
+        return f"{source}: unknown key {path[1:]!r}"
+    expected = {"int": "int", "float": "float", "bool": "bool", "string": "str", "list": "a list"}
+    words = {
+        "config": err["msg"],
+        "missing": "missing (required)",
+        "greater_than": f"must be > {ctx.get('gt')}, got {value!r}",
+        "greater_than_equal": f"must be >= {ctx.get('ge')}, got {value!r}",
+        "less_than": f"must be < {ctx.get('lt')}, got {value!r}",
+        "less_than_equal": f"must be <= {ctx.get('le')}, got {value!r}",
+        "literal_error": f"expected one of {ctx.get('expected')}, got {value!r}",
+        "union_tag_invalid": f"unknown {ctx.get('discriminator', '').strip(chr(39))} "
+        f"{ctx.get('tag')!r} (known: {ctx.get('expected_tags')})",
+        "finite_number": f"expected a finite number, got {value!r}",
+    }
+    head = kind.split("_")[0]
+    what = words.get(kind) or (
+        f"expected {expected[head]}, got {value!r}"
+        if head in expected and kind.endswith(("_type", "_parsing", "_from_float"))
+        else f"expected a mapping, got {value!r}"
+        if kind in ("model_type", "dict_type", "model_attributes_type", "dataclass_type")
+        else f"{err['msg'].removeprefix('Value error, ')}, got {value!r}"
+    )
+    if kind == "union_tag_invalid":
+        path += "." + ctx.get("discriminator", "").strip("'")
+    return f"{source}: {path[1:] or 'top level'}: {what}"
+
+
+def _strict_dataclasses(tp: Any) -> None:
+    """Give every plain dataclass reachable from ``tp`` pydantic's config of :class:`Schema`
+    (unknown keys refused, finite floats)."""
+    if dataclasses.is_dataclass(tp) and "__pydantic_config__" not in vars(tp):
+        tp.__pydantic_config__ = ConfigDict(extra="forbid", allow_inf_nan=False)
+        for hint in typing.get_type_hints(tp).values():
+            _strict_dataclasses(hint)
+    for arg in typing.get_args(tp):
+        _strict_dataclasses(arg)
+
+
+@functools.cache
+def _adapter(schema: type) -> TypeAdapter:
+    _strict_dataclasses(schema)
+    return TypeAdapter(schema)
+
+
+def build(schema: type[T], values: Any, source: str, context: dict | None = None) -> T:
+    """Check ``values`` (plain data, as read from YAML) against ``schema`` (a :class:`Schema`
+    or a plain dataclass) and return the typed instance; :class:`ConfigError` names
+    ``source``, the key and the bad value. ``context`` reaches the schema's validators."""
+    if dataclasses.is_dataclass(schema) and isinstance(values, dict):
+        for f in dataclasses.fields(schema):
+            if f.name in values and not f.metadata.get("config_key", True):
+                raise ConfigError(f"{source}: unknown key {f.name!r}")
     try:
-        return OmegaConf.to_object(node)
-    except MissingMandatoryValue as exc:
-        raise ConfigError(f"{source}: {exc.full_key}: missing (required)") from None
-    except OmegaConfBaseException as exc:
-        raise ConfigError(f"{source}: {exc.full_key}: {_first_line(exc)}") from None
+        return _adapter(schema).validate_python({} if values is None else values, context=context)
+    except ValidationError as exc:
+        raise ConfigError(_error_line(exc, values, source)) from None
 
 
 def load(
@@ -151,7 +300,10 @@ def load(
 
 
 def to_plain(config: Any) -> Any:
-    """A config dataclass as plain data (dicts, lists, scalars), without ``NOT_A_KEY`` fields."""
+    """A config (schema or dataclass) as plain data (dicts, lists, scalars), without the
+    fields code fills in."""
+    if isinstance(config, BaseModel):
+        return config.model_dump(mode="json")
     if dataclasses.is_dataclass(config) and not isinstance(config, type):
         return {
             f.name: to_plain(getattr(config, f.name))
@@ -160,129 +312,12 @@ def to_plain(config: Any) -> Any:
         }
     if isinstance(config, dict):
         return {k: to_plain(v) for k, v in config.items()}
-    if isinstance(config, (list, tuple)):
+    if isinstance(config, list | tuple):
         return [to_plain(v) for v in config]
     return config
 
 
 def config_yaml(config: Any) -> str:
-    """A config (dataclass or plain data) as YAML, keys in schema order; :func:`read_yaml`
-    and :func:`build` read it back into the same config."""
+    """A config (schema, dataclass or plain data) as YAML, keys in schema order;
+    :func:`read_yaml` and :func:`build` read it back into the same config."""
     return yaml.safe_dump(to_plain(config), sort_keys=False)
-
-
-# ------------------------------------------------------------------ schema walk
-def _first_line(exc: BaseException) -> str:
-    text = str(getattr(exc, "msg", None) or exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
-def _optional(tp: Any) -> tuple[bool, Any]:
-    """(whether None is allowed, the annotation without None)."""
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if len(args) < len(typing.get_args(tp)) and len(args) == 1:
-            return True, args[0]
-    return tp is Any, tp
-
-
-def _describe(tp: Any) -> str:
-    """A field type in words: ``int``, ``a list of float``, ``float or null``."""
-    optional, inner = _optional(tp)
-    if optional and inner is not Any:
-        return f"{_describe(inner)} or null"
-    origin, args = typing.get_origin(inner), typing.get_args(inner)
-    if origin is list:
-        return f"a list of {_describe(args[0]) if args else 'values'}"
-    if origin is dict or dataclasses.is_dataclass(inner):
-        return "a mapping"
-    return "anything" if inner is Any else getattr(inner, "__name__", str(inner))
-
-
-def _is_section(tp: Any) -> bool:
-    return dataclasses.is_dataclass(tp) and isinstance(tp, type)
-
-
-@functools.cache
-def _schema_node(cls: type) -> DictConfig:
-    return OmegaConf.structured(cls)
-
-
-def _structured(cls: type) -> DictConfig:
-    """A fresh structured node of ``cls`` holding its defaults (a copy: building one from
-    the dataclass takes OmegaConf several times longer)."""
-    return copy.deepcopy(_schema_node(cls))
-
-
-def _section(cls: type, values: Any, where: str, source: str) -> DictConfig:
-    node = _structured(cls)
-    _merge(node, cls, values, where, source)
-    return node
-
-
-def _merge(node: DictConfig, cls: type, values: Any, where: str, source: str) -> None:
-    """Merge plain ``values`` into the structured ``node`` of dataclass ``cls``, key by key,
-    so that every error names its full key (OmegaConf's own merge loses the path inside
-    lists of sections) and lists/mappings of entries replace their defaults."""
-    if values is None:
-        return
-    if not isinstance(values, dict):
-        raise ConfigError(f"{source}: {where or 'top level'}: expected a mapping, got {values!r}")
-    hints = typing.get_type_hints(cls)
-    known = [f.name for f in dataclasses.fields(cls) if f.metadata.get("config_key", True)]
-    leaves: dict[str, Any] = {}  # plain values, merged at once (one OmegaConf call is slow)
-    for key, value in values.items():
-        full = f"{where}.{key}" if where else str(key)
-        if key not in known:
-            raise ConfigError(
-                f"{source}: unknown key {full!r} (known keys under "
-                f"{where or 'the top level'}: {', '.join(sorted(known))})"
-            )
-        optional, tp = _optional(hints[key])
-        origin, args = typing.get_origin(tp), typing.get_args(tp)
-        if value is None and not optional:
-            value = {} if origin is dict or _is_section(tp) else [] if origin is list else None
-        if value is None:
-            _assign(node, key, None, hints[key], full, source)
-        elif _is_section(tp):
-            if node[key] is None:
-                node[key] = _structured(tp)
-            _merge(node[key], tp, value, full, source)
-        elif origin is list and args and _is_section(args[0]):
-            if not isinstance(value, list):
-                raise ConfigError(f"{source}: {full}: expected {_describe(tp)}, got {value!r}")
-            node[key] = [_section(args[0], v, f"{full}[{i}]", source) for i, v in enumerate(value)]
-        elif origin is dict and args:
-            if not isinstance(value, dict):
-                raise ConfigError(f"{source}: {full}: expected {_describe(tp)}, got {value!r}")
-            node[key] = {}
-            for name, v in value.items():
-                if _is_section(args[1]):
-                    node[key][name] = _section(args[1], v, f"{full}.{name}", source)
-                else:
-                    _assign(node[key], name, v, args[1], f"{full}.{name}", source)
-        else:
-            leaves[key] = value
-    if leaves:
-        try:
-            node.merge_with(leaves)
-        except OmegaConfBaseException as exc:
-            for key, value in leaves.items():  # which one: merge them one by one
-                _assign(node, key, value, hints[key], f"{where}.{key}" if where else key, source)
-            raise ConfigError(f"{source}: {where or 'top level'}: {_first_line(exc)}") from None
-
-
-def _assign(node: DictConfig, key: Any, value: Any, tp: Any, full: str, source: str) -> None:
-    """``node[key] = value``, OmegaConf checking and converting it against ``tp`` (a merge:
-    OmegaConf's own conversion path; ``value`` is never a mapping merged into a default)."""
-    try:
-        node.merge_with({key: value})
-    except OmegaConfBaseException as exc:
-        # A bad list item: OmegaConf's key ends with its index ([1] or [1][0]).
-        index = re.search(r"((?:\[\d+\])+)$", str(exc.full_key or ""))
-        bad, bad_tp = value, tp
-        for i in re.findall(r"\[(\d+)\]", index.group(1) if index else ""):
-            bad_tp = (typing.get_args(_optional(bad_tp)[1]) or (Any,))[0]
-            bad = bad[int(i)] if isinstance(bad, list) and int(i) < len(bad) else bad
-        where = full + (index.group(1) if index else "")
-        raise ConfigError(f"{source}: {where}: expected {_describe(bad_tp)}, got {bad!r}") from None

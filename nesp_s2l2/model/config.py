@@ -1,49 +1,65 @@
 """The model's config sections: the field and head (``model:``) and the ray sampler with its
 occupancy grid (``sampler:``). Each field's comment is the meaning of that YAML key; an
 experiment YAML gathers them with the training sections (:mod:`nesp_s2l2.train.config`).
+
+The defaults are the shipped default experiment (``configs/experiments/demo.yaml``: a 2 × 64
+trunk without a skip, 64 bins, a 64³ grid; docs/evaluation.md has the evidence), so
+``ModelConfig()`` builds the model the documented demo trains (a test holds them equal).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from nesp_s2l2.fields.heads import HEAD_NAMES
+from nesp_s2l2.io.config import Schema, config_problem
 
 __all__ = ["ModelConfig", "SamplerConfig"]
 
 
-@dataclass
-class ModelConfig:
-    head: str = "s2l2"  # polarimetric head: s2l2, duff, duff_linear, theta_phi
-    pos_frequencies: int = 8  # positional-encoding frequencies L of position
-    dir_frequencies: int = 4  # positional-encoding frequencies L of direction
-    width: int = 64  # trunk hidden width
-    depth: int = 4  # trunk hidden layers
-    skip: int | None = 2  # trunk layer that sees the encoded position again (None: no skip)
-    view_width: int = 64  # hidden width of the view-dependent branch
+class ModelConfig(Schema):
+    head: Literal[HEAD_NAMES] = "s2l2"  # polarimetric head: s2l2, duff, duff_linear, theta_phi
+    pos_frequencies: int = Field(8, ge=0)  # positional-encoding frequencies L of position
+    dir_frequencies: int = Field(4, ge=0)  # positional-encoding frequencies L of direction
+    width: int = Field(64, gt=0)  # trunk hidden width
+    depth: int = Field(2, gt=0)  # trunk hidden layers
+    skip: int | None = Field(None, ge=1)  # trunk layer that sees the encoded position again
+    view_width: int = Field(64, gt=0)  # hidden width of the view-dependent branch
     density_bias: float = -3.0  # added to the raw density before softplus (start nearly empty)
     background: bool = True  # direction-only field for light from outside the box
-    background_width: int = 64
-    background_depth: int = 2
-    background_frequencies: int = 4
+    background_width: int = Field(64, gt=0)
+    background_depth: int = Field(2, ge=0)
+    background_frequencies: int = Field(4, ge=0)
     # Spectral field (NeSpoF): the wavelength is an input, PE of (λ − 550 nm)/100 nm, fed to
     # the view branch and the background field; the head outputs one Stokes quantity per
     # (ray, wavelength). Needs a spectral dataset (one channel per band). False: every band
     # is a colour channel of the head (band-as-channel).
     spectral: bool = False
     spectral_trunk: bool = False  # the wavelength also enters the trunk (density depends on it)
-    wavelength_frequencies: int = 4  # PE frequencies L of the normalized wavelength
+    wavelength_frequencies: int = Field(4, ge=0)  # PE frequencies L of the normalized wavelength
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ModelConfig:
+        if self.skip is not None and self.skip >= self.depth:
+            why = f"must be in 1 .. depth-1 = {self.depth - 1}, got {self.skip}"
+            raise config_problem("skip", why)
+        if self.spectral_trunk and not self.spectral:
+            raise config_problem("spectral_trunk", "needs model.spectral: true")
+        return self
 
 
-@dataclass
-class SamplerConfig:
-    num_samples: int = 96  # stratified bins per ray across the scene box
-    warmup_samples: int = 32  # bins per ray until the first occupancy update
-    box_padding: float = 0.05  # the dataset's scene box grown by this share of its size
+class SamplerConfig(Schema):
+    num_samples: int = Field(64, gt=0)  # stratified bins per ray across the scene box
+    warmup_samples: int = Field(32, gt=0)  # bins per ray until the first occupancy update
+    box_padding: float = 0.02  # the dataset's scene box grown by this share of its size
     occupancy: bool = True  # skip samples in empty cells of an occupancy grid
-    grid_resolution: int = 48  # occupancy cells per axis
+    grid_resolution: int = Field(64, gt=0)  # occupancy cells per axis
     grid_threshold: float = 0.01  # opacity of one step below which a cell counts as empty
-    grid_decay: float = 0.95  # running-density decay per update
-    grid_update_every: int = 16  # steps between occupancy updates
-    grid_warmup: int = 128  # steps before the first update (all cells occupied until then)
-    grid_update_fraction: float = 1.0  # share of cells refreshed per update
-    early_stop_eps: float = 0.0  # skip samples the light reaching them is below (0: keep)
-    alpha_threshold: float = 0.0  # skip samples of lower opacity (0: keep)
+    grid_decay: float = 0.7  # running-density decay per update
+    grid_update_every: int = Field(32, gt=0)  # steps between occupancy updates
+    grid_warmup: int = Field(32, ge=0)  # steps before the first update (all cells occupied)
+    grid_update_fraction: float = Field(0.25, gt=0, le=1)  # share of cells refreshed per update
+    early_stop_eps: float = Field(0.0, ge=0)  # skip samples the light reaching them is below
+    alpha_threshold: float = Field(0.0, ge=0)  # skip samples of lower opacity (0: keep)

@@ -141,9 +141,9 @@ class TrainerCallback(Protocol):
 
 def default_callbacks(config: ExperimentConfig) -> list[TrainerCallback]:
     """The measurements a config asks for: the bare-MLP throughput probe every
-    ``train.bare_mlp_every`` steps (off when 0, or when ``train.bare_mlp_seconds`` is 0)."""
+    ``train.bare_mlp_every`` steps (off when 0)."""
     t = config.train
-    if t.bare_mlp_every > 0 and t.bare_mlp_seconds != 0:
+    if t.bare_mlp_every > 0:
         return [ThroughputProbe(t.bare_mlp_every)]
     return []
 

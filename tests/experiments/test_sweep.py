@@ -104,7 +104,7 @@ def test_micro_sweep_writes_results_and_skips_finished_points(tmp_path):
             "train.batch_rays=32",
             "train.steps=3",
             "train.checkpoint_every=0",
-            "train.bare_mlp_seconds=0",
+            "train.bare_mlp_every=0",
             "train.threads=1",
             "sampler.num_samples=8",
             "sampler.occupancy=false",

@@ -30,7 +30,7 @@ def test_bad_type_and_bad_value(tmp_path):
     with pytest.raises(ValueError, match=r"train\.steps: expected int, got 'many'"):
         load_config(p)
     p.write_text("model:\n  head: nespof\n")
-    with pytest.raises(ValueError, match=r"model\.head = 'nespof'"):
+    with pytest.raises(ValueError, match=r"model\.head: expected one of 's2l2', .*got 'nespof'"):
         load_config(p)
 
 

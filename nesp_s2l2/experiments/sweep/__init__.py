@@ -8,7 +8,7 @@ plus the point's ``key.sub=value`` overrides (the same syntax as ``nesp-train``)
     name: tiny                         # label of the sweep
     base_config: configs/experiments/demo.yaml
     heads: [s2l2, duff]                # polarimetric heads to compare
-    overrides: [train.bare_mlp_seconds=0]   # applied to every point (before the grid)
+    overrides: [train.bare_mlp_every=0]   # applied to every point (before the grid)
     scenes:                            # scene name → where its data comes from
       analytic: {source: analytic, size: 24}     # nesp_s2l2.data.synthetic, no renderer
       singularity: {source: dataset, overrides: [data.root=data/singularity], heads: [s2l2]}
