@@ -24,10 +24,10 @@ Default sensor numbers are typical of IMX250 cameras' EMVA 1288 sheets (saturati
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import Field
 
 from nesp_s2l2.data.dofp import (
     PATTERNS,
@@ -36,14 +36,14 @@ from nesp_s2l2.data.dofp import (
     mono_stokes,
     polarizer_angles,
 )
+from nesp_s2l2.io.config import Schema
 
 __all__ = ["CaptureConfig", "CAPTURE_KINDS", "simulate_dofp", "white_level", "capture_metadata"]
 
 CAPTURE_KINDS = ("stokes", "dofp")
 
 
-@dataclass
-class CaptureConfig:
+class CaptureConfig(Schema):
     """The ``capture:`` section of a dataset config.
 
     Attributes:
@@ -56,29 +56,13 @@ class CaptureConfig:
         seed: noise seed; view i uses the generator seeded with (seed, i).
     """
 
-    kind: str = "stokes"
-    sensor: str = "IMX250MZR"
-    exposure: float = 1.0
-    full_well: float = 10500.0
-    read_noise: float = 2.3
-    bits: int = 12
+    kind: Literal[CAPTURE_KINDS] = "stokes"
+    sensor: Literal[PATTERNS] = "IMX250MZR"
+    exposure: float = Field(1.0, gt=0)
+    full_well: float = Field(10500.0, gt=0)
+    read_noise: float = Field(2.3, ge=0)
+    bits: int = Field(12, ge=8, le=16)
     seed: int = 0
-
-    def problems(self) -> list[tuple[str, str]]:
-        """(key, message) for every invalid setting (empty when valid)."""
-        out = []
-        if self.kind not in CAPTURE_KINDS:
-            out.append(("kind", f"unknown capture kind {self.kind!r} (known: {CAPTURE_KINDS})"))
-        if self.sensor not in PATTERNS:
-            out.append(("sensor", f"unknown sensor {self.sensor!r} (known: {list(PATTERNS)})"))
-        for key in ("exposure", "full_well"):
-            if not getattr(self, key) > 0:
-                out.append((key, f"must be > 0, got {getattr(self, key)}"))
-        if not self.read_noise >= 0:
-            out.append(("read_noise", f"must be >= 0, got {self.read_noise}"))
-        if not 8 <= self.bits <= 16:
-            out.append(("bits", f"must be in 8..16, got {self.bits}"))
-        return out
 
     def size_problem(self, width: int, height: int) -> str | None:
         """Why a ``width`` × ``height`` render cannot be captured (None when it can)."""
@@ -98,7 +82,7 @@ def white_level(cfg: CaptureConfig) -> int:
 
 def capture_metadata(cfg: CaptureConfig) -> dict[str, Any]:
     """The ``capture`` block of transforms.json (what a loader needs to read the raws)."""
-    return {**asdict(cfg), "white_level": white_level(cfg), "png_shift": 16 - cfg.bits}
+    return {**cfg.model_dump(), "white_level": white_level(cfg), "png_shift": 16 - cfg.bits}
 
 
 def simulate_dofp(

@@ -36,7 +36,6 @@ resume by construction). Whichever shard finds every view complete when it finis
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -137,8 +136,8 @@ def flag_overrides(
         new = {
             id(g): {"count": n, "azimuths_deg": None} for g, n in zip(groups, counts, strict=True)
         }
-        kept = [  # identity: two groups may be equal dataclasses
-            {**dataclasses.asdict(g), **new.get(id(g), {})}
+        kept = [  # identity: two groups may be equal configs
+            {**g.model_dump(), **new.get(id(g), {})}
             for g in cfg.cameras.groups
             if g.split != "train" or id(g) in new
         ]

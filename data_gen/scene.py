@@ -104,7 +104,7 @@ def torus_mesh(
 
 
 def _shape(obj: SceneObject, pose: np.ndarray, cfg: DatasetConfig) -> Any:
-    rot = euler_xyz_matrix(obj.euler_xyz_deg)
+    rot = euler_xyz_matrix(getattr(obj, "euler_xyz_deg", [0.0, 0.0, 0.0]))  # spheres: none
     if obj.shape == "sphere":
         local = _affine(rot, obj.center, obj.radius)
         d: dict[str, Any] = {"type": "sphere"}

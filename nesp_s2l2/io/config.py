@@ -244,7 +244,10 @@ def _error_line(exc: ValidationError, values: Any, source: str) -> str:
     )
     if kind == "union_tag_invalid":
         path += "." + ctx.get("discriminator", "").strip("'")
-    return f"{source}: {path[1:] or 'top level'}: {what}"
+    if kind == "value_error":  # a checking function's message (it names the value)
+        what = err["msg"].removeprefix("Value error, ")
+    sep = "" if what.startswith("[") else ": "  # "data.bands_nm[1] = 0.6: ..."
+    return f"{source}: {path[1:] or 'top level'}{sep}{what}"
 
 
 def _strict_dataclasses(tp: Any) -> None:

@@ -115,7 +115,7 @@ def test_dotlist_overrides_reach_every_section():
         ("render.spp=abc", "render.spp: expected int, got 'abc'"),
         ("cameras.groups[2].count=1.5", "cameras.groups[2].count: expected int, got 1.5"),
         ("render.sppp=3", "unknown key 'render.sppp' (known keys under render: fov_deg"),
-        ("materials.gold.roughness=0.1", "materials.gold.roughness: unknown key"),
+        ("materials.gold.roughness=0.1", "unknown key 'materials.gold.roughness' (known keys"),
         ("render.spp=0", "render.spp: must be > 0, got 0"),
         ("render.spp", "override 'render.spp' is not of the form key.sub=value"),
     ],

@@ -150,9 +150,18 @@ def test_world_pose_moves_every_shape(tmp_path, make_config):
     np.testing.assert_allclose(ring_centre, rot @ [0, 2, 0], atol=2e-2)
 
 
-# One valid value per parameter kind of data_gen.config.MATERIAL_PARAMS.
-_VALUES = {"color": [0.5, 0.4, 0.3], "float": 0.2, "ior": 1.5, "bool": True}
-_STRINGS = {"material": "Au", "distribution": "ggx", "ext_ior": 1.0}
+# One valid value per material parameter (by name; every other parameter is a colour).
+_VALUES = {
+    "material": "Au",
+    "distribution": "ggx",
+    "int_ior": 1.5,
+    "ext_ior": 1.0,
+    "alpha": 0.2,
+    "theta_deg": 0.2,
+    "transmittance": 0.2,
+    "nonlinear": True,
+    "polarizing": True,
+}
 
 
 def test_every_material_parameter_is_a_mitsuba_parameter(tmp_path, make_config):
@@ -160,17 +169,18 @@ def test_every_material_parameter_is_a_mitsuba_parameter(tmp_path, make_config):
     loads (Mitsuba rejects unknown plugin parameters)."""
     import mitsuba as mi
 
-    from data_gen.config import MATERIAL_PARAMS
+    from data_gen.config_specs import MATERIAL_TYPES
     from data_gen.scene import _bsdf
     from data_gen.variant import set_variant
 
     set_variant("scalar_spectral_polarized")
-    for mtype, schema in MATERIAL_PARAMS.items():
+    for schema in MATERIAL_TYPES:
+        mtype = schema.model_fields["type"].annotation.__args__[0]
         params = {}
-        for key, kind in schema.items():
-            if key in ("eta", "k") and "material" in schema:
+        for key in schema.model_fields:
+            if key == "type" or key in ("eta", "k") and "material" in schema.model_fields:
                 continue  # material names and eta/k are alternatives
-            params[key] = _STRINGS.get(key, _VALUES.get(kind))
+            params[key] = _VALUES.get(key, [0.5, 0.4, 0.3])
         if mtype == "polarizer":
             params["transmittance"] = 0.9
         cfg = parse_config(make_config(materials={"metal": {"type": mtype, **params}}), "m.yaml")
