@@ -11,9 +11,9 @@ model:
   pos_frequencies: 8
   dir_frequencies: 4
   width: 64
-  # 2 x 64 without a skip: the right-sized-model rule (docs/evaluation.md) on 3 seeds of this
-  # demo, 300 s per head: S2L2 29.95 +- 0.34 dB against 30.04 +- 0.17 dB for 4 x 64 + skip,
-  # within its 0.2 dB at 35 % fewer FLOPs per ray; both heads keep the same trunk.
+  # 2 hidden layers of 64 without a skip, for both heads: the smallest trunk the
+  # right-sized-model rule keeps on this demo (docs/evaluation.md has the seeds, budgets and
+  # PSNRs it compared). These are also the schema's defaults (ExperimentConfig()).
   depth: 2
   skip: null
   view_width: 64

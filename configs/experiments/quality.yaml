@@ -23,6 +23,7 @@ sampler:
   grid_resolution: 96
   grid_decay: 0.9
   grid_update_every: 16
+  grid_update_fraction: 1.0
   grid_warmup: 128
   early_stop_eps: 1.0e-4
 train:

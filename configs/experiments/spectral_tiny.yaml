@@ -21,14 +21,18 @@ model:
   spectral: true
   wavelength_frequencies: 2
 sampler:
+  box_padding: 0.05
   num_samples: 32
   warmup_samples: 16
   occupancy: true
   grid_resolution: 16
+  grid_decay: 0.95
   grid_update_every: 8
+  grid_update_fraction: 1.0
   grid_warmup: 16
 train:
   steps: 60
+  max_seconds: null
   batch_rays: 512
   bands_per_ray: 1
   lr: 5.0e-3

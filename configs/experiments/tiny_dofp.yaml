@@ -21,15 +21,19 @@ model:
   background_width: 32
   background_depth: 1
 sampler:
+  box_padding: 0.05
   num_samples: 32
   warmup_samples: 16
   occupancy: true
   grid_resolution: 16
+  grid_decay: 0.95
   grid_update_every: 8
+  grid_update_fraction: 1.0
   grid_warmup: 16
   early_stop_eps: 1.0e-4
 train:
   steps: 60
+  max_seconds: null
   batch_rays: 512
   lr: 5.0e-3
   lr_final: 1.0e-3

@@ -203,7 +203,8 @@ def _item(node: Any, token: str | int, item: str, source: str, create: bool) -> 
 # ------------------------------------------------------------------ checking
 def _error_line(exc: ValidationError, values: Any, source: str) -> str:
     """pydantic's first error as one line: source, full key path, what is wrong, the value."""
-    err = exc.errors(include_url=False)[0]
+    errors = exc.errors(include_url=False)  # a union's members each add one: prefer the
+    err = next((e for e in errors if not e["type"].endswith("_type")), errors[0])  # fitting
     path, node = "", values
     for i, part in enumerate(err["loc"]):  # union tags and validator names are not keys
         present = (isinstance(node, dict) and part in node) or (

@@ -209,3 +209,41 @@ def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config
     expected = hashlib.sha256(json.dumps(legacy, sort_keys=True).encode()).hexdigest()[:16]
     assert _fingerprint(plain) == expected
     assert _fingerprint(cfg) != expected
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (
+            lambda c: c["objects"][0].update(radius=-1.0),
+            "objects[0].radius: must be > 0.0, got -1.0",
+        ),
+        (
+            lambda c: c["objects"][0].update(shape="cone"),
+            "objects[0].shape: unknown shape 'cone' (known: 'sphere', 'box'",
+        ),
+        (
+            lambda c: c["objects"][0].update(euler_xyz_deg=[0, 0, 1]),
+            "unknown key 'objects[0].euler_xyz_deg' (known keys under objects[0]: background,",
+        ),
+        (
+            lambda c: c["materials"].update(foo={"type": "velvet"}),
+            "materials.foo.type: unknown type 'velvet' (known: 'diffuse', 'plastic'",
+        ),
+        (
+            lambda c: c["emitters"][0].update(radiance={"wavelengths_nm": [500], "values": [1]}),
+            "emitters[0].radiance.values: need one value per wavelength (1, at least 2)",
+        ),
+        (lambda c: c["render"].update(fov_deg=float("nan")), "render.fov_deg: expected a finite"),
+    ],
+)
+def test_spec_errors_are_one_line_with_the_full_key_path(tmp_path, mutate, message, make_config):
+    """The discriminated unions (shape, type) report the spec's own key path, not pydantic's
+    tag-qualified location, and only the keys of that shape or type are accepted."""
+    data = make_config()
+    mutate(data)
+    path = _write(tmp_path, data)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value).startswith(f"{path}: {message}"), str(info.value)
+    assert "\n" not in str(info.value)

@@ -45,6 +45,7 @@ CONFIG = {
         "threads": 1,
         "seed": 3,
         "device": "cpu",
+        "max_seconds": None,  # step-based schedule: reproducible across runs
     },
 }
 

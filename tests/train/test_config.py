@@ -148,3 +148,34 @@ def test_lr_schedules_start_end_and_warm_up():
     assert math.isclose(lr_at(w, 0.0, 100), 1e-2)
     with pytest.raises(ValueError, match="lr_schedule"):
         config_from_dict({"train": {"lr_schedule": "step"}})
+
+
+def test_schema_defaults_are_the_shipped_demo():
+    """ExperimentConfig() is configs/experiments/demo.yaml but for the name and data paths:
+    a default changed in one and not the other fails here (every section, every key)."""
+    demo = load_config(REPO / "configs" / "experiments" / "demo.yaml")
+    default = ExperimentConfig()
+    assert (demo.model.depth, demo.model.skip, demo.sampler.num_samples) == (2, None, 64)
+    demo.name, demo.data.root, demo.data.generate = default.name, default.data.root, None
+    assert demo == default
+    for section in ("data", "model", "sampler", "train", "eval"):
+        assert getattr(demo, section) == getattr(default, section), section
+
+
+def test_unknown_older_key_and_range_errors_name_key_and_value(tmp_path):
+    p = tmp_path / "x.yaml"
+    for text, message in [
+        ("train:\n  bare_mlp_seconds: 0\n", "unknown key 'train.bare_mlp_seconds'"),
+        ("model:\n  depth: 2\n  skip: 2\n", "model.skip: must be in 1 .. depth-1 = 1, got 2"),
+        ("train:\n  lr: -1.0\n", "train.lr: must be > 0.0, got -1.0"),
+        ("train:\n  loss_weights: [1, 1]\n", "train.loss_weights: "),
+        ("train:\n  device: gpu\n", "train.device: "),
+        ("eval:\n  bands_nm: [500]\n", "eval.bands_nm: needs model.spectral: true"),
+        ("data:\n  bands_nm: [500, 0.6]\n", "data.bands_nm[1] = 0.6: mixes units"),
+        ("train:\n  lr: .inf\n", "train.lr: expected a finite number"),
+    ]:
+        p.write_text(text)
+        with pytest.raises(ValueError) as info:
+            load_config(p)
+        assert str(info.value).startswith(f"{p}: ") and message in str(info.value), info.value
+        assert "\n" not in str(info.value)

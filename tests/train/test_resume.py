@@ -51,6 +51,7 @@ CONFIG = {
         "lr_final": 2e-3,
         "seed": 5,
         "device": "cpu",
+        "max_seconds": None,  # step-based schedule: reproducible across runs
         "eval_every": 0,
         "checkpoint_every": 0,
         "log_every": 1,
