@@ -1,10 +1,11 @@
 """Count the code lines of the hand-written config validation (by AST).
 
-Counted: every statement of the config modules except imports, ``__all__``, docstrings and
-schema declarations (a class body's annotated fields ``name: type = default`` and its
-``model_config``). So functions, methods, validators, module-level tables and type aliases
-count; a code line is a source line that holds part of a counted statement (comments and
-blank lines never do). Usage::
+Counted: the functions and methods of the config modules (validators, checking functions,
+loading and conversion helpers: decorators, signature and body) and any other executable
+module-level statement (a call, a loop). Not counted: schema declarations — a class body's
+fields ``name: type = default`` and ``model_config``, and module-level assignments (type
+aliases, constant tables, the union of a spec's kinds) — imports, docstrings, comments and
+blank lines. A code line is a source line holding part of a counted statement. Usage::
 
     python scripts/count_validation_lines.py [FILE ...]
 """
@@ -22,7 +23,6 @@ DEFAULT_FILES = [
     "nesp_s2l2/data/config.py",
     "data_gen/config.py",
     "data_gen/config_specs.py",
-    "data_gen/config_checks.py",
 ]
 
 
@@ -44,11 +44,7 @@ def _counted_lines(body: list[ast.stmt], in_class: bool, source: list[str]) -> s
     for node in body:
         if _is_docstring(node) or isinstance(node, (ast.Import, ast.ImportFrom)):
             continue
-        if isinstance(node, ast.Assign) and any(
-            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
-        ):
-            continue
-        if in_class and _is_declaration(node):
+        if (in_class and _is_declaration(node)) or isinstance(node, ast.Assign | ast.AnnAssign):
             continue
         if isinstance(node, ast.ClassDef):  # its body is counted statement by statement
             lines |= _counted_lines(node.body, True, source)

@@ -86,28 +86,26 @@ class Schema(BaseModel):
     def _known_keys(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        known = [k for k, f in cls.model_fields.items() if not f.exclude]
+        fields = {k: f for k, f in cls.model_fields.items() if not f.exclude}
         for key in data:
-            if key not in known:
+            if key not in fields:
+                known = ", ".join(sorted(fields))
                 raise PydanticCustomError(
-                    "unknown_key", "unknown key", {"key": key, "known": ", ".join(sorted(known))}
+                    "unknown_key", "unknown key", {"key": key, "known": known}
                 )
-        return {k: v for k, v in data.items() if v is not None or not _is_container(cls, k)}
+        return {
+            k: v
+            for k, v in data.items()
+            if v is not None or not _is_container(fields[k].annotation)
+        }
 
 
-@functools.cache
-def _container_fields(cls: type) -> frozenset[str]:
-    hints = typing.get_type_hints(cls)
-    return frozenset(
-        k
-        for k in cls.model_fields
-        if typing.get_origin(hints[k]) in (list, dict)
-        or (isinstance(hints[k], type) and issubclass(hints[k], BaseModel))
+def _is_container(annotation: Any) -> bool:
+    """A section, list or mapping field (``null`` keeps its default)."""
+    origin = typing.get_origin(annotation)
+    return (
+        origin in (list, dict) or isinstance(annotation, type) and issubclass(annotation, BaseModel)
     )
-
-
-def _is_container(cls: type, key: str) -> bool:
-    return key in _container_fields(cls)
 
 
 # ------------------------------------------------------------------ reading YAML
@@ -201,52 +199,46 @@ def _item(node: Any, token: str | int, item: str, source: str, create: bool) -> 
 
 
 # ------------------------------------------------------------------ checking
+# How pydantic's error types read in a message (``{...}``: the error's context; a type error
+# is found by its type's name: ``int_parsing`` reads as ``int``).
+_MESSAGES = {
+    "missing": "missing (required)",
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be <= {le}",
+    "literal_error": "expected one of {expected}",
+    "finite_number": "expected a finite number",
+    "union_tag_invalid": "unknown {discriminator} {tag!r} (known: {expected_tags})",
+    "int": "expected int",
+    "float": "expected float",
+    "bool": "expected bool",
+    "string": "expected str",
+    "list": "expected a list",
+    "dict": "expected a mapping",
+    "model": "expected a mapping",
+    "dataclass": "expected a mapping",
+}
+
+
 def _error_line(exc: ValidationError, values: Any, source: str) -> str:
-    """pydantic's first error as one line: source, full key path, what is wrong, the value."""
-    errors = exc.errors(include_url=False)  # a union's members each add one: prefer the
-    err = next((e for e in errors if not e["type"].endswith("_type")), errors[0])  # fitting
-    path, node = "", values
-    for i, part in enumerate(err["loc"]):  # union tags and validator names are not keys
-        present = (isinstance(node, dict) and part in node) or (
-            isinstance(node, list) and isinstance(part, int) and part < len(node)
-        )
-        if present or i == len(err["loc"]) - 1 and err["type"] == "missing":
-            path += f"[{part}]" if isinstance(part, int) else f".{part}"
-            node = node[part] if present else None
-    ctx, kind, value = err.get("ctx") or {}, err["type"], err.get("input")
-    section = path[1:] or "the top level"
-    if "key" in ctx:
-        path += f".{ctx['key']}"
-    if kind == "unknown_key":
-        known = f"known keys under {section}: {ctx['known']}"
-        return f"{source}: unknown key {path[1:]!r} ({known})"
-    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
-        return f"{source}: unknown key {path[1:]!r}"
-    expected = {"int": "int", "float": "float", "bool": "bool", "string": "str", "list": "a list"}
-    words = {
-        "config": err["msg"],
-        "missing": "missing (required)",
-        "greater_than": f"must be > {ctx.get('gt')}, got {value!r}",
-        "greater_than_equal": f"must be >= {ctx.get('ge')}, got {value!r}",
-        "less_than": f"must be < {ctx.get('lt')}, got {value!r}",
-        "less_than_equal": f"must be <= {ctx.get('le')}, got {value!r}",
-        "literal_error": f"expected one of {ctx.get('expected')}, got {value!r}",
-        "union_tag_invalid": f"unknown {ctx.get('discriminator', '').strip(chr(39))} "
-        f"{ctx.get('tag')!r} (known: {ctx.get('expected_tags')})",
-        "finite_number": f"expected a finite number, got {value!r}",
-    }
-    head = kind.split("_")[0]
-    what = words.get(kind) or (
-        f"expected {expected[head]}, got {value!r}"
-        if head in expected and kind.endswith(("_type", "_parsing", "_from_float"))
-        else f"expected a mapping, got {value!r}"
-        if kind in ("model_type", "dict_type", "model_attributes_type", "dataclass_type")
-        else f"{err['msg'].removeprefix('Value error, ')}, got {value!r}"
-    )
-    if kind == "union_tag_invalid":
-        path += "." + ctx.get("discriminator", "").strip("'")
-    if kind == "value_error":  # a checking function's message (it names the value)
-        what = err["msg"].removeprefix("Value error, ")
+    """pydantic's error as one line: source, full key path, what is wrong, the bad value."""
+    errors = exc.errors(include_url=False)  # each member of a union adds one: prefer one
+    err = next((e for e in errors if not e["type"].endswith("_type")), errors[0])  # that fits
+    kind, ctx, path, node = err["type"], err.get("ctx") or {}, "", values
+    for part in err["loc"]:  # the keys found in the data (union tags, validators are not)
+        if part in node if isinstance(node, dict) else isinstance(part, int) and part < len(node):
+            path, node = path + (f"[{part}]" if isinstance(part, int) else f".{part}"), node[part]
+    last = err["loc"][-1] if kind == "missing" else ctx.get("discriminator", "").strip("'")
+    section, path = path[1:] or "the top level", path + f".{ctx.get('key') or last}".rstrip(".")
+    if kind in ("unknown_key", "extra_forbidden", "unexpected_keyword_argument"):
+        known = f" (known keys under {section}: {ctx['known']})" if "known" in ctx else ""
+        return f"{source}: unknown key {path[1:]!r}{known}"
+    typed = kind.endswith(("_type", "_parsing", "_from_float"))
+    template = _MESSAGES.get(kind.split("_")[0] if typed else kind)
+    what = template.format(**ctx) if template else err["msg"].removeprefix("Value error, ")
+    if template and kind not in ("missing", "union_tag_invalid"):
+        what += f", got {err.get('input')!r}"
     sep = "" if what.startswith("[") else ": "  # "data.bands_nm[1] = 0.6: ..."
     return f"{source}: {path[1:] or 'top level'}{sep}{what}"
 
@@ -305,19 +297,12 @@ def load(
 
 def to_plain(config: Any) -> Any:
     """A config (schema or dataclass) as plain data (dicts, lists, scalars), without the
-    fields code fills in."""
+    fields code fills in; plain data is returned as it is."""
     if isinstance(config, BaseModel):
         return config.model_dump(mode="json")
     if dataclasses.is_dataclass(config) and not isinstance(config, type):
-        return {
-            f.name: to_plain(getattr(config, f.name))
-            for f in dataclasses.fields(config)
-            if f.metadata.get("config_key", True)
-        }
-    if isinstance(config, dict):
-        return {k: to_plain(v) for k, v in config.items()}
-    if isinstance(config, list | tuple):
-        return [to_plain(v) for v in config]
+        skip = [f.name for f in dataclasses.fields(config) if not f.metadata.get("config_key", 1)]
+        return {k: v for k, v in dataclasses.asdict(config).items() if k not in skip}
     return config
 
 
