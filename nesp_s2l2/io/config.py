@@ -110,7 +110,7 @@ def _is_container(annotation: Any) -> bool:
 
 # ------------------------------------------------------------------ reading YAML
 class _Loader(yaml.CSafeLoader if hasattr(yaml, "CSafeLoader") else yaml.SafeLoader):
-    """PyYAML's safe loader with YAML 1.2 floats (``1e-2``, ``.5``), as OmegaConf reads them."""
+    """PyYAML's safe loader with YAML 1.2 floats (``1e-2``, ``.5``; PyYAML alone reads YAML 1.1)."""
 
 
 _Loader.add_implicit_resolver(
