@@ -93,10 +93,13 @@ def test_saturation_and_quantization():
 @pytest.mark.parametrize(
     ("capture", "pattern"),
     [
-        ({"kind": "film"}, r"capture\.kind: .*unknown capture kind"),
-        ({"kind": "dofp", "sensor": "IMX999"}, r"capture\.sensor: .*unknown sensor"),
+        ({"kind": "film"}, r"capture\.kind: expected one of 'stokes' or 'dofp', got 'film'"),
+        (
+            {"kind": "dofp", "sensor": "IMX999"},
+            r"capture\.sensor: expected one of 'IMX250MZR' or 'IMX250MYR', got 'IMX999'",
+        ),
         ({"kind": "dofp", "exposure": 0}, r"capture\.exposure: .*must be > 0"),
-        ({"kind": "dofp", "bits": 20}, r"capture\.bits: .*8\.\.16"),
+        ({"kind": "dofp", "bits": 20}, r"capture\.bits: must be <= 16, got 20"),
         ({"kind": "dofp", "gain": 2}, r"unknown key 'capture\.gain'"),
     ],
 )
