@@ -31,6 +31,7 @@ import os
 import re
 import typing
 from collections.abc import Callable, Sequence
+from dataclasses import is_dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -102,10 +103,8 @@ class Schema(BaseModel):
 
 def _is_container(annotation: Any) -> bool:
     """A section, list or mapping field (``null`` keeps its default)."""
-    origin = typing.get_origin(annotation)
-    return (
-        origin in (list, dict) or isinstance(annotation, type) and issubclass(annotation, BaseModel)
-    )
+    section = isinstance(annotation, type) and issubclass(annotation, BaseModel)
+    return typing.get_origin(annotation) in (list, dict) or section or is_dataclass(annotation)
 
 
 # ------------------------------------------------------------------ reading YAML
@@ -243,6 +242,22 @@ def _error_line(exc: ValidationError, values: Any, source: str) -> str:
     return f"{source}: {path[1:] or 'top level'}{sep}{what}"
 
 
+def _nulls_to_defaults(tp: Any, value: Any) -> Any:
+    """For a plain dataclass schema: ``value`` with every null section, list or mapping left
+    out (its default) and every null entry of a mapping of sections an empty section."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if is_dataclass(tp) and isinstance(value, dict):
+        hints = typing.get_type_hints(tp)
+        kept = {k: v for k, v in value.items() if v is not None or not _is_container(hints.get(k))}
+        return {k: _nulls_to_defaults(hints.get(k), v) for k, v in kept.items()}
+    if origin is dict and isinstance(value, dict):
+        empty = {} if is_dataclass(args[1]) else None
+        return {k: _nulls_to_defaults(args[1], empty if v is None else v) for k, v in value.items()}
+    if origin is list and isinstance(value, list):
+        return [_nulls_to_defaults(args[0], v) for v in value]
+    return value
+
+
 def _strict_dataclasses(tp: Any) -> None:
     """Give every plain dataclass reachable from ``tp`` pydantic's config of :class:`Schema`
     (unknown keys refused, finite floats)."""
@@ -268,6 +283,7 @@ def build(schema: type[T], values: Any, source: str, context: dict | None = None
         for f in dataclasses.fields(schema):
             if f.name in values and not f.metadata.get("config_key", True):
                 raise ConfigError(f"{source}: unknown key {f.name!r}")
+        values = _nulls_to_defaults(schema, values)
     try:
         return _adapter(schema).validate_python({} if values is None else values, context=context)
     except ValidationError as exc:

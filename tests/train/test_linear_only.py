@@ -155,9 +155,13 @@ def test_unobserved_s3_is_reported_as_not_observed():
 
 # ------------------------------------------------------------------------------ configs
 def test_dofp_data_keys_are_validated(tmp_path):
-    with pytest.raises(ValueError, match=r"data\.image_key = 'raw': expected one of file_path"):
+    with pytest.raises(
+        ValueError, match=r"data\.image_key: expected one of 'file_path' or .*got 'raw'"
+    ):
         load_config(REPO / TINY_DOFP, ["data.image_key=raw"])
-    with pytest.raises(ValueError, match=r"data\.sensor = 'IMX999': expected one of IMX250MZR"):
+    with pytest.raises(
+        ValueError, match=r"data\.sensor: expected one of 'IMX250MZR' or .*got 'IMX999'"
+    ):
         load_config(REPO / TINY_DOFP, ["data.sensor=IMX999"])
     eye = np.eye(4).tolist()
     (tmp_path / "transforms.json").write_text(
