@@ -208,6 +208,8 @@ _MESSAGES = {
     "less_than_equal": "must be <= {le}",
     "literal_error": "expected one of {expected}",
     "finite_number": "expected a finite number",
+    "too_short": "expected at least {min_length} items",
+    "too_long": "expected at most {max_length} items",
     "union_tag_invalid": "unknown {discriminator} {tag!r} (known: {expected_tags})",
     "int": "expected int",
     "float": "expected float",

@@ -190,7 +190,7 @@ def test_rgb_preview_of_a_flat_spectrum_is_equal_energy_white():
         ({"bands_nm": [450, 450]}, "distinct"),
         ({"bands_nm": [450], "bandwidth_nm": 0}, "bandwidth_nm"),
         ({"bands_nm": [365], "bandwidth_nm": 20}, "spectral range"),
-        ({"bands_nm": []}, "non-empty"),
+        ({"bands_nm": []}, r"bands_nm: expected at least 1 items, got \[\]"),
     ],
 )
 def test_spectral_config_errors_name_the_key(make_config, spectral, message):
@@ -209,7 +209,11 @@ def test_spectral_config_errors_name_the_key(make_config, spectral, message):
         ({"wavelengths_nm": [600, 500], "values": [1, 1]}, "must increase"),
         ({"wavelengths_nm": [300, 500], "values": [1, 1]}, "spectral range"),
         ({"wavelengths_nm": [500, 600], "values": [1, -1]}, ">= 0"),
-        ({"nm": [500, 600], "values": [1, 1]}, "exactly the keys"),
+        (
+            {"nm": [500, 600], "values": [1, 1]},
+            r"unknown key 'emitters\[0\]\.radiance\.nm' "
+            r"\(known keys under emitters\[0\]\.radiance: values, wavelengths_nm",
+        ),
     ],
 )
 def test_spectrum_table_errors_name_the_key(make_config, radiance, message):
