@@ -259,7 +259,7 @@ def precision_agreement(
     model_cfg = ModelConfig(
         head=head, width=32, depth=2, skip=None, view_width=32, background_width=32
     )
-    sampler_cfg = SamplerConfig(num_samples=24, occupancy=False)
+    sampler_cfg = SamplerConfig(num_samples=24, occupancy=False, box_padding=0.05)
     torch.manual_seed(seed)
     m32 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)
     m64 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)

@@ -237,7 +237,8 @@ def _error_line(exc: ValidationError, values: Any, source: str) -> str:
         return f"{source}: unknown key {path[1:]!r}{known}"
     typed = kind.endswith(("_type", "_parsing", "_from_float"))
     template = _MESSAGES.get(kind.split("_")[0] if typed else kind)
-    what = template.format(**ctx) if template else err["msg"].removeprefix("Value error, ")
+    what = err["msg"].removeprefix("Value error, ")
+    what = template.format(**{**ctx, "discriminator": last}) if template else what
     if template and kind not in ("missing", "union_tag_invalid"):
         what += f", got {err.get('input')!r}"
     sep = "" if what.startswith("[") else ": "  # "data.bands_nm[1] = 0.6: ..."

@@ -220,7 +220,7 @@ def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config
         ),
         (
             lambda c: c["objects"][0].update(shape="cone"),
-            "objects[0].shape: unknown 'shape' 'cone' (known: 'sphere', 'box'",
+            "objects[0].shape: unknown shape 'cone' (known: 'sphere', 'box'",
         ),
         (
             lambda c: c["objects"][0].update(euler_xyz_deg=[0, 0, 1]),
@@ -228,7 +228,7 @@ def test_group_spp_is_per_camera_and_leaves_other_fingerprints_alone(make_config
         ),
         (
             lambda c: c["materials"].update(foo={"type": "velvet"}),
-            "materials.foo.type: unknown 'type' 'velvet' (known: 'diffuse', 'plastic'",
+            "materials.foo.type: unknown type 'velvet' (known: 'diffuse', 'plastic'",
         ),
         (
             lambda c: c["emitters"][0].update(radiance={"wavelengths_nm": [500], "values": [1]}),
