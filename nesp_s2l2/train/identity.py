@@ -6,7 +6,6 @@ it is) and the run manifest ``<run_dir>/.nesp_run.json`` (:func:`write_run_manif
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 
@@ -31,8 +30,8 @@ def run_config(config: ExperimentConfig) -> ExperimentConfig:
     taken from the current working directory; absolute ones are kept)."""
     data = config.data
     generate = None if data.generate is None else os.path.abspath(data.generate)
-    data = dataclasses.replace(data, root=os.path.abspath(data.root), generate=generate)
-    return dataclasses.replace(config, data=data)
+    data = data.model_copy(update={"root": os.path.abspath(data.root), "generate": generate})
+    return config.model_copy(update={"data": data})
 
 
 def experiment_fingerprint(config: ExperimentConfig) -> str:
