@@ -11,9 +11,8 @@ head is trained with the demo experiment (``configs/experiments/demo.yaml``) on
   shot/read noise, 12-bit quantization; s3 and saturated pixels masked),
 
 and scored on the clean mono Stokes of the test views (``data.eval_image_key: file_path``).
-Runs go through :func:`nesp_s2l2.train.parallel.train_in_subprocesses` (``nesp-train
---reuse``: two single-thread runs side by side; finished runs are reused) and are read back
-with :func:`nesp_s2l2.train.runs.train_or_reuse`.
+Runs go through :func:`nesp_s2l2.experiments.study.run_study` (``nesp-train --reuse``
+subprocesses: two single-thread runs side by side; finished runs are reused).
 
 Outputs under ``<out>``: ``full/<data>_<head>/`` (the full-budget runs at the realistic
 exposure), ``sweep/<data>_<head>/`` (short runs per exposure), ``summary.json``,
@@ -39,11 +38,10 @@ from nesp_s2l2.eval.report import METRICS, metrics_table
 from nesp_s2l2.eval.seam import pick_view
 from nesp_s2l2.eval.views import evaluate_views, render_view
 from nesp_s2l2.experiments.seam_figure import seam_figure
+from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
-from nesp_s2l2.train.runs import run_is_finished, train_or_reuse
 
 __all__ = [
     "REALISTIC_EXPOSURE",
@@ -276,12 +274,13 @@ def run_dofp_study(
         r.overrides = [*overrides, *r.overrides]
     for r in sweep:
         r.overrides = [*overrides, *sweep_overrides, *r.overrides]
-    runs = full + sweep
-    todo = [r for r in runs if not run_is_finished(load_config(config, r.overrides), r.run_dir)]
-    train_in_subprocesses(
-        [TrainJob(r.name, config, r.run_dir, r.overrides) for r in todo], jobs, progress
-    )
-    trained = {r.run_dir: train_or_reuse(load_config(config, r.overrides), r.run_dir) for r in runs}
+    # named by their folder under <out>: a full and a sweep run may share a name
+    planned = [
+        PlannedRun(r.run_dir.relative_to(out).as_posix(), config, r.run_dir, r.overrides)
+        for r in full + sweep
+    ]
+    collected = run_study(planned, jobs, progress)
+    trained = {p.run_dir: collected[p.name] for p in planned}
     summary = {
         "full": [_summary(r, trained[r.run_dir].metrics) for r in full],
         "sweep": [_summary(r, trained[r.run_dir].metrics) for r in sweep],

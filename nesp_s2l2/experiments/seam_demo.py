@@ -6,7 +6,7 @@
    ``nesp-datagen`` (a subprocess) when it is missing;
 2. trains each head with the demo experiment (``configs/experiments/demo.yaml``) into
    ``<out>/<head>/``, side by side, with a live progress bar per head (a finished run of the
-   same config is reused unless ``retrain``; :func:`nesp_s2l2.train.runs.train_or_reuse`);
+   same config is reused unless ``retrain``; :func:`nesp_s2l2.experiments.study.run_study`);
 3. renders the test split of each run into ``<out>/<head>/render_test/`` (EXR, PNGs, metrics);
 4. prints a side-by-side metrics table, writes ``<out>/summary.json`` / ``summary.md``, and
    saves ``<out>/rf_demo.png`` (:func:`nesp_s2l2.experiments.seam_figure.seam_figure`).
@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 
@@ -26,10 +25,9 @@ from nesp_s2l2.eval.report import metrics_table
 from nesp_s2l2.eval.seam import pick_view
 from nesp_s2l2.eval.views import render_view
 from nesp_s2l2.experiments.seam_figure import seam_figure
+from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.parallel import TrainJob, train_in_subprocesses
-from nesp_s2l2.train.runs import load_run, run_is_finished
 
 __all__ = ["DEFAULT_HEADS", "ALL_HEADS", "run_rf_demo"]
 
@@ -67,35 +65,28 @@ def run_rf_demo(
         view_index = pick_view(test_views)
     view = test_views[min(view_index, len(test_views) - 1)]
 
-    todo = []
-    for head in heads:
-        ov = [*overrides, *_head_overrides(head)]
-        if retrain or not run_is_finished(load_config(config, ov), out / head):
-            if retrain:
-                shutil.rmtree(out / head, ignore_errors=True)
-            todo.append(TrainJob(head, config, out / head, ov))
-        else:
-            print(f"[rf-demo] reusing the finished run {out / head} (--retrain to train again)")
-    train_in_subprocesses(todo, jobs, progress)
+    planned = [
+        PlannedRun(head, config, out / head, [*overrides, *_head_overrides(head)]) for head in heads
+    ]
+    trained = run_study(planned, jobs, progress, retrain, announce="rf-demo")
 
     results: dict[str, dict] = {}
     renders: dict[str, dict] = {}
-    for head in heads:
-        run = out / head
-        cfg, model, _ = load_run(run, dataset=dataset)
-        device = next(model.parameters()).device
+    for head, run in trained.items():
+        cfg = load_config(run.run_dir / "config.yaml")
+        device = next(run.model.parameters()).device
         render_split(
-            model,
+            run.model,
             dataset,
             base.data.eval_split,
-            run / "render_test",
+            run.run_dir / "render_test",
             cfg.eval.chunk,
             cfg.eval.band_degrees,
             True,
             device,
         )
-        results[head] = json.loads((run / "metrics.json").read_text())
-        renders[head] = render_view(model, view, cfg.eval.chunk, device)
+        results[head] = run.metrics
+        renders[head] = render_view(run.model, view, cfg.eval.chunk, device)
     print()
     print(metrics_table(results))
     write_json_atomic(out / "summary.json", results)

@@ -1,5 +1,5 @@
-"""Training the points of a sweep (each through :func:`~nesp_s2l2.train.runs.train_or_reuse`),
-counting their FLOPs, and writing the sweep's outputs."""
+"""Training the points of a sweep (one study, :func:`~nesp_s2l2.experiments.study.run_study`,
+in this process), counting their FLOPs, and writing the sweep's outputs."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.flops import count_step_flops
+from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.experiments.sweep.points import SweepPoint, expand_points
 from nesp_s2l2.experiments.sweep.report import plot_pareto, summary_markdown
 from nesp_s2l2.experiments.sweep.results import (
@@ -27,7 +28,7 @@ from nesp_s2l2.experiments.sweep.spec import SweepSpec
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.io.config import config_yaml
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.runs import train_or_reuse
+from nesp_s2l2.train.runs import TrainedRun, train_or_reuse
 
 __all__ = ["run_point", "run_sweep", "finish_sweep"]
 
@@ -91,21 +92,25 @@ def _row(point: SweepPoint, config, metrics: dict, flops: dict) -> dict:
     }
 
 
-def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> dict:
-    """Train one point (or resume/reuse its run), count its FLOPs, write point.json."""
-
-    config = _point_config(spec, point)
-    run_dir = out / "points" / point.point_id
-    if dataset is None:
-        dataset = _load_scene(spec, point.scene, config)
-    run = train_or_reuse(config, run_dir, dataset=dataset)
+def _point_row(spec: SweepSpec, point: SweepPoint, config, run: TrainedRun, dataset) -> dict:
+    """Count the FLOPs of a trained point, write its point.json; returns its row."""
     rays = split_rays(dataset, config.data.train_split)
     g = torch.Generator().manual_seed(12345)
     idx = torch.randperm(len(rays), generator=g)[: spec.flops_rays]
     flops = count_step_flops(run.model, rays.index(idx))
     row = _row(point, config, run.metrics, flops)
-    write_json_atomic(run_dir / "point.json", row)
+    write_json_atomic(run.run_dir / "point.json", row)
     return row
+
+
+def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> dict:
+    """Train one point (or resume/reuse its run), count its FLOPs, write point.json."""
+
+    config = _point_config(spec, point)
+    if dataset is None:
+        dataset = _load_scene(spec, point.scene, config)
+    run = train_or_reuse(config, out / "points" / point.point_id, dataset=dataset)
+    return _point_row(spec, point, config, run, dataset)
 
 
 def run_sweep(
@@ -125,27 +130,37 @@ def run_sweep(
     todo = [p for p in points if not (out / "points" / p.point_id / "point.json").is_file()]
     if max_points is not None:
         todo = todo[:max_points]
-    datasets: dict[str, Any] = {}
-    bar = tqdm(todo, desc=f"sweep {spec.name}", unit="point", disable=not progress)
     done_before = len(points) - len([p for p in points if p in todo])
     if progress and done_before:
-        bar.write(f"[sweep] {done_before} of {len(points)} points already finished, skipped")
-    for point in bar:
-        bar.set_postfix_str(point.point_id)
+        tqdm.write(f"[sweep] {done_before} of {len(points)} points already finished, skipped")
+    datasets: dict[str, Any] = {}
+    planned: list[PlannedRun] = []
+    for point in todo:
         config = configs[point.point_id]
         scene = spec.scenes[point.scene]
         key = point.scene if scene.source == "analytic" else f"{point.scene}:{config.data.root}"
         if key not in datasets:
             datasets[key] = _load_scene(spec, point.scene, config)
-        t0 = time.perf_counter()
-        row = run_point(spec, point, out, datasets[key])
+        run_dir = out / "points" / point.point_id
+        planned.append(
+            PlannedRun(point.point_id, spec.base_config, run_dir, point.overrides, datasets[key])
+        )
+    by_id = {p.point_id: p for p in todo}
+    started = [time.perf_counter()]
+
+    def record(planned_run: PlannedRun, run: TrainedRun) -> None:
+        point = by_id[planned_run.name]
+        row = _point_row(spec, point, configs[point.point_id], run, planned_run.dataset)
         if progress:
-            bar.write(
+            tqdm.write(
                 f"[sweep] {point.point_id}: s0 PSNR {_num(row['s0_psnr']):.2f} dB, "
                 f"{_num(row['flops_per_ray']):.3g} FLOPs/ray, {row['train_seconds']:.1f} s "
-                f"train ({time.perf_counter() - t0:.1f} s total)"
+                f"train ({time.perf_counter() - started[0]:.1f} s total)"
             )
         finish_sweep(spec, out, points)
+        started[0] = time.perf_counter()
+
+    run_study(planned, progress=progress, on_run=record, desc=f"sweep {spec.name}")
     return finish_sweep(spec, out, points)
 
 
