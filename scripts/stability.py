@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Numerical stability of every head where frame fields fail (nesp_s2l2/eval/stability.py).
+"""Numerical stability of every head where frame fields fail (nesp_s2l2/eval/stability.py;
+the float32/float64 training check: nesp_s2l2/experiments/precision.py).
 
 Writes to --out: stability.md (tables) and stability.json.
 
@@ -27,9 +28,9 @@ from nesp_s2l2.eval.stability import (
     continuity_check,
     gradient_check,
     near_singular_directions,
-    precision_agreement,
     singular_directions,
 )
+from nesp_s2l2.experiments.precision import precision_agreement
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 

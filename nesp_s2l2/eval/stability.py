@@ -12,9 +12,10 @@ Three checks, each a function returning plain numbers:
 - :func:`continuity_check` — the camera-frame Stokes of the SAME raw outputs on the two
   sides of a singular set, ε away: a continuous head's difference vanishes as ε → 0; a frame
   head's stays O(|polarization|) (the seam), whatever ε.
-- :func:`precision_agreement` — the same radiance field trained in float32 and in float64
-  from identical weights on identical batches (analytic scene, no jitter, no occupancy grid):
-  the relative difference of the final held-out metrics and parameters.
+- :func:`field_scores` and :func:`parameter_agreement` — held-out metrics of a field at a
+  given float precision, and the relative difference of two fields' parameters: the
+  measurements of the float32-against-float64 training check
+  (:func:`nesp_s2l2.experiments.precision.precision_agreement`, which trains).
 
 A textbook θφ frame (``"theta_phi_textbook"``: θ = acos(z_z), φ = atan2(z_y, z_x), then
 e_θ, e_φ from the angles, as many renderers write it) is included as a reference for where
@@ -27,12 +28,10 @@ import math
 
 import torch
 
-from nesp_s2l2.data.rays import split_rays, view_rays
-from nesp_s2l2.data.synthetic import analytic_scene
+from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.fields.heads import HEAD_NAMES, build_head
 from nesp_s2l2.frames import camera_frame, rotate_stokes
-from nesp_s2l2.model import ModelConfig, SamplerConfig, build_model
 
 __all__ = [
     "SINGULAR_CASES",
@@ -41,7 +40,8 @@ __all__ = [
     "zero_polarization_raw",
     "gradient_check",
     "continuity_check",
-    "precision_agreement",
+    "field_scores",
+    "parameter_agreement",
     "textbook_theta_phi_frame",
     "STABILITY_HEADS",
 ]
@@ -230,66 +230,29 @@ def continuity_check(
     return float(((sa[..., 1:3] - sb[..., 1:3]).norm(dim=-1) / sa[..., 0]).max())
 
 
-def _train(model, rays, steps: int, batch: int, lr: float, seed: int) -> list[float]:
-    g = torch.Generator().manual_seed(seed)
-    order = [torch.randint(len(rays), (batch,), generator=g) for _ in range(steps)]
-    opt = torch.optim.Adam(model.parameters(), lr=lr, eps=1e-15)
-    losses = []
-    for idx in order:
-        b = rays.index(idx)
-        pred, _ = model(b.origins, b.directions, b.camera_frames, jitter=False)
-        loss = ((pred - b.stokes) ** 2).mean()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        losses.append(float(loss.detach()))
-    return losses
+def field_scores(model: torch.nn.Module, views: list, dtype: torch.dtype) -> dict:
+    """Held-out metrics (:class:`~nesp_s2l2.eval.metrics.MetricAccumulator`) of a radiance
+    field rendered whole-view at ``dtype`` (no jitter, no chunking) on ``views``."""
+    acc = MetricAccumulator()
+    with torch.no_grad():
+        for view in views:
+            r = view_rays(view, dtype)
+            pred, _ = model(r.origins, r.directions, r.camera_frames)
+            hw = (view.height, view.width)
+            acc.add(
+                pred.reshape(*hw, -1, 4),
+                r.stokes.reshape(*hw, -1, 4),
+                r.directions.reshape(*hw, 3),
+            )
+    return acc.result()
 
 
-def precision_agreement(
-    head: str = "s2l2", steps: int = 40, size: int = 10, batch: int = 256, seed: int = 0
-) -> dict:
-    """Train the same small field in float32 and float64 (see the module docstring).
-
-    Returns ``s0_psnr_32``, ``s0_psnr_64``, ``psnr_diff_db``, ``stokes_rmse_rel_diff`` (held-
-    out Stokes RMSE, relative), ``param_rel_diff`` (‖θ32 − θ64‖ / ‖θ64‖), ``final_loss_32``,
-    ``final_loss_64`` and the ``nonfinite`` count of parameters after training.
-    """
-    ds = analytic_scene(size=size, train_azimuths=8)
-    model_cfg = ModelConfig(
-        head=head, width=32, depth=2, skip=None, view_width=32, background_width=32
-    )
-    sampler_cfg = SamplerConfig(num_samples=24, occupancy=False)
-    torch.manual_seed(seed)
-    m32 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)
-    m64 = build_model(model_cfg, sampler_cfg, ds.scene_bbox, 3)
-    m64.load_state_dict(m32.state_dict())
-    m64 = m64.double()
-    rays = split_rays(ds, "train")
-    out: dict = {"head": head, "steps": steps}
-    for tag, model, dt in (("32", m32, torch.float32), ("64", m64, torch.float64)):
-        losses = _train(model, rays.to("cpu", dt), steps, batch, 5e-3, seed)
-        acc = MetricAccumulator()
-        with torch.no_grad():
-            for view in ds.splits["test"]:
-                r = view_rays(view, dt)
-                pred, _ = model(r.origins, r.directions, r.camera_frames)
-                hw = (view.height, view.width)
-                acc.add(
-                    pred.reshape(*hw, 3, 4),
-                    r.stokes.reshape(*hw, 3, 4),
-                    r.directions.reshape(*hw, 3),
-                )
-        res = acc.result()
-        out[f"s0_psnr_{tag}"] = res["s0_psnr"]
-        out[f"stokes_rmse_{tag}"] = 10 ** (-res["stokes_psnr"] / 20)
-        out[f"final_loss_{tag}"] = losses[-1]
-    p32 = torch.cat([p.detach().double().flatten() for p in m32.parameters()])
-    p64 = torch.cat([p.detach().flatten() for p in m64.parameters()])
-    out["param_rel_diff"] = float((p32 - p64).norm() / p64.norm())
-    out["psnr_diff_db"] = abs(out["s0_psnr_32"] - out["s0_psnr_64"])
-    out["stokes_rmse_rel_diff"] = (
-        abs(out["stokes_rmse_32"] - out["stokes_rmse_64"]) / out["stokes_rmse_64"]
-    )
-    out["nonfinite"] = int((~torch.isfinite(p32)).sum() + (~torch.isfinite(p64)).sum())
-    return out
+def parameter_agreement(a: torch.nn.Module, b: torch.nn.Module) -> dict:
+    """``param_rel_diff`` (‖θa − θb‖ / ‖θb‖, in float64) and ``nonfinite`` (NaN/inf
+    parameters of both) of two models of the same architecture."""
+    pa = torch.cat([p.detach().double().flatten() for p in a.parameters()])
+    pb = torch.cat([p.detach().double().flatten() for p in b.parameters()])
+    return {
+        "param_rel_diff": float((pa - pb).norm() / pb.norm()),
+        "nonfinite": int((~torch.isfinite(pa)).sum() + (~torch.isfinite(pb)).sum()),
+    }

@@ -9,7 +9,7 @@ from nesp_s2l2.eval.stability import (
     SINGULAR_CASES,
     continuity_check,
     gradient_check,
-    precision_agreement,
+    parameter_agreement,
     singular_directions,
 )
 from nesp_s2l2.fields.heads import HEAD_NAMES
@@ -64,12 +64,18 @@ def test_s2l2_is_continuous_across_every_set_and_frame_heads_jump_at_theirs():
     assert continuity_check("duff", "+z", 1e-6) < 1e-4  # the Duff frame is smooth at ±z
 
 
-def test_float32_and_float64_training_agree():
-    # Measured (20 steps, s2l2): |ΔPSNR| 2e-5 dB, Stokes RMSE 2e-6 relative, parameters
-    # 0.02 % apart (rounding differences grow with the steps: 0.5 % after 60 steps).
-    torch.set_num_threads(1)
-    r = precision_agreement("s2l2", steps=20, size=8, batch=128)
-    assert r["nonfinite"] == 0
-    assert r["psnr_diff_db"] < 0.01
-    assert r["stokes_rmse_rel_diff"] < 1e-3
-    assert r["param_rel_diff"] < 0.01
+def test_parameter_agreement_is_the_relative_parameter_distance():
+    a, b = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
+    b.load_state_dict(a.state_dict())
+    assert parameter_agreement(a, b) == {"param_rel_diff": 0.0, "nonfinite": 0}
+    with torch.no_grad():
+        theta = torch.cat([p.flatten() for p in b.parameters()]).double()
+        b.bias.add_(torch.tensor([3.0, 4.0]))  # ‖Δθ‖ = 5
+    r = parameter_agreement(a, b)
+    new = torch.cat([p.detach().flatten() for p in b.parameters()]).double()
+    assert r["param_rel_diff"] == pytest.approx(5.0 / float(new.norm()), rel=1e-6)
+    # relative to b's norm, not a's
+    assert r["param_rel_diff"] != pytest.approx(5.0 / float(theta.norm()), rel=1e-3)
+    with torch.no_grad():
+        a.weight[0, 0] = float("nan")
+    assert parameter_agreement(a, b)["nonfinite"] == 1
