@@ -17,16 +17,13 @@ import argparse
 from pathlib import Path
 
 from nesp_s2l2.cli._args import positive_int, positive_int_list
-from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig10 import DEFAULT_ORDERS, plot_fig10, run_fig10
+from nesp_s2l2.experiments.envmap.figure_main import figure_main
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--res", type=positive_int, default=128, help="equirect height (default: %(default)s)"
     )
@@ -37,12 +34,14 @@ def main(argv: list[str] | None = None) -> int:
         help="PSH orders, comma-separated (default: 4,8,16,24,32,48)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    result = run_fig10(args.res, args.orders, progress=not args.no_progress)
-    print(result.text)
-    fig = plot_fig10(result)
-    write_outputs("fig10", result, fig, REPO / "results/envmap", REPO / "docs/figures")
-    return 0
+
+
+def _run(args: argparse.Namespace):
+    return run_fig10(args.res, args.orders, progress=not args.no_progress)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return figure_main("fig10", __doc__, _arguments, _run, plot_fig10, REPO, argv)
 
 
 if __name__ == "__main__":

@@ -18,28 +18,27 @@ from pathlib import Path
 
 from data_gen.envmap_render import load_or_render
 from nesp_s2l2.cli._args import add_sponza_argument, positive_int
-from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig11 import plot_fig11, run_fig11
+from nesp_s2l2.experiments.envmap.figure_main import figure_main
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--res", type=positive_int, default=128, help="equirect height (default: %(default)s)"
     )
     add_sponza_argument(parser, REPO)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
+
+
+def _run(args: argparse.Namespace):
     cube, cameras, renders = load_or_render(REPO / "results/envmap/mitsuba", 64, 128)
-    result = run_fig11(args.sponza, cube, cameras, renders, args.res, not args.no_progress)
-    print(result.text)
-    fig = plot_fig11(result)
-    write_outputs("fig11", result, fig, REPO / "results/envmap", REPO / "docs/figures")
-    return 0
+    return run_fig11(args.sponza, cube, cameras, renders, args.res, not args.no_progress)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return figure_main("fig11", __doc__, _arguments, _run, plot_fig11, REPO, argv)
 
 
 if __name__ == "__main__":

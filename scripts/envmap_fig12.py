@@ -19,25 +19,24 @@ from pathlib import Path
 from data_gen.envmap_render import load_or_render
 from nesp_s2l2.cli._args import add_sponza_argument
 from nesp_s2l2.envmap import sky_map
-from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig12 import plot_fig12, run_fig12
+from nesp_s2l2.experiments.envmap.figure_main import figure_main
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def _arguments(parser: argparse.ArgumentParser) -> None:
     add_sponza_argument(parser, REPO)
-    args = parser.parse_args(argv)
+
+
+def _run(args: argparse.Namespace):
     cube, _, _ = load_or_render(REPO / "results/envmap/mitsuba", 64, 128)
     sources = {"Sponza": args.sponza, "Mitsuba": cube, "Rayleigh sky": sky_map("cubemap", 64)}
-    result = run_fig12(sources)
-    print(result.text)
-    fig = plot_fig12(result)
-    write_outputs("fig12", result, fig, REPO / "results/envmap", REPO / "docs/figures")
-    return 0
+    return run_fig12(sources)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return figure_main("fig12", __doc__, _arguments, _run, plot_fig12, REPO, argv)
 
 
 if __name__ == "__main__":

@@ -18,24 +18,23 @@ from pathlib import Path
 
 from data_gen.envmap_render import load_or_render
 from nesp_s2l2.cli._args import add_sponza_argument
-from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig8 import plot_fig8, run_fig8
+from nesp_s2l2.experiments.envmap.figure_main import figure_main
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def _arguments(parser: argparse.ArgumentParser) -> None:
     add_sponza_argument(parser, REPO)
-    args = parser.parse_args(argv)
+
+
+def _run(args: argparse.Namespace):
     rendered, _, _ = load_or_render(REPO / "results/envmap/mitsuba", 128, 64)
-    result = run_fig8({"Sponza 64²": args.sponza, "Mitsuba 128²": rendered}, "Mitsuba 128²")
-    print(result.text)
-    fig = plot_fig8(result)
-    write_outputs("fig8", result, fig, REPO / "results/envmap", REPO / "docs/figures")
-    return 0
+    return run_fig8({"Sponza 64²": args.sponza, "Mitsuba 128²": rendered}, "Mitsuba 128²")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return figure_main("fig8", __doc__, _arguments, _run, plot_fig8, REPO, argv)
 
 
 if __name__ == "__main__":

@@ -17,16 +17,13 @@ import argparse
 from pathlib import Path
 
 from nesp_s2l2.cli._args import add_sponza_argument, positive_int
-from nesp_s2l2.experiments.envmap.common import write_outputs
 from nesp_s2l2.experiments.envmap.fig9 import plot_fig9, run_fig9
+from nesp_s2l2.experiments.envmap.figure_main import figure_main
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--res",
         type=positive_int,
@@ -34,12 +31,14 @@ def main(argv: list[str] | None = None) -> int:
         help="equirect height, width 2·res (default: %(default)s)",
     )
     add_sponza_argument(parser, REPO)
-    args = parser.parse_args(argv)
-    result = run_fig9(args.sponza, args.res)
-    print(result.text)
-    fig = plot_fig9(result)
-    write_outputs("fig9", result, fig, REPO / "results/envmap", REPO / "docs/figures")
-    return 0
+
+
+def _run(args: argparse.Namespace):
+    return run_fig9(args.sponza, args.res)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return figure_main("fig9", __doc__, _arguments, _run, plot_fig9, REPO, argv)
 
 
 if __name__ == "__main__":
