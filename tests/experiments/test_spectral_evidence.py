@@ -4,6 +4,7 @@ the 3-band tiny preset (8 short runs, two at a time)."""
 from __future__ import annotations
 
 import json
+import runpy
 from pathlib import Path
 
 import pytest
@@ -41,14 +42,11 @@ def test_evidence_runs_hold_out_every_other_band():
 @pytest.mark.slow
 @pytest.mark.mitsuba
 def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch):
-    import sys
-
     monkeypatch.chdir(REPO)
-    sys.path.insert(0, str(REPO / "scripts"))
-    import spectral_evidence
+    script = runpy.run_path(str(REPO / "scripts/spectral_evidence.py"), run_name="evidence")
 
     out = tmp_path / "ev"
-    rc = spectral_evidence.main(
+    rc = script["main"](
         [
             "--config",
             "configs/experiments/spectral_tiny.yaml",
