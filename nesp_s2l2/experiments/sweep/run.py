@@ -28,7 +28,7 @@ from nesp_s2l2.experiments.sweep.spec import SweepSpec
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 from nesp_s2l2.io.config import config_yaml
 from nesp_s2l2.train.config import load_config
-from nesp_s2l2.train.runs import TrainedRun, train_or_reuse
+from nesp_s2l2.train.runs import TrainedRun
 
 __all__ = ["run_point", "run_sweep", "finish_sweep"]
 
@@ -103,13 +103,19 @@ def _point_row(spec: SweepSpec, point: SweepPoint, config, run: TrainedRun, data
     return row
 
 
+def _planned(spec: SweepSpec, point: SweepPoint, out: Path, dataset) -> PlannedRun:
+    """The point as a run of the sweep's study: ``<out>/points/<point id>``."""
+    run_dir = out / "points" / point.point_id
+    return PlannedRun(point.point_id, spec.base_config, run_dir, point.overrides, dataset)
+
+
 def run_point(spec: SweepSpec, point: SweepPoint, out: Path, dataset=None) -> dict:
     """Train one point (or resume/reuse its run), count its FLOPs, write point.json."""
 
     config = _point_config(spec, point)
     if dataset is None:
         dataset = _load_scene(spec, point.scene, config)
-    run = train_or_reuse(config, out / "points" / point.point_id, dataset=dataset)
+    run = run_study([_planned(spec, point, out, dataset)], progress=False)[point.point_id]
     return _point_row(spec, point, config, run, dataset)
 
 
@@ -141,10 +147,7 @@ def run_sweep(
         key = point.scene if scene.source == "analytic" else f"{point.scene}:{config.data.root}"
         if key not in datasets:
             datasets[key] = _load_scene(spec, point.scene, config)
-        run_dir = out / "points" / point.point_id
-        planned.append(
-            PlannedRun(point.point_id, spec.base_config, run_dir, point.overrides, datasets[key])
-        )
+        planned.append(_planned(spec, point, out, datasets[key]))
     by_id = {p.point_id: p for p in todo}
     started = [time.perf_counter()]
 
