@@ -10,7 +10,8 @@ uint8 RGB image:
 - :func:`aolp_image` — angle of linear polarization as hue (0 and π the same colour),
   value = DoLP, so unpolarized pixels are black;
 - :func:`component_image` — s1, s2 or s3 (divided by s0 by default) with a diverging
-  colormap (``RdBu_r``: red positive, blue negative, white 0).
+  colormap (``RdBu_r``: red positive, blue negative, white 0);
+- :func:`diverging_image` — any signed ``(H, W)`` map with that colormap (e.g. differences).
 
 DoP and AoLP are computed from the channel-averaged Stokes vector (AoLP depends on the
 frame the image is expressed in; DoP does not). :func:`stokes_panel` lays out s0 | DoP | AoLP
@@ -31,6 +32,7 @@ __all__ = [
     "dop_image",
     "aolp_image",
     "component_image",
+    "diverging_image",
     "stokes_panel",
     "save_png",
     "save_stokes_panel",
@@ -129,7 +131,16 @@ def component_image(
     value = _ratio(s[..., k], s[..., 0]) if normalize else s[..., k]
     if scale is None:
         scale = 1.0 if normalize else float(np.percentile(np.abs(value), 99)) or 1.0
-    return _to_uint8(_colormap(colormap, 0.5 + 0.5 * value / scale))
+    return diverging_image(value, scale, colormap)
+
+
+def diverging_image(values: object, scale: float = 1.0, colormap: str = "RdBu_r") -> np.ndarray:
+    """A signed map ``(H, W)`` → ``(H, W, 3)`` uint8: ``-scale`` … ``+scale`` onto the
+    diverging ``colormap`` (white at 0), values beyond clipped."""
+    arr = values.detach().cpu().numpy() if hasattr(values, "detach") else np.asarray(values)
+    if scale <= 0:
+        raise ValueError(f"scale: must be > 0, got {scale}")
+    return _to_uint8(_colormap(colormap, 0.5 + 0.5 * arr.astype(np.float64) / scale))
 
 
 def stokes_panel(

@@ -18,6 +18,7 @@ LAYER = {
     "eval": 4,
     "train": 5,
     "experiments": 6,
+    "viewer": 7,  # the live viewer: renders with eval, loads runs with train; cli starts it
     "cli": 7,
 }
 
