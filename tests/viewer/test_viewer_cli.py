@@ -1,0 +1,40 @@
+"""nesp-view's one-line errors: a run that cannot be loaded (as nesp-render says it), no
+viser installed, a bad port."""
+
+from __future__ import annotations
+
+import importlib.util
+
+from nesp_s2l2.cli import render as render_cli
+from nesp_s2l2.cli import view as view_cli
+
+
+def _error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_unloadable_run_is_nesp_renders_one_line_error(tmp_path, capsys):
+    missing = tmp_path / "no_such_run"
+    assert render_cli.main(["--run", str(missing)]) == 2
+    render_line = _error_line(capsys)
+    assert view_cli.main(["--run", str(missing), "--port", "0"]) == 2
+    view_line = _error_line(capsys)
+    assert render_line.startswith("nesp-render: error: ") and str(missing) in render_line
+    assert view_line == render_line.replace("nesp-render", "nesp-view", 1)
+
+
+def test_without_viser_says_how_to_install(monkeypatch, capsys):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "viser" else real(name, *a)
+    )
+    assert view_cli.main(["--run", "anything"]) == 2
+    line = _error_line(capsys)
+    assert line.startswith("nesp-view: error:") and "pip install" in line and "[viewer]" in line
+
+
+def test_bad_port_is_one_line(capsys, tmp_path):
+    assert view_cli.main(["--run", str(tmp_path), "--port", "70000"]) == 2
+    assert "--port" in _error_line(capsys)
