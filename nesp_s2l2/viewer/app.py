@@ -111,6 +111,8 @@ class ViewerApp:
         self._settings: dict[int, _Settings] = {}
         self._lock = threading.Lock()
         self._frame_event = threading.Condition()
+        # one untimed frame first: the first render and colour map pay one-off set-up costs
+        self._render(RenderJob([self._default()], _Settings(False, None)), self._default())
         self.server = viser.ViserServer(host=host, port=port, label="nesp-view", verbose=verbose)
         self.server.gui.configure_theme(
             control_width="large", show_share_button=False, show_logo=False

@@ -29,9 +29,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _shown_image(page, frame, timeout: float = 30.0) -> np.ndarray:
-    """The page's panel image (the <img> as large as ``frame.image``), cropped from a
-    screenshot and scaled back to the frame's size, once it shows ``frame``."""
+def _shown_image(page, frame, timeout: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
+    """(the page's panel image scaled back to the frame's size, the screenshot's pixels of
+    it as shown), once the page shows ``frame``: the <img> as large as ``frame.image``."""
     h, w = frame.image.shape[:2]
     end = time.monotonic() + timeout
     found, diff = [], None
@@ -45,11 +45,14 @@ def _shown_image(page, frame, timeout: float = 30.0) -> np.ndarray:
         if found:
             x, y, rw, rh = found[-1]
             shot = page.screenshot()
-            rows = np.clip((y + (np.arange(h) + 0.5) * rh / h).astype(int), 0, shot.shape[0] - 1)
-            cols = np.clip((x + (np.arange(w) + 0.5) * rw / w).astype(int), 0, shot.shape[1] - 1)
-            shown = shot[rows][:, cols]
-            if np.abs(shown.astype(int) - frame.image.astype(int)).mean() < 8:
-                return shown
+            crop = shot[round(y) : round(y + rh), round(x) : round(x + rw)]
+            rows = np.clip(((np.arange(h) + 0.5) * crop.shape[0] / h).astype(int), 0, None)
+            cols = np.clip(((np.arange(w) + 0.5) * crop.shape[1] / w).astype(int), 0, None)
+            shown = crop[rows][:, cols]
+            # fraction of pixels shown in another colour than the frame has
+            diff = float((np.abs(shown.astype(int) - frame.image).sum(-1) > 24).mean())
+            if diff < 1e-3:
+                return shown, crop
         if time.monotonic() > end:
             raise AssertionError(
                 f"the page does not show frame {frame.number} (images of its size: {found}, "
@@ -94,7 +97,7 @@ def check_viewer_in_browser(trained_runs, browser_page, tmp_path: Path) -> None:
             exr = torch.as_tensor(read_stokes_exr(out / "test_000.exr"))
             torch.testing.assert_close(rendered["stokes"], exr, atol=1e-6, rtol=1e-5)
 
-        shown = _shown_image(browser_page, first)
+        shown, _ = _shown_image(browser_page, first)
         size = first.view.height
         width = round(PANEL * first.view.width / size)
         # the image panels are not blank: every panel of both runs varies
@@ -120,15 +123,11 @@ def check_viewer_in_browser(trained_runs, browser_page, tmp_path: Path) -> None:
         overlaid = app.wait_for_frame(first.number, 60)
         while overlaid is not None and not (overlaid.image == SEAM_COLOUR).all(-1).any():
             overlaid = app.wait_for_frame(overlaid.number, 60)
-        assert overlaid is not None and overlaid.view.name == "test_000", overlaid and (
-            overlaid.view.c2w,
-            first.view.c2w,
-            overlaid.view.fov_x,
-            first.view.fov_x,
-        )
-        shown = _shown_image(browser_page, overlaid)
-        green = (np.abs(shown.astype(int) - SEAM_COLOUR).sum(-1) < 60).any(1)
-        assert green[seam * PANEL // size - 2 : seam * PANEL // size + 2].any()
+        assert overlaid is not None and overlaid.view.name == "test_000"
+        _, crop = _shown_image(browser_page, overlaid)
+        green = np.nonzero((np.abs(crop.astype(int) - SEAM_COLOUR).sum(-1) < 90).mean(1) > 0.3)[0]
+        line = seam * PANEL / size * crop.shape[0] / overlaid.image.shape[0]  # first run's row
+        assert len(green) and abs(green[0] - line) <= 2, (green, line)
         figure = os.environ.get("NESP_VIEWER_FIGURE")
         if figure:
             from nesp_s2l2 import viz
@@ -139,13 +138,18 @@ def check_viewer_in_browser(trained_runs, browser_page, tmp_path: Path) -> None:
         before = overlaid.number
         browser_page.drag(300, 450, 380, 480)
         moved = app.wait_for_frame(before, 60)
-        assert moved is not None and not moved.dataset_view
+        while moved is not None and moved.dataset_view:  # frames asked for before the drag
+            moved = app.wait_for_frame(moved.number, 60)
+        assert moved is not None and moved.level == 0  # the coarse level comes first
         assert not torch.allclose(moved.view.c2w, first.view.c2w, atol=1e-3)
         refined = moved
         while refined is not None and refined.level < refined.levels - 1:
             refined = app.wait_for_frame(refined.number, 60)
-        assert refined is not None and refined.view.width > moved.view.width or moved.level > 0
-        _shown_image(browser_page, refined)
+        assert refined is not None and refined.view.width > moved.view.width
+        latest = refined  # the page shows the last frame once the camera rests
+        while (later := app.wait_for_frame(latest.number, 3)) is not None:
+            latest = later
+        _shown_image(browser_page, latest)
         times = {k: round(v, 3) for s in app.sessions.values() for k, v in s.times.items()}
         print(f"frame times (s) by size: {times}")
         assert all(not s.errors for s in app.sessions.values())
