@@ -90,13 +90,19 @@ class ViewerApp:
         import viser
 
         if not 1 <= len(runs) <= 2:
-            raise ValueError(f"--run: the viewer shows one or two runs, got {len(runs)}")
+            raise ValueError(f"runs: the viewer shows one or two runs, got {len(runs)}")
         if not levels or any(n < 1 for n in levels):
             raise ValueError(f"levels: need sizes >= 1, got {list(levels)}")
         self.runs, self.levels, self.chunk, self.device = runs, tuple(levels), chunk, device
         self.panel_height = panel_height
         dataset = runs[0].dataset
-        self.views = [v for split in sorted(dataset.splits) for v in dataset.splits[split]]
+        # "split/name": view names need not be unique across splits (Blender's r_0, …)
+        self.labelled = {
+            f"{split}/{v.name}": v
+            for split in sorted(dataset.splits)
+            for v in dataset.splits[split]
+        }
+        self.views = list(self.labelled.values())
         if not self.views:
             raise ValueError(f"{dataset.root}: the dataset has no views")
         self.scored = [v for v in self.views if v.stokes is not None]
@@ -130,12 +136,12 @@ class ViewerApp:
 
     def _add_frustums(self) -> None:
         scale = 0.1 * float(np.linalg.norm(self._centres() - self.centre, axis=-1).mean() or 1.0)
-        for view in self.views:
-            rotation, position, fov_y = view_pose(view)
-            import viser.transforms as vtf
+        import viser.transforms as vtf
 
+        for label, view in self.labelled.items():
+            rotation, position, fov_y = view_pose(view)
             frustum = self.server.scene.add_camera_frustum(
-                f"/cameras/{view.name}",
+                f"/cameras/{label}",
                 fov=fov_y,
                 aspect=view.width / view.height,
                 scale=scale,
@@ -171,7 +177,7 @@ class ViewerApp:
         status = gui.add_markdown("waiting for the camera …")
         seam = gui.add_checkbox("Duff-plane seam overlay", initial_value=False)
         choice = gui.add_dropdown(
-            "dataset view", [v.name for v in self.views], initial_value=self._default().name
+            "dataset view", list(self.labelled), initial_value=self._label(self._default())
         )
         snap = gui.add_button("snap to dataset view")
         slider = None
@@ -221,7 +227,7 @@ class ViewerApp:
         seam.on_update(rerender)
         if slider is not None:
             slider.on_update(rerender)
-        snap.on_click(lambda _: self._snap(client, self._named(choice.value)))
+        snap.on_click(lambda _: self._snap(client, self.labelled[choice.value]))
         client.camera.on_update(lambda _: rerender())
         self._snap(client, self._default())
 
@@ -237,8 +243,8 @@ class ViewerApp:
         tests = [v for v in self.runs[0].dataset.splits.get("test", []) if v.stokes is not None]
         return (tests or self.scored or self.views)[0]
 
-    def _named(self, name: str) -> View:
-        return next(v for v in self.views if v.name == name)
+    def _label(self, view: View) -> str:
+        return next(label for label, v in self.labelled.items() if v is view)
 
     def _snap(self, client, view: View) -> None:
         """Move the tab's camera to a dataset view (its frames are then that view itself)."""

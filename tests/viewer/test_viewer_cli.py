@@ -38,3 +38,38 @@ def test_without_viser_says_how_to_install(monkeypatch, capsys):
 def test_bad_port_is_one_line(capsys, tmp_path):
     assert view_cli.main(["--run", str(tmp_path), "--port", "70000"]) == 2
     assert "--port" in _error_line(capsys)
+
+
+def test_ctrl_c_stops_the_server(monkeypatch, capsys):
+    """Ctrl-C (KeyboardInterrupt in the serving loop) exits 0 and frees the port (an
+    untrained model stands in for a run)."""
+    import socket
+    import types
+
+    from nesp_s2l2.data.synthetic import analytic_scene
+    from nesp_s2l2.train import runs
+    from nesp_s2l2.train.trainer import model_of
+
+    from .conftest import need, tiny_config
+
+    need(importlib.util.find_spec("viser") is not None, "viser (pip install -e '.[viewer]')")
+
+    config = tiny_config("duff")
+    scene = analytic_scene(size=8, train_azimuths=2, test_azimuths=(22.0,))
+    model = model_of(config, scene.scene_bbox, 3).eval()
+    monkeypatch.setattr(
+        runs, "load_run", lambda run_dir, device=None, dataset=None: (config, model, scene)
+    )
+
+    def interrupt(_seconds):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(view_cli, "time", types.SimpleNamespace(sleep=interrupt))
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert view_cli.main(["--run", "stand_in", "--host", "127.0.0.1", "--port", str(port)]) == 0
+    out = capsys.readouterr().out
+    assert f"http://localhost:{port}" in out and "stopping" in out
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", port))  # the server let go of its port
