@@ -92,10 +92,10 @@ CHROMIUM_FLAGS = (
 
 
 def need(found: bool, what: str) -> None:
-    """Skip naming ``what`` when it is missing; under CI (``CI=true``) fail instead."""
+    """Skip naming ``what`` when it is missing; under CI (``CI`` set, not 0/false) fail."""
     if found:
         return
-    if os.environ.get("CI", "").lower() == "true":
+    if os.environ.get("CI", "").lower() not in ("", "0", "false"):
         pytest.fail(f"{what} is missing (CI installs it; see docs/viewer.md)")
     pytest.skip(f"{what} is missing (see docs/viewer.md, 'Tests')")
 
