@@ -7,7 +7,7 @@ keeps T = exp(−σL), and the model must return
 
     to_camera( (1 − T) · head.linear(field(z), z) + T · head.linear(background(z), z) ).
 
-``to_camera`` is checked against oracles written here from CONVENTIONS.md: for ``s2l2`` the
+``to_camera`` is checked against oracles written here from docs/conventions.md: for ``s2l2`` the
 pole-free S2L2Inv at the camera frame, for the world-frame heads their Stokes (in the Duff or
 θφ frame of z) rotated into the camera frame with ``rotate_stokes`` — which, validating, also
 insists the two frames share z. A model that fed d instead of −d anywhere, dropped the
@@ -81,7 +81,7 @@ def _rays(n: int = 300):
 
 
 def _s2l2_inverse(r: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
-    """CONVENTIONS.md: s1 + i s2 = Σ_m (r_{2m+5} + i r_{2m+6}) · ₂Y₂ₘ(F)/K, pole-free form."""
+    """docs/conventions.md: s1 + i s2 = Σ_m (r_{2m+5} + i r_{2m+6}) · ₂Y₂ₘ(F)/K, pole-free form."""
     m = (frames[..., :, 0] + 1j * frames[..., :, 1]) / math.sqrt(2)  # (N, 3)
     a, b, mz = m[..., 0] - 1j * m[..., 1], m[..., 0] + 1j * m[..., 1], m[..., 2]
     y = torch.stack((a * a / 2, a * mz, math.sqrt(1.5) * mz * mz, -b * mz, b * b / 2), -1)

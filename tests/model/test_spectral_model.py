@@ -78,7 +78,7 @@ def _rays(n: int = 200):
 
 
 def _s2l2_inverse(r: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
-    """CONVENTIONS.md: s1 + i s2 = Σ_m (r_{2m+5} + i r_{2m+6}) · ₂Y₂ₘ(F)/K, pole-free form."""
+    """docs/conventions.md: s1 + i s2 = Σ_m (r_{2m+5} + i r_{2m+6}) · ₂Y₂ₘ(F)/K, pole-free form."""
     m = (frames[..., :, 0] + 1j * frames[..., :, 1]) / math.sqrt(2)
     a, b, mz = m[..., 0] - 1j * m[..., 1], m[..., 0] + 1j * m[..., 1], m[..., 2]
     y = torch.stack((a * a / 2, a * mz, math.sqrt(1.5) * mz * mz, -b * mz, b * b / 2), -1)
