@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "nesp_s2l2"
 LAYER = {
     **dict.fromkeys(("frames", "s2l2", "stokes", "sky", "rotations", "_checks"), 0),
     **dict.fromkeys(("io", "viz", "data"), 1),
-    **dict.fromkeys(("envmap", "fields", "render", "heads"), 2),
+    **dict.fromkeys(("envmap", "fields", "render"), 2),
     "model": 3,
     "eval": 4,
     "train": 5,

@@ -15,7 +15,7 @@ False; ``stokes_psnr`` is then the MSE over the observed entries. The band RMSEs
 whose two pixels have s1 and s2 observed in every channel.
 
 Singular-band metrics, for a singular set of directions (the head's frame field's, see
-:func:`nesp_s2l2.heads.singular_set`), on WORLD PROPAGATION directions z = −d:
+:func:`nesp_s2l2.fields.heads.singular_set`), on WORLD PROPAGATION directions z = −d:
 
 - ``duff_plane``: the world xy-plane, where the Duff frame flips (z_z changes sign; z_z ≥ 0
   is the upper branch, as in the Duff formula). Band: |elevation of z| < band°.

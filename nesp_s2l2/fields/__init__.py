@@ -4,7 +4,7 @@
 - :mod:`nesp_s2l2.fields.mlp` — :class:`RadianceField` (trunk with a skip, density, view
   branch) and :class:`BackgroundField` (direction only).
 - :mod:`nesp_s2l2.fields.heads` — ``s2l2``, ``duff``, ``duff_linear``, ``theta_phi`` heads
-  (public as :func:`nesp_s2l2.heads.build_head`).
+  (built by :func:`nesp_s2l2.fields.heads.build_head`).
 """
 
 from nesp_s2l2.fields.encodings import PositionalEncoding
