@@ -4,13 +4,22 @@
 ``tests/assets/`` (each folder with its licence and provenance), so a fresh clone needs
 nothing from outside it.
 
+``load_script``: ``load_script("fig6c")`` imports ``scripts/fig6c.py`` as a module from its
+file (scripts are not a package; nothing is added to ``sys.path``).
+
+Shared test helpers are modules of the ``tests`` package (``tests/__init__.py``), imported by
+their full name, e.g. ``from tests.core.core_helpers import unit``.
+
 With ``CI`` set in the environment (as ``.ci/run`` has it), hypothesis runs derandomized.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 from hypothesis import settings
@@ -27,3 +36,15 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def load_script() -> Callable[[str], ModuleType]:
+    def load(name: str) -> ModuleType:
+        path = REPO_ROOT / "scripts" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(f"scripts_{name}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

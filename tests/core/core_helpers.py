@@ -1,6 +1,6 @@
 """Shared strategies and oracles for the math-core tests (tests/core).
 
-Imported as a plain module (pytest puts this folder on ``sys.path``). Everything here is an
+Imported by its full name, ``from tests.core.core_helpers import ...``. Everything here is an
 independent re-statement of docs/conventions.md in numpy — the tests compare the library against
 it, never against itself.
 """

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import random_rotations, unit
 
 from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.s2l2 import S2L2Inv, from_s2l2, interpolate, s2l2_distance, to_s2l2
+from tests.core.core_helpers import random_rotations, unit
 
 f64 = torch.float64
 GEN = torch.Generator().manual_seed(1234)

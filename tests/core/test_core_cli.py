@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -64,15 +63,8 @@ def test_help_explains_outputs(capsys):
         assert word in text
 
 
-def _load_script(name: str):
-    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_bench_script_reports_a_ratio(tmp_path, capsys):
-    bench = _load_script("bench_s2l2")
+def test_bench_script_reports_a_ratio(tmp_path, capsys, load_script):
+    bench = load_script("bench_s2l2")
     best = bench.benchmark(2000, torch.float32, torch.device("cpu"), repeats=3)
     keys = ("round_trip", "round_trip_validated", "rotate", "rotate_validated")
     for key in keys:  # best seconds of each variant: real, finite timings
@@ -95,13 +87,13 @@ def test_bench_script_reports_a_ratio(tmp_path, capsys):
         assert f"| {ms:.1f} | {mrays:.1f} |" in table, key
 
 
-def test_figure_scripts_write_the_experiments_results(tmp_path, capsys):
+def test_figure_scripts_write_the_experiments_results(tmp_path, capsys, load_script):
     import imageio.v3 as iio
 
     from nesp_s2l2.experiments.fig5 import jump_table, run_fig5
     from nesp_s2l2.experiments.fig6c import markdown_table, run_fig6c
 
-    assert _load_script("fig5").main(["--out", str(tmp_path / "fig5"), "--samples", "50"]) == 0
+    assert load_script("fig5").main(["--out", str(tmp_path / "fig5"), "--samples", "50"]) == 0
     table = (tmp_path / "fig5" / "fig5_jumps.md").read_text()
     result = run_fig5(50)
     assert table.strip() == jump_table(result).strip()
@@ -118,7 +110,7 @@ def test_figure_scripts_write_the_experiments_results(tmp_path, capsys):
     assert all(0.5 * step < r[2] < step for r in rows.values())
 
     args = ["--out", str(tmp_path / "fig6c"), "--dirs", "4", "--angles", "3", "--delta", "90"]
-    assert _load_script("fig6c").main(args) == 0
+    assert load_script("fig6c").main(args) == 0
     table = (tmp_path / "fig6c" / "fig6c.md").read_text()
     assert table == markdown_table([run_fig6c(90.0, 4, 3)])
     assert table.strip() in capsys.readouterr().out

@@ -12,17 +12,6 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import (
-    PROPERTY,
-    SQRT_HALF,
-    angles,
-    directions,
-    frames,
-    rotate_rule,
-    rz,
-    stokes_vectors,
-    unit,
-)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -33,6 +22,17 @@ from nesp_s2l2.frames import (
     rotate_stokes,
     spin_phase,
     theta_phi_frame,
+)
+from tests.core.core_helpers import (
+    PROPERTY,
+    SQRT_HALF,
+    angles,
+    directions,
+    frames,
+    rotate_rule,
+    rz,
+    stokes_vectors,
+    unit,
 )
 
 

@@ -11,7 +11,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from core_helpers import (
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.s2l2 import dop, from_s2l2, interpolate, s2l2_distance, to_s2l2
+from nesp_s2l2.stokes import degree_of_polarization
+from tests.core.core_helpers import (
     FEW,
     PROPERTY,
     angles,
@@ -27,12 +33,6 @@ from core_helpers import (
     stokes_vectors,
     unit,
 )
-from hypothesis import given
-from hypothesis import strategies as st
-
-from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
-from nesp_s2l2.s2l2 import dop, from_s2l2, interpolate, s2l2_distance, to_s2l2
-from nesp_s2l2.stokes import degree_of_polarization
 
 TOL = 1e-12
 

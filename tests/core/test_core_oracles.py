@@ -4,7 +4,8 @@ missing one skips locally but fails under CI."""
 from __future__ import annotations
 
 import pytest
-from core_helpers import import_oracle
+
+from tests.core.core_helpers import import_oracle
 
 
 def test_a_missing_oracle_is_an_error_under_ci(monkeypatch):

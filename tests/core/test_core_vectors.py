@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import PROPERTY, import_oracle, quat_to_matrix, quaternions
 from hypothesis import given
 from hypothesis import strategies as st
 
 from nesp_s2l2.frames import theta_phi_frame
 from nesp_s2l2.s2l2 import NUM_S2L2, from_s2l2, spin2_harmonics, to_s2l2
+from tests.core.core_helpers import PROPERTY, import_oracle, quat_to_matrix, quaternions
 
 spherical = import_oracle("spherical")
 quaternionic = import_oracle("quaternionic")

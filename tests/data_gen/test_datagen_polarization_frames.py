@@ -17,12 +17,12 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import euler_xyz_deg
 
 from data_gen.config import parse_config
 from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, view_rays
 from nesp_s2l2.stokes import aolp, degree_of_polarization
+from tests.core.core_helpers import euler_xyz_deg
 
 pytestmark = pytest.mark.mitsuba
 

@@ -25,13 +25,13 @@ import shutil
 import numpy as np
 import pytest
 import torch
-from core_helpers import euler_xyz_deg
 
 from data_gen.config import ConfigError, parse_config
 from data_gen.dataset import generate
 from data_gen.variant import SCALAR_VARIANT, choose_variant
 from nesp_s2l2.data import load_dataset
 from nesp_s2l2.io.exr import read_exr_channels, read_stokes_exr, write_exr_channels
+from tests.core.core_helpers import euler_xyz_deg
 
 pytestmark = pytest.mark.mitsuba
 

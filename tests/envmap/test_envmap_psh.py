@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import import_oracle
 
 from nesp_s2l2.envmap import grid, pixel_solid_angles, psh, resample, sky_map
 from nesp_s2l2.frames import theta_phi_frame
 from nesp_s2l2.s2l2 import spin2_harmonics
+from tests.core.core_helpers import import_oracle
 
 spherical = import_oracle("spherical")
 quaternionic = import_oracle("quaternionic")

@@ -40,12 +40,9 @@ def test_evidence_runs_hold_out_every_other_band():
 
 @pytest.mark.slow
 @pytest.mark.mitsuba
-def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch):
-    import sys
-
+def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch, load_script):
     monkeypatch.chdir(REPO)
-    sys.path.insert(0, str(REPO / "scripts"))
-    import spectral_evidence
+    spectral_evidence = load_script("spectral_evidence")
 
     out = tmp_path / "ev"
     rc = spectral_evidence.main(

@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.fields.heads import HEAD_NAMES, build_head
+from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.s2l2 import from_s2l2, to_s2l2
 
 G = torch.Generator().manual_seed(0)

@@ -19,9 +19,9 @@ import pytest
 import torch
 
 from nesp_s2l2.fields.encodings import PositionalEncoding
+from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import mlp
 from nesp_s2l2.frames import camera_frame
-from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.sky import rayleigh_sky
 
 SUN = torch.nn.functional.normalize(torch.tensor([0.5, 0.3, 0.6]), dim=0)

@@ -1,0 +1,1 @@
+"""Math-core tests and their shared strategies and oracles (core_helpers)."""
