@@ -1,10 +1,12 @@
 """The semantic mutants of ``scripts/mutation_test.py``: small, plausible bugs, each with the
 tests that must catch it.
 
-A mutant is one or more exact source edits (``find`` must occur exactly once in its file;
-the harness reports a stale mutant otherwise) and the pytest paths or node ids run against
-the mutated copy. ``listed`` marks the mutants named in issue 13 (the audit that found the
-suite's blind spots); the others are our own, spread over the math core, heads, renderer,
+A mutant is one or more exact source edits (``find`` must occur exactly once in its file,
+after the edits before it) and the pytest paths or node ids run against the mutated copy. A
+refactor that moves a snippet or a test makes the mutant stale: ``python
+scripts/mutation_test.py --check`` (run by tests/test_mutants.py) names it and its file.
+``listed`` marks the mutants named by the test audit (the review that found the suite's blind
+spots); the others are our own, spread over the math core, heads, renderer,
 loader, data generation, environment maps, trainer and metrics.
 
 Add a mutant when a bug slips through review: name what it breaks, point it at the tests
@@ -36,7 +38,7 @@ class Mutant:
     what: str  # the bug, in words
     edits: tuple[Edit, ...]
     tests: tuple[str, ...]
-    listed: bool = False  # named in issue 13
+    listed: bool = False  # named by the test audit
 
 
 def _m(name, area, what, file, find, replace, tests, listed=False) -> Mutant:
@@ -55,7 +57,7 @@ DDP = (
 GRIDS = ("tests/envmap/test_envmap_grids.py",)
 
 MUTANTS: list[Mutant] = [
-    # ------------------------------------------------------------ listed in issue 13
+    # ------------------------------------------------------------ named by the test audit
     _m(
         "stokes_rotation_conjugated",
         "math core",

@@ -10,16 +10,22 @@ tests run their fixed example sequence and oracle packages are required). A muta
 - killed    when its tests fail (pytest exit code 1),
 - survived  when they pass: a blind spot of the suite,
 - timeout   when they run past ``--timeout`` (counted as killed, listed separately),
-- error     when pytest cannot run them (collection error, no tests: fix the mutant),
-- stale     when an edit's snippet does not occur exactly once in its file (the code moved
-            on: update the mutant).
+- error     when pytest cannot run them (collection error, no tests: fix the mutant).
+
+Before anything runs, every selected mutant is checked against the code: each edit's snippet
+must occur exactly once in its file (after the edits before it), and each of its tests must
+exist (the file, and the test function of a ``file::test`` node id). A stale mutant (the code
+or the test moved on) stops the run at once with every stale mutant, its file and the reason,
+exit status 3: update the mutant. ``--check`` does only this (a second, no tests run), as
+tests/test_mutants.py does in CI, so a refactor that makes a mutant stale fails there.
 
 The repository is snapshotted once at the start (editing it during a run changes nothing);
 first the union of the selected tests runs once on an unmutated copy of the snapshot (the
 baseline: a kill by a test that fails anyway would mean nothing; ``--no-baseline`` skips it). Writes
-``mutation.json`` and ``mutation.md`` to ``--out`` and exits non-zero when any mutant
-survived, errored or is stale. Not part of CI: the whole list takes tens of minutes.
+``mutation.json`` and ``mutation.md`` to ``--out`` and exits 1 when any mutant survived or
+errored. Not part of CI: the whole list takes tens of minutes.
 
+    python scripts/mutation_test.py --check
     python scripts/mutation_test.py --list
     python scripts/mutation_test.py --only forward_d_instead_of_minus_d
     python scripts/mutation_test.py --out results/mutation
@@ -40,9 +46,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from mutants import MUTANTS, Mutant
-from tqdm import tqdm
-
-from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 
 REPO = Path(__file__).resolve().parents[1]
 IGNORED_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis"}
@@ -80,9 +83,26 @@ def copy_tree(root: Path, files: list[str], dest: Path) -> None:
         shutil.copy2(root / rel, target)
 
 
+def missing_test(node: str, root: Path) -> str | None:
+    """Why a mutant's test path or node id names nothing in ``root`` (None: it exists)."""
+    path, _, name = node.partition("::")
+    if not (root / path).exists():
+        return f"{path}: test path not found"
+    function = name.split("::")[-1].split("[")[0]
+    if function and not re.search(
+        rf"^\s*(?:async\s+)?def {re.escape(function)}\(", (root / path).read_text(), re.M
+    ):
+        return f"{path}: no test function {function}"
+    return None
+
+
 def stale_reason(mutant: Mutant, root: Path) -> str | None:
     """Why the mutant cannot be applied to ``root`` (None: every edit matches exactly once,
-    after the edits before it)."""
+    after the edits before it, and every test it names exists)."""
+    for node in mutant.tests:
+        missing = missing_test(node, root)
+        if missing:
+            return missing
     texts: dict[str, str] = {}
     for edit in mutant.edits:
         path = root / edit.file
@@ -96,6 +116,11 @@ def stale_reason(mutant: Mutant, root: Path) -> str | None:
             return f"{edit.file}: snippet found {count} times (expected once): {first[:70]!r}"
         texts[edit.file] = texts[edit.file].replace(edit.find, edit.replace)
     return None
+
+
+def stale_mutants(selected: list[Mutant], root: Path) -> list[str]:
+    """One line per stale mutant of ``selected`` against ``root``: name, file and reason."""
+    return [f"{m.name}: {reason}" for m in selected if (reason := stale_reason(m, root))]
 
 
 def apply_mutant(mutant: Mutant, copy: Path) -> None:
@@ -175,15 +200,13 @@ def _describe(mutant: Mutant) -> dict:
 
 
 def summarize(results: list[dict]) -> dict:
-    counts = {v: sum(r["verdict"] == v for r in results) for v in (*DETECTED, "survived")}
-    counts.update({v: sum(r["verdict"] == v for r in results) for v in ("error", "stale")})
-    applied = [r for r in results if r["verdict"] != "stale"]
-    detected = sum(r["verdict"] in DETECTED for r in applied)
-    listed = [r for r in applied if r["listed"]]
+    counts = {v: sum(r["verdict"] == v for r in results) for v in (*DETECTED, "survived", "error")}
+    detected = sum(r["verdict"] in DETECTED for r in results)
+    listed = [r for r in results if r["listed"]]
     return {
         **counts,
         "mutants": len(results),
-        "kill_rate": detected / len(applied) if applied else None,
+        "kill_rate": detected / len(results) if results else None,
         "listed": len(listed),
         "listed_killed": sum(r["verdict"] in DETECTED for r in listed),
     }
@@ -198,11 +221,11 @@ def markdown(results: list[dict], summary: dict, command: str, commit: str) -> s
         "",
         f"Kill rate {'n/a' if rate is None else f'{100 * rate:.0f} %'}: "
         f"{summary['killed']} killed, {summary['timeout']} timed out, "
-        f"{summary['survived']} survived, {summary['error']} errors, {summary['stale']} stale "
-        f"of {summary['mutants']} mutants; issue-13 mutants: {summary['listed_killed']} of "
-        f"{summary['listed']} killed.",
+        f"{summary['survived']} survived, {summary['error']} errors "
+        f"of {summary['mutants']} mutants; named by the test audit: {summary['listed_killed']} "
+        f"of {summary['listed']} killed.",
         "",
-        "| mutant | area | issue 13 | verdict | first failing test | s |",
+        "| mutant | area | audit | verdict | first failing test | s |",
         "|---|---|:---:|---|---|---:|",
     ]
     for r in results:
@@ -232,18 +255,12 @@ def _commit() -> str:
 def run_all(
     selected: list[Mutant], snapshot: Path, files: list[str], args: argparse.Namespace
 ) -> list[dict] | None:
-    """Stale checks, the baseline, then every applicable mutant; None when the baseline
-    fails."""
-    results: list[dict] = []
-    runnable: list[Mutant] = []
-    for m in selected:
-        stale = stale_reason(m, snapshot)
-        if stale:
-            results.append({**_describe(m), "verdict": "stale", "seconds": None, "tail": stale})
-            print(f"stale     {m.name}: {stale}", flush=True)
-        else:
-            runnable.append(m)
+    """The baseline, then every mutant (none of them stale: ``main`` checked); None when the
+    baseline fails."""
+    from tqdm import tqdm
 
+    results: list[dict] = []
+    runnable = selected
     if runnable and not args.no_baseline:
         tests = covering_paths([t for m in runnable for t in m.tests])
         print(f"baseline: {len(tests)} test paths on the unmutated code ...", flush=True)
@@ -278,6 +295,12 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="only check that every (selected) mutant applies and names existing tests; "
+        "runs no tests, exit 3 when one is stale",
+    )
     parser.add_argument(
         "--only",
         action="append",
@@ -314,8 +337,24 @@ def main(argv: list[str] | None = None) -> int:
             mark = "*" if m.listed else " "
             print(f"{mark} {m.name:40s} {m.area:16s} {'STALE: ' + stale if stale else m.what}")
             print(f"  {'':40s} tests: {' '.join(m.tests)}")
-        print("\n* = named in issue 13")
+        print("\n* = named by the test audit")
         return 0
+
+    stale = stale_mutants(selected, REPO)
+    if stale:
+        print(
+            f"{len(stale)} of {len(selected)} mutants are stale (the code or the tests moved on; "
+            "update scripts/mutants.py):",
+            file=sys.stderr,
+        )
+        for line in stale:
+            print(f"  {line}", file=sys.stderr)
+        return 3
+    if args.check:
+        print(f"all {len(selected)} mutants apply and name existing tests")
+        return 0
+    # imported only for a run: --check and --list stay a fraction of a second (numpy, tqdm)
+    from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
 
     files = repository_files(REPO)
     with tempfile.TemporaryDirectory(prefix="mutation-snapshot-") as tmp:
@@ -335,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(report)
     print(f"wrote {args.out / 'mutation.json'} and {args.out / 'mutation.md'}")
-    bad = summary["survived"] + summary["error"] + summary["stale"]
+    bad = summary["survived"] + summary["error"]
     return 1 if bad else 0
 
 
