@@ -1,6 +1,6 @@
 #!/usr/bin/env python
-"""Train the S2L2 and Duff heads through the simulated DoFP camera (issue 11, evidence (b)
-and (c); nesp_s2l2.experiments.dofp_capture):
+"""Train the S2L2 and Duff heads through the simulated DoFP camera (the capture
+and exposure evidence of docs/cameras.md; nesp_s2l2.experiments.dofp_capture):
 
     python scripts/dofp_capture_study.py                     # full runs + exposure sweep
     python scripts/dofp_capture_study.py --no-sweep          # only the full-budget runs

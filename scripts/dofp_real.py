@@ -15,19 +15,17 @@ Needs the [dofp] extra (polanalyser, OpenCV).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# a sibling script: run as ``python scripts/dofp_real.py``, its folder is first on the path
+from dofp_test_assets import APPLE
 
-from dofp_test_assets import APPLE  # noqa: E402
-
-from nesp_s2l2.data.dofp import raw_to_stokes  # noqa: E402
-from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic  # noqa: E402
-from nesp_s2l2.io.raw import read_raw  # noqa: E402
-from nesp_s2l2.viz import stokes_panel  # noqa: E402
+from nesp_s2l2.data.dofp import raw_to_stokes
+from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic
+from nesp_s2l2.io.raw import read_raw
+from nesp_s2l2.viz import stokes_panel
 
 
 def _block_mean(stokes: np.ndarray, k: int) -> np.ndarray:

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Mean ± std over training seeds of the seam demo, and the issue's targets per seed.
+"""Mean ± std over training seeds of the seam demo, and its targets per seed (docs/quality.md).
 
 for s in 0 1 2; do nesp-s2l2 rf-demo --out runs/seed$s train.seed=$s; done
 python scripts/seam_seeds.py runs/seed0 runs/seed1 runs/seed2 --out results/seam_seeds.md

@@ -1,4 +1,4 @@
-"""Sharded generation (issue 6): N processes render disjoint views into one folder."""
+"""Sharded generation: N processes render disjoint views into one folder."""
 
 from __future__ import annotations
 

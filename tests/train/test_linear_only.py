@@ -1,4 +1,4 @@
-"""Linear-only supervision (issue 11): a division-of-focal-plane camera observes s0, s1, s2
+"""Linear-only supervision: a division-of-focal-plane camera observes s0, s1, s2
 but never s3, and a saturated pixel observes nothing.
 
 - the loss and the metrics see only observed entries: corrupting unobserved targets (NaN,
