@@ -31,6 +31,7 @@ def _gradcheck(fn, *inputs: torch.Tensor) -> None:
     assert torch.autograd.gradcheck(fn, inputs, eps=1e-6, atol=1e-7, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_gradcheck_to_and_from_s2l2_wrt_everything():
     s, r = _randn(5, 4), _randn(5, 12)
     frames = torch.from_numpy(random_rotations(np.random.default_rng(0), 5))
@@ -40,6 +41,7 @@ def test_gradcheck_to_and_from_s2l2_wrt_everything():
     _gradcheck(lambda a, f: from_s2l2(a, f, validate=False), r, frames)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field", [theta_phi_frame, duff_frame], ids=["theta_phi", "duff"])
 def test_gradcheck_through_frame_fields(field):
     s, z, r = _randn(6, 4), _directions(6), _randn(6, 12)
@@ -47,6 +49,7 @@ def test_gradcheck_through_frame_fields(field):
     _gradcheck(lambda a, d: from_s2l2(a, field(d)), r, z)
 
 
+@pytest.mark.slow
 def test_gradcheck_rotate_stokes():
     s, z = _randn(6, 4), _directions(6)
     _gradcheck(lambda a, d: rotate_stokes(a, duff_frame(d), theta_phi_frame(d)), s, z)
@@ -54,6 +57,7 @@ def test_gradcheck_rotate_stokes():
     _gradcheck(lambda a, d: rotate_stokes(a, camera_frame(-d, up), duff_frame(d)), s, z)
 
 
+@pytest.mark.slow
 def test_gradcheck_interpolate():
     s, z, w, z_out = _randn(3, 4, 4), _directions(12).reshape(3, 4, 3), _randn(3, 4), _directions(4)
     for renorm in (False, True):
@@ -68,6 +72,7 @@ def test_gradcheck_interpolate():
         )
 
 
+@pytest.mark.slow
 def test_gradcheck_s2l2_distance():
     s, t, z1, z2 = _randn(5, 4), _randn(5, 4), _directions(5), _directions(5)
     _gradcheck(
@@ -117,6 +122,7 @@ def test_gradients_finite_at_zero_distance_and_identical_rays():
     assert torch.isfinite(zz.grad).all() and torch.isfinite(w.grad).all()
 
 
+@pytest.mark.slow
 def test_s2l2inv_layer_backprop():
     layer = S2L2Inv()
     r = _randn(8, 3, 12).requires_grad_(True)

@@ -13,6 +13,7 @@ from nesp_s2l2.cli import demo
 REPO = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_demo_writes_figures_and_tables(tmp_path, capsys):
     out = tmp_path / "demo"
     assert demo.main(["demo", "--out", str(out), "--poses", "200", "--samples", "100"]) == 0
@@ -87,6 +88,7 @@ def test_bench_script_reports_a_ratio(tmp_path, capsys, load_script):
         assert f"| {ms:.1f} | {mrays:.1f} |" in table, key
 
 
+@pytest.mark.slow
 def test_figure_scripts_write_the_experiments_results(tmp_path, capsys, load_script):
     import imageio.v3 as iio
 

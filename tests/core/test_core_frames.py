@@ -151,6 +151,7 @@ def test_rotate_stokes_follows_rz_rule(s, frame, psi):
     assert abs(complex(p, q) - np.exp(-1j * psi)) < 1e-12
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(s=stokes_vectors, frame=frames, a=angles, b=angles)
 def test_rotate_stokes_composes_and_inverts(s, frame, a, b):

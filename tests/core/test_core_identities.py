@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -131,6 +132,7 @@ def test_rotation_matrices_compose(r1, r2, seed):
     )
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(s=stokes_vectors, t=stokes_vectors, f1=frames, f2=frames, rot=rotations)
 def test_distance_and_inner_product_rotation_invariant(s, t, f1, f2, rot):
@@ -178,6 +180,7 @@ def _minimal_rotation_frame(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + sin * kx + (1 - cos) * (kx @ kx)
 
 
+@pytest.mark.slow
 @FEW  # 48 rays per example
 @given(s=stokes_vectors, eps=st.sampled_from([1e-3, 1e-6, 1e-9, 0.0]))
 def test_continuity_at_theta_phi_poles(s, eps):
@@ -203,6 +206,7 @@ def test_continuity_at_theta_phi_poles(s, eps):
         assert max(jumps) > np.linalg.norm(s[1:3])
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(s=stokes_vectors, azimuth=angles, eps=st.sampled_from([1e-4, 1e-8, 0.0]))
 def test_continuity_across_duff_plane(s, azimuth, eps):
@@ -259,6 +263,7 @@ def test_renormalized_interpolation_matches_parallel_transport_to_fourth_order()
     assert errors[0] / errors[1] > 15 and errors[1] / errors[2] > 15  # ∝ δ⁴
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(
     data=st.lists(st.tuples(stokes_vectors, frames, st.floats(-2, 2)), min_size=1, max_size=4),
@@ -280,6 +285,7 @@ def test_interpolate_is_eq24(data, frame_out, renormalize):
     np.testing.assert_allclose(out, from_s2l2(summed, frame_out), atol=1e-9)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(s=stokes_vectors, frame=frames, psi=angles, rot=rotations)
 def test_interpolation_of_one_ray_and_world_independence(s, frame, psi, rot):

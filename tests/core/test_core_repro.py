@@ -89,6 +89,7 @@ def test_fig5_s2l2_continuous_frame_fields_jump():
         assert res.jumps[2]["duff"] < 2 * res.step
 
 
+@pytest.mark.slow
 def test_fig5_outputs_written(tmp_path):
     paths = write_fig5(run_fig5(50), tmp_path / "out")
     assert paths["figure"].read_bytes()[:8] == PNG_MAGIC
@@ -112,6 +113,7 @@ def fig6c_results():
     return [run_fig6c(d) for d in (30.0, 90.0)]  # the paper's 20,000 poses, float64
 
 
+@pytest.mark.slow
 def test_fig6c_s2l2_is_pose_independent_and_exact(fig6c_results):
     for res in fig6c_results:
         assert res.num_poses == 20000
@@ -125,6 +127,7 @@ def test_fig6c_s2l2_is_pose_independent_and_exact(fig6c_results):
         assert abs(analytic_s1("s2l2", delta) - math.cos(delta / 4) ** 4) == 0
 
 
+@pytest.mark.slow
 def test_fig6c_frame_fields_depend_on_the_pose(fig6c_results):
     for res in fig6c_results:
         for method in ("theta_phi", "duff", "mitsuba_camera"):
@@ -138,6 +141,7 @@ def test_fig6c_frame_fields_depend_on_the_pose(fig6c_results):
         assert abs(float(res.mean("s2l2_renorm")[0]) - 1) < delta**4 / 200
 
 
+@pytest.mark.slow
 def test_fig6c_table_and_figure(fig6c_results, tmp_path):
     table = markdown_table(fig6c_results)
     for label in ("θφ frame", "Duff frame", "Mitsuba camera frame", "S2L2 renormalized"):

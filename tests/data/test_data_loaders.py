@@ -253,6 +253,7 @@ def test_loader_errors(tmp_path):
         load_dataset(tmp_path)
 
 
+@pytest.mark.slow
 def test_loader_io_and_viz_import_without_mitsuba():
     """The package side of datasets never imports Mitsuba (everything Mitsuba is data_gen/)."""
     import subprocess

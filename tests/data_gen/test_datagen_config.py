@@ -20,6 +20,7 @@ def _write(tmp_path, data, name="scene.yaml"):
     return path
 
 
+@pytest.mark.slow
 def test_presets_parse():
     presets = list_presets()
     assert {"tiny", "singularity"} <= set(presets)
@@ -146,6 +147,7 @@ def _cli(argv, capsys):
     return rc, captured.out, captured.err
 
 
+@pytest.mark.slow
 def test_cli_flags_are_aliases_of_the_dotlist(capsys):
     rc, by_flags, err = _cli(
         ["--config", "tiny", "--show-config", "--spp", "64", "--res", "12", "--seed", "3"],
@@ -159,6 +161,7 @@ def test_cli_flags_are_aliases_of_the_dotlist(capsys):
     assert yaml.safe_load(posed)["world_pose"] == {"euler_xyz_deg": [0.0, 0.0, 90.0]}
 
 
+@pytest.mark.slow
 def test_cli_show_config_round_trips(tmp_path, capsys):
     argv = ["--config", "tiny", "--show-config", "--views", "3", "materials.gold.material=Ag"]
     rc, out, err = _cli(argv, capsys)

@@ -28,6 +28,7 @@ def tiny(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_tiny_layout(tiny):
     doc = json.loads((tiny / "transforms.json").read_text())
     cfg = load_config(resolve_config("tiny"))
@@ -52,6 +53,7 @@ def test_tiny_layout(tiny):
     assert again.to_yaml_dict() == cfg.to_yaml_dict()
 
 
+@pytest.mark.slow
 def test_tiny_loads_into_rays(tiny):
     ds = load_dataset(tiny)
     assert {k: len(v) for k, v in ds.splits.items()} == {"train": 6, "val": 1, "test": 2}
@@ -66,6 +68,7 @@ def test_tiny_loads_into_rays(tiny):
     assert float(dop.quantile(0.99)) < 1.01 and float(dop.max()) > 0.9
 
 
+@pytest.mark.slow
 def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
     cfg_dict = make_config(
         cameras={
@@ -98,6 +101,7 @@ def test_refuses_non_empty_out_and_resumes(tmp_path, make_config, capsys):
     assert code == 2 and "not empty" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_check_and_training_refuse_a_dataset_of_other_settings(tiny, tmp_path, capsys):
     """``nesp-datagen --check`` passes the folder it made and names why another config's
     settings (here only the spp) do not match; nesp-train's dataset step then refuses the
@@ -144,6 +148,7 @@ def _row_step(image: torch.Tensor, row: int) -> float:
     return float((image[row + 1, :, :, 1:3] - image[row, :, :, 1:3]).abs().mean())
 
 
+@pytest.mark.slow
 def test_tiny_has_the_duff_seam_at_the_horizon(tiny):
     """The design goal of the seam presets: level test cameras see strong polarization across
     the horizon, so the ground truth written in the Duff frame jumps at the image row where
@@ -172,6 +177,7 @@ def test_tiny_has_the_duff_seam_at_the_horizon(tiny):
             assert abs(excess[q]) < 0.3 * excess[r], (q, excess)
 
 
+@pytest.mark.slow
 def test_cli_world_pose_flag(tmp_path, capsys):
     out = tmp_path / "posed"
     assert (
@@ -203,6 +209,7 @@ def test_cli_world_pose_flag(tmp_path, capsys):
     assert "--world-pose" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_tiny_rewritten_in_nespof_layout_loads_the_same(tiny, tmp_path):
     """Our tiny dataset re-saved in NeSpoF's layout (per-split JSONs, './<split>/r_<i>' paths
     without extension, one folder per 'wavelength' with s0..s3 one-colour EXRs) loads into

@@ -24,6 +24,7 @@ from nesp_s2l2.data import load_dataset, view_rays
 pytestmark = pytest.mark.mitsuba
 
 
+@pytest.mark.slow
 def test_rays_match_sample_ray(tmp_path, make_config):
     cfg = parse_config(
         make_config(

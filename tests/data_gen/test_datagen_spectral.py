@@ -51,6 +51,7 @@ def _box_average(f, centre: float, width: float, n: int = 20001) -> np.ndarray:
     return np.trapezoid(f(lam), lam, axis=-1) / width
 
 
+@pytest.mark.slow
 def test_dome_sky_bands_are_box_averages_of_the_emitter(tmp_path, make_config, variant):
     knots, values = [440.0, 457.0, 459.0, 490.0, 530.0], [0.0, 0.0, 1.0, 1.0, 3.0]
     bands, width = [450.0, 460.0, 470.0, 520.0], 10.0
@@ -103,6 +104,7 @@ def _fresnel(n: np.ndarray, k: np.ndarray, theta: float) -> tuple[np.ndarray, np
     return np.abs(rs) ** 2, np.abs(rp) ** 2
 
 
+@pytest.mark.slow
 def test_conductor_mirror_bands_follow_the_fresnel_equations(tmp_path, make_config, variant):
     nm = [400.0, 500.0, 600.0, 700.0]
     n_values, k_values = [1.6, 1.0, 0.25, 0.15], [1.9, 1.9, 3.0, 4.0]  # gold-like dispersion
@@ -236,6 +238,7 @@ def spectral_tiny(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_spectral_tiny_layout_and_loader(spectral_tiny):
     out = spectral_tiny
     doc = json.loads((out / "transforms.json").read_text())
@@ -258,6 +261,7 @@ def test_spectral_tiny_layout_and_loader(spectral_tiny):
     np.testing.assert_allclose(sky, [0.95, 0.80, 0.65], atol=0.01)
 
 
+@pytest.mark.slow
 def test_spectral_tiny_rewritten_in_nespof_layout_loads_the_same(spectral_tiny, tmp_path):
     """NeSpoF's own files: transforms_<split>.json, file_path './<split>/r_<i>' without
     extension, lower-case s0..s3 EXRs in <band>/<split>/: the same views, bands, targets."""
@@ -287,6 +291,7 @@ def test_spectral_tiny_rewritten_in_nespof_layout_loads_the_same(spectral_tiny, 
             torch.testing.assert_close(a.c2w, b.c2w)
 
 
+@pytest.mark.slow
 def test_spectral_resume_and_overwrite(spectral_tiny, tmp_path, capsys):
     from data_gen.cli import main
 

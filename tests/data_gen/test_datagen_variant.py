@@ -41,6 +41,7 @@ def test_env_path_is_tried_first(monkeypatch, tmp_path):
     assert (tmp_path / "cache" / "llvm_probe.json").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("major", [14, 15])
 def test_old_system_llvm_is_rejected_without_crashing(major):
     path = f"/usr/lib/x86_64-linux-gnu/libLLVM-{major}.so"

@@ -63,6 +63,7 @@ def test_sponza_loads_as_documented(sponza: np.ndarray) -> None:
     assert float(dop[sponza[..., 0] > 0].max()) <= 1 + 1e-4
 
 
+@pytest.mark.slow
 def test_cli_convert_view_sky(tmp_path: Path, sponza_pattern: str) -> None:
     out = tmp_path / "eq.exr"
     rc = main(

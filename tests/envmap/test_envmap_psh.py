@@ -71,6 +71,7 @@ def test_spin2_orthonormal_under_quadrature() -> None:
     assert float((gram - eye).abs().max()) < 2e-3
 
 
+@pytest.mark.slow
 def test_projection_of_a_band_limited_field_round_trips() -> None:
     """The Rayleigh sky is band-limited (l <= 2): PSH at L = 4 reproduces it."""
     src = sky_map("equirect", 96)

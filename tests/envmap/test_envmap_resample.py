@@ -39,6 +39,7 @@ def _check_top_row(cube) -> None:
     assert bool((norm.min(0) < 0.05 * expected).all())
 
 
+@pytest.mark.slow
 def test_fig9_top_row_on_sponza(sponza: np.ndarray) -> None:
     # The light source: the up face's centre pixels.
     centre = sponza[0, 31:33, 31:33]
@@ -49,10 +50,12 @@ def test_fig9_top_row_on_sponza(sponza: np.ndarray) -> None:
     _check_top_row(sponza)
 
 
+@pytest.mark.slow
 def test_fig9_top_row_on_synthetic_cube() -> None:
     _check_top_row(uniform_up_cube(64))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "src_fmt,src_res,dst_fmt,dst_res",
     [("cubemap", 48, "equirect", 64), ("equirect", 64, "cubemap", 32)],
@@ -72,6 +75,7 @@ def test_rayleigh_sky_resampled_against_exact(src_fmt, src_res, dst_fmt, dst_res
     assert errors["s2l2_renorm"] <= errors["s2l2"] * 1.05, errors
 
 
+@pytest.mark.slow
 def test_rayleigh_sky_error_is_second_order() -> None:
     exact = sky_map("equirect", 48)
     errs = []
@@ -81,6 +85,7 @@ def test_rayleigh_sky_error_is_second_order() -> None:
     assert errs[0] / errs[1] > 3 and errs[1] / errs[2] > 3, errs
 
 
+@pytest.mark.slow
 def test_polarizer_intensity_fig9c() -> None:
     src = sky_map("cubemap", 48)
     exact = polarizer_intensity(sky_map("equirect", 64))
@@ -179,6 +184,7 @@ def test_bad_arguments_raise_clear_errors() -> None:
         resample(src * float("nan"), "cubemap", "equirect", 4, "s2l2")
 
 
+@pytest.mark.slow
 def test_sponza_seams_s2l2_continuous_raw_stokes_jump(sponza: np.ndarray) -> None:
     ratio = seam_step_ratio(sponza)
     assert ratio["s0"] < 2.5  # s0 is continuous (the scene has a few real edges at seams)

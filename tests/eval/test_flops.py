@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from nesp_s2l2.data.rays import split_rays
@@ -17,6 +18,7 @@ def _linear_flops(module: torch.nn.Module) -> int:
     )
 
 
+@pytest.mark.slow
 def test_forward_count_equals_shape_count_and_backward_about_doubles_it():
     torch.manual_seed(0)
     ds = analytic_scene(size=6, train_azimuths=4)
@@ -46,6 +48,7 @@ def test_forward_count_equals_shape_count_and_backward_about_doubles_it():
         assert all(p.grad is None for p in model.parameters())
 
 
+@pytest.mark.slow
 def test_count_scales_with_samples_per_ray():
     ds = analytic_scene(size=6, train_azimuths=4)
     cfg = ExperimentConfig()

@@ -64,6 +64,7 @@ def test_s2l2_is_continuous_across_every_set_and_frame_heads_jump_at_theirs():
     assert continuity_check("duff", "+z", 1e-6) < 1e-4  # the Duff frame is smooth at ±z
 
 
+@pytest.mark.slow
 def test_float32_and_float64_training_agree():
     # Measured (20 steps, s2l2): |ΔPSNR| 2e-5 dB, Stokes RMSE 2e-6 relative, parameters
     # 0.02 % apart (rounding differences grow with the steps: 0.5 % after 60 steps).
