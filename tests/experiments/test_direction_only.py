@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import torch
 
 from nesp_s2l2.experiments.direction_only import (
@@ -49,6 +50,7 @@ def test_rotated_experiment_has_the_rotated_ground_truth():
         assert torch.allclose(t, t0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_s2l2_is_pose_insensitive_and_the_duff_head_fails_on_its_plane():
     # 6 poses, 120 full-batch steps: a few seconds. Measured (this config): S2L2 band RMSE
     # ~0.05-0.07 at every pose, Duff 0.25-0.45, duff_linear 0.2-0.35.

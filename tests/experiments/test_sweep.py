@@ -65,6 +65,7 @@ def test_spec_types_and_section_semantics(tmp_path):
         parse_sweep_spec({"source": "elsewhere"}, "t.yaml")  # set by code, not a YAML key
 
 
+@pytest.mark.slow
 def test_shipped_specs_validate_every_point():
     from nesp_s2l2.experiments.sweep.run import _point_config
 
@@ -95,6 +96,7 @@ def test_expansion_is_the_cartesian_product_plus_extra_points():
     assert p.overrides[-2:] == ['model.head="s2l2"', "train.seed=0"]
 
 
+@pytest.mark.slow
 def test_micro_sweep_writes_results_and_skips_finished_points(tmp_path):
     values = {
         "name": "micro",

@@ -197,7 +197,7 @@ def test_bounded_stokes_backward_matches_autograd_of_the_formula():
 
 
 @pytest.mark.parametrize("name", HEAD_NAMES)
-@pytest.mark.parametrize("channels", [1, 3])
+@pytest.mark.parametrize("channels", [1, pytest.param(3, marks=pytest.mark.slow)])
 def test_fused_compositing_equals_the_head_map_then_accumulate(name, channels):
     """Every head's ``composite`` (fused passes with hand-written backward) against the plain
     chain it replaces: ``linear`` per sample, then the weighted per-ray sum written out here

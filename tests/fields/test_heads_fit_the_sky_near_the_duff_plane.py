@@ -24,6 +24,9 @@ from nesp_s2l2.fields.mlp import mlp
 from nesp_s2l2.frames import camera_frame
 from nesp_s2l2.sky import rayleigh_sky
 
+# the fit behind both tests trains three heads (33 s on the loaded 2-core machine)
+pytestmark = pytest.mark.slow
+
 SUN = torch.nn.functional.normalize(torch.tensor([0.5, 0.3, 0.6]), dim=0)
 
 

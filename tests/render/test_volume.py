@@ -126,6 +126,7 @@ def test_stratified_samples_cover_the_chord_inside_the_box():
     assert torch.histc(first, 10, 0, 1).min() > 300
 
 
+@pytest.mark.slow
 def test_occupancy_grid_skips_empty_space_and_keeps_the_object():
     box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
     grid = OccupancyGrid(box, resolution=16, threshold=0.01)

@@ -185,6 +185,7 @@ def _config(root: Path, *extra: str):
     return load_config(REPO / TINY_DOFP, [f"data.root={root}", *FAST, *extra])
 
 
+@pytest.mark.slow
 @pytest.mark.mitsuba
 def test_training_split_is_raw_and_evaluation_is_the_clean_mono_stokes(tiny_dofp):
     ds = load_training_dataset(tiny_dofp, image_key="raw_file_path", eval_image_key="file_path")
