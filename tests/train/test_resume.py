@@ -115,7 +115,6 @@ def _adam_state(trainer: Trainer) -> list[torch.Tensor]:
     return out
 
 
-@pytest.mark.slow
 def test_resumed_training_equals_uninterrupted_training(tmp_path, dataset):
     config = config_from_dict(CONFIG, "test_resume")
     occupancy = _Occupancy()
