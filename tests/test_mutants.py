@@ -34,25 +34,14 @@ def test_every_mutant_applies_and_names_existing_tests():
 
 
 MUTANTS_OF_THE_TOY_REPOSITORY = """
-from dataclasses import dataclass
+import importlib.util
+import sys
 
-
-@dataclass(frozen=True)
-class Edit:
-    file: str
-    find: str
-    replace: str
-
-
-@dataclass(frozen=True)
-class Mutant:
-    name: str
-    area: str
-    what: str
-    edits: tuple
-    tests: tuple
-    listed: bool = False
-
+# the real Edit and Mutant classes, from the repository's scripts/mutants.py
+_spec = importlib.util.spec_from_file_location("real_mutants", {real!r})
+_real = sys.modules["real_mutants"] = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_real)
+Edit, Mutant = _real.Edit, _real.Mutant
 
 MUTANTS = [
     Mutant("applies", "toy", "sign", (Edit("toy/code.py", "a + b", "a - b"),),
@@ -74,7 +63,8 @@ def test_a_stale_mutant_stops_the_run_before_any_test_runs(tmp_path):
     (repo / "toy").mkdir()
     (repo / "tests").mkdir()
     shutil.copy2(HARNESS, repo / "scripts" / "mutation_test.py")
-    (repo / "scripts" / "mutants.py").write_text(textwrap.dedent(MUTANTS_OF_THE_TOY_REPOSITORY))
+    toy_mutants = MUTANTS_OF_THE_TOY_REPOSITORY.format(real=str(REPO / "scripts" / "mutants.py"))
+    (repo / "scripts" / "mutants.py").write_text(textwrap.dedent(toy_mutants))
     (repo / "toy" / "code.py").write_text(
         "def add(a, b):\n    return a + b\n\n\ndef one():\n    return 1\n"
     )
