@@ -12,17 +12,6 @@ import math
 import numpy as np
 import pytest
 import torch
-from core_helpers import (
-    PROPERTY,
-    SQRT_HALF,
-    angles,
-    directions,
-    frames,
-    rotate_rule,
-    rz,
-    stokes_vectors,
-    unit,
-)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -33,6 +22,17 @@ from nesp_s2l2.frames import (
     rotate_stokes,
     spin_phase,
     theta_phi_frame,
+)
+from tests.core.core_helpers import (
+    PROPERTY,
+    SQRT_HALF,
+    angles,
+    directions,
+    frames,
+    rotate_rule,
+    rz,
+    stokes_vectors,
+    unit,
 )
 
 
@@ -151,6 +151,7 @@ def test_rotate_stokes_follows_rz_rule(s, frame, psi):
     assert abs(complex(p, q) - np.exp(-1j * psi)) < 1e-12
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(s=stokes_vectors, frame=frames, a=angles, b=angles)
 def test_rotate_stokes_composes_and_inverts(s, frame, a, b):

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from nesp_s2l2.experiments.precision import precision_agreement
 
 
+@pytest.mark.slow
 def test_float32_and_float64_training_agree():
     # Measured (20 steps, s2l2): |ΔPSNR| 2e-5 dB, Stokes RMSE 2e-6 relative, parameters
     # 0.02 % apart (rounding differences grow with the steps: 0.5 % after 60 steps).

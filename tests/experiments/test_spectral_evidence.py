@@ -4,7 +4,6 @@ the 3-band tiny preset (8 short runs, two at a time)."""
 from __future__ import annotations
 
 import json
-import runpy
 from pathlib import Path
 
 import pytest
@@ -41,12 +40,12 @@ def test_evidence_runs_hold_out_every_other_band():
 
 @pytest.mark.slow
 @pytest.mark.mitsuba
-def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch):
+def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch, load_script):
     monkeypatch.chdir(REPO)
-    script = runpy.run_path(str(REPO / "scripts/spectral_evidence.py"), run_name="evidence")
+    spectral_evidence = load_script("spectral_evidence")
 
     out = tmp_path / "ev"
-    rc = script["main"](
+    rc = spectral_evidence.main(
         [
             "--config",
             "configs/experiments/spectral_tiny.yaml",

@@ -1,4 +1,4 @@
-"""Linear-only supervision (issue 11): a division-of-focal-plane camera observes s0, s1, s2
+"""Linear-only supervision: a division-of-focal-plane camera observes s0, s1, s2
 but never s3, and a saturated pixel observes nothing.
 
 - the loss and the metrics see only observed entries: corrupting unobserved targets (NaN,
@@ -189,6 +189,7 @@ def _config(root: Path, *extra: str):
     return load_config(REPO / TINY_DOFP, [f"data.root={root}", *FAST, *extra])
 
 
+@pytest.mark.slow
 @pytest.mark.mitsuba
 def test_training_split_is_raw_and_evaluation_is_the_clean_mono_stokes(tiny_dofp):
     ds = load_training_dataset(tiny_dofp, image_key="raw_file_path", eval_image_key="file_path")
