@@ -396,10 +396,9 @@ MUTANTS: list[Mutant] = [
         "grid_schedule_ignores_warmup_offset",
         "model",
         "grid refreshes every N steps counted from 0, not from the end of the warm-up",
-        "nesp_s2l2/model/pipeline.py",
-        "        if not self.warming_up and (step -"
-        " self.grid_warmup) % self.grid_update_every == 0:\n",
-        "        if not self.warming_up and step % self.grid_update_every == 0:\n",
+        "nesp_s2l2/render/samplers.py",
+        "        if self.warming_up(step) or (step - self.warmup_steps) % self.update_every:\n",
+        "        if self.warming_up(step) or step % self.update_every:\n",
         RESUME,
     ),
     _m(
@@ -425,7 +424,7 @@ MUTANTS: list[Mutant] = [
         "lr_schedule_reversed",
         "trainer",
         "the learning rate grows from lr_final to lr",
-        "nesp_s2l2/train/trainer.py",
+        "nesp_s2l2/train/schedule.py",
         "lr = t.lr * (t.lr_final / t.lr) ** p\n",
         "lr = t.lr * (t.lr_final / t.lr) ** (1 - p)\n",
         RESUME,
@@ -435,8 +434,8 @@ MUTANTS: list[Mutant] = [
         "trainer",
         "every rank draws the full train.batch_rays (the global batch grows with the world)",
         "nesp_s2l2/train/trainer.py",
-        "        batch = max(1, cfg.train.batch_rays // self.world_size)\n",
-        "        batch = max(1, cfg.train.batch_rays)\n",
+        "            config.train.batch_rays // self.world_size,\n",
+        "            config.train.batch_rays,\n",
         DDP,
     ),
     _m(

@@ -11,7 +11,7 @@ A pixel behind a polarizer at angle θ records I_θ = ½ (s0 + s1 cos 2θ + s2 s
 
 **Angle convention.** The polarizer angle θ is measured in the displayed image from "right"
 (increasing column) towards "up" (DEcreasing row), i.e. counter-clockwise on screen. That is
-exactly the angle from x towards y of the pixel's Mitsuba camera Stokes frame (CONVENTIONS.md:
+exactly the angle from x towards y of the pixel's Mitsuba camera Stokes frame (docs/conventions.md:
 x = d × up = image right, y = image up, z = −d towards the camera), so polanalyser's
 (s0, s1, s2) ARE our camera-frame Stokes parameters, with no sign change. The tempting
 reading "image coordinates, y down" (θ clockwise on screen) would flip s2. Evidence

@@ -1,4 +1,5 @@
-"""Training through a simulated polarization camera (issue 11, evidence (b) and (c)).
+"""Training through a simulated polarization camera: the DoFP study (perfect against
+simulated-camera supervision, and the exposure sweep).
 
 The seam scene (``configs/data/singularity.yaml``) is rendered once (clean Stokes EXRs), then
 captured by the simulated mono DoFP sensor (IMX250MZR, :mod:`data_gen.capture`) at several

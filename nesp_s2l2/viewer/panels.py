@@ -10,7 +10,7 @@ the same chunking), laid out as rows of :func:`nesp_s2l2.viz.stokes_panel` panel
 3. the ground truth of the nearest dataset view (at that view's own pose).
 
 The seam overlay marks, on every panel, the pixel boundaries where the view's rays cross the
-Duff plane: the world propagation direction's z changes sign (CONVENTIONS.md, Duff frame).
+Duff plane: the world propagation direction's z changes sign (docs/conventions.md, Duff frame).
 """
 
 from __future__ import annotations

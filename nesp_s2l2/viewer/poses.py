@@ -3,7 +3,7 @@
 The browser (viser) reports a camera as a camera-to-world rotation in OpenCV axes (x right,
 y down, z forward), a position and a vertical field of view; our :class:`View` holds an
 OpenGL camera-to-world (x right, y up, z back) and a horizontal field of view
-(CONVENTIONS.md). :func:`nesp_s2l2.data.rays.opencv_to_opengl` converts between the two.
+(docs/conventions.md). :func:`nesp_s2l2.data.rays.opencv_to_opengl` converts between the two.
 """
 
 from __future__ import annotations
