@@ -1,5 +1,6 @@
 """The seam demo over several training seeds: mean ± std of each head's metrics and the seam
-targets (docs/quality.md's status table) checked run by run (``scripts/seam_seeds.py`` is the command line).
+targets (docs/quality.md's status table) checked run by run (``scripts/seam_seeds.py`` is the
+command line).
 
 Input: the ``summary.json`` of each ``nesp-s2l2 rf-demo --out <run> train.seed=<k>`` call
 (``{head: metrics}``). The targets are those of the default demo (S2L2 ≥ 29 dB and ≥ Duff − 0.2
