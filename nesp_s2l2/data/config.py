@@ -23,6 +23,9 @@ class DataConfig:
     # Frame key of the other splits' images (None: image_key); file_path scores a simulated
     # capture against its clean Stokes EXRs (in the sensor's colour channels).
     eval_image_key: str | None = None
+    # Layout of root: auto (detected), nesp (ours), or another project's: nespof, pandora,
+    # nersp, neisf, pisr (nesp_s2l2.data.formats, docs/formats.md).
+    format: str = "auto"
     sensor: str | None = None  # DoFP sensor of raw mosaics (None: the file's capture.sensor)
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
     # as a mono polarization sensor sees them (their mean).

@@ -241,11 +241,15 @@ def load_dataset(
     dtype: torch.dtype = torch.float32,
     image_key: str = "file_path",
     raw_pattern: str | None = None,
+    format: str = "auto",
 ) -> PolarDataset:
-    """Read a dataset folder (our ``transforms.json`` or per-split ``transforms_<split>.json``).
+    """Read a dataset folder (our ``transforms.json`` or per-split ``transforms_<split>.json``,
+    or another project's layout: ``format``).
 
     Args:
         root: dataset folder (or the path of its ``transforms.json``).
+        format: ``"nesp"`` (this layout), another project's (:data:`nesp_s2l2.data.formats.FORMATS`:
+            that format's reader, docs/formats.md) or ``"auto"`` (detected from the files).
         channels: colour channels to read, in order (default: all, R, G, B order for RGB).
         load_images: read the images (False: cameras only, ``View.stokes`` is None).
         image_key: the frame key naming each view's image: ``file_path`` (default), or e.g.
@@ -260,6 +264,24 @@ def load_dataset(
         PolarDataset; ``splits`` holds every split present (views in file order), ``meta``
         the top-level keys of the JSON file(s) other than ``frames`` plus ``layout``.
     """
+    from nesp_s2l2.data import formats
+
+    if formats.check_format(format) == formats.AUTO:
+        format = formats.detect_format(root)
+    if format != "nesp":
+        options = {"image_key": image_key, "raw_pattern": raw_pattern}
+        given = {
+            k: v for k, v in options.items() if v != (None if k == "raw_pattern" else "file_path")
+        }
+        return formats.load_dataset(
+            root,
+            format,
+            channels=channels,
+            load_images=load_images,
+            scene_bbox=scene_bbox,
+            dtype=dtype,
+            **given,
+        )
     root = Path(root)
     if root.is_file() and root.suffix == ".json":
         root = root.parent
@@ -425,8 +447,10 @@ def load_training_dataset(
     eval_image_key: str | None = None,
     raw_pattern: str | None = None,
     channels: list[str] | None = None,
+    format: str = "auto",
 ) -> PolarDataset:
-    """The dataset a model is fitted to and scored on.
+    """The dataset a model is fitted to and scored on (``root`` read in ``format``,
+    :func:`load_dataset`).
 
     ``train_split`` is read from each frame's ``image_key`` (:data:`IMAGE_KEYS`), the other
     splits from ``eval_image_key`` (default: the same), converted to the training split's
@@ -439,7 +463,7 @@ def load_training_dataset(
     for key in (image_key, eval_image_key):
         if key is not None and key not in IMAGE_KEYS:
             raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
-    dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern)
+    dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern, format=format)
     if channels is not None and list(channels) != dataset.channels:
         for split, views in dataset.splits.items():
             dataset.splits[split] = [
@@ -453,7 +477,7 @@ def load_training_dataset(
         )
     train = dataset.splits.get(train_split) or []
     if eval_image_key not in (None, image_key):
-        other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern)
+        other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern, format=format)
         for split, views in other.splits.items():
             if split == train_split:
                 continue

@@ -33,6 +33,18 @@ def _refuse_stale_dataset(root: Path, generate: str) -> None:
         )
 
 
+def _holds_other_format(root: Path, format: str) -> bool:
+    """``root`` holds a dataset of another project's layout (``format``, or any when "auto")."""
+    from nesp_s2l2.data import formats
+
+    if formats.check_format(format) == formats.AUTO:
+        try:
+            format = formats.detect_format(root)
+        except FileNotFoundError:
+            return False
+    return format != "nesp" and formats.detects(format, root)
+
+
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
     from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
@@ -40,7 +52,9 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     subprocess: this package never imports Mitsuba). A folder that nesp-datagen made from
     other settings than ``data.generate`` now gives is refused (``nesp-datagen --check``)."""
     root = Path(data.root)
-    has_data = root.is_dir() and any(root.glob("transforms*.json"))
+    has_data = root.is_dir() and (
+        any(root.glob("transforms*.json")) or _holds_other_format(root, data.format)
+    )
     # .nesp_datagen.json: nesp-datagen's manifest (data_gen.dataset.MANIFEST); a folder without
     # one was not made by nesp-datagen and is never second-guessed
     if has_data and data.generate is not None and (root / ".nesp_datagen.json").is_file():
@@ -82,4 +96,5 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         eval_image_key=data.eval_image_key,
         raw_pattern=data.sensor,
         channels=data.channels,
+        format=data.format,
     )

@@ -1,0 +1,239 @@
+"""Format-neutral plumbing shared by the readers and writers of :mod:`nesp_s2l2.data.formats`.
+
+Nothing here knows a Stokes scale, a Stokes frame or a peer's camera axes: those stay in each
+format's own module. What is here: ``.npz`` keys with one-line errors naming the file and key,
+OpenCV's ``K`` ↔ :class:`~nesp_s2l2.data.types.Intrinsics`, IDR's projection-matrix
+decomposition (``world_mat_i @ scale_mat_i`` → ``K`` and an OpenCV camera-to-world), view
+counts, splits, and the PolarDataset assembly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
+
+__all__ = [
+    "LLFF_HOLDOUT",
+    "SPLITS_FILE",
+    "load_npz",
+    "npz_array",
+    "intrinsics_from_K",
+    "K_from_intrinsics",
+    "decompose_projection",
+    "check_view_count",
+    "assign_splits",
+    "write_splits",
+    "linear_mask",
+    "fov_x_of",
+    "make_dataset",
+    "all_views",
+]
+
+LLFF_HOLDOUT = 8  # every 8th view is a test view when the folder names no split (LLFF's llffhold)
+SPLITS_FILE = "splits.json"  # our exporters' split record; the peers' own code ignores it
+
+
+def load_npz(path: Path) -> dict[str, np.ndarray]:
+    """All arrays of the ``.npz`` file ``path``; one-line errors naming it."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: not found")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            return {k: np.asarray(npz[k]) for k in npz.files}
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable .npz file ({exc})") from None
+
+
+def npz_array(
+    arrays: dict[str, np.ndarray], key: str, path: Path, shape: tuple[int, ...] | None = None
+) -> np.ndarray:
+    """``arrays[key]`` as float64, ``shape`` checked; one-line errors naming ``path`` and key."""
+    if key not in arrays:
+        known = sorted(arrays)
+        listed = ", ".join(known[:6]) + (", ..." if len(known) > 6 else "")
+        raise ValueError(f"{path}: missing key {key!r} (it has {listed or 'no arrays'})")
+    value = np.asarray(arrays[key], dtype=np.float64)
+    if shape is not None and value.shape != shape:
+        raise ValueError(f"{path}: key {key!r} has shape {value.shape}, expected {shape}")
+    if not np.isfinite(value).all():
+        raise ValueError(f"{path}: key {key!r} holds non-finite values")
+    return value
+
+
+def intrinsics_from_K(
+    K: np.ndarray, source: str, distortion: Sequence[float] | None = None
+) -> Intrinsics:
+    """An OpenCV camera matrix ``K`` (3×3 or the top-left of a 4×4) → :class:`Intrinsics`.
+
+    ``K`` must be upper triangular with a positive diagonal (after dividing by ``K[2, 2]``) and
+    no skew (our camera model has none): otherwise a one-line ValueError naming ``source``.
+    ``cx, cy`` are taken as they are, in our pixel convention (pixel (row, col) centred at
+    (col + 0.5, row + 0.5)); a loader that traces pixel col through x = col differs from ours by
+    half a pixel (docs/formats.md). ``distortion``: OpenCV's ``(k1, k2, p1, p2[, k3])`` order.
+    """
+    K = np.asarray(K, dtype=np.float64)[:3, :3]
+    if K.shape != (3, 3) or not np.isfinite(K).all():
+        raise ValueError(f"{source}: camera matrix must be a finite 3x3, got shape {K.shape}")
+    if K[2, 2] == 0:
+        raise ValueError(f"{source}: camera matrix has K[2,2] = 0")
+    K = K / K[2, 2]
+    scale = max(abs(K[0, 0]), abs(K[1, 1]), 1.0)
+    if not (K[0, 0] > 0 and K[1, 1] > 0) or np.abs(K[2, :2]).max() > 1e-9 * scale:
+        raise ValueError(
+            f"{source}: camera matrix is not positive definite upper triangular "
+            f"(fx = {K[0, 0]:.6g}, fy = {K[1, 1]:.6g}, last row {K[2].round(6).tolist()})"
+        )
+    if abs(K[1, 0]) > 1e-9 * scale or abs(K[0, 1]) > 1e-6 * scale:
+        raise ValueError(f"{source}: camera matrix has skew {K[0, 1]:.6g} (not supported)")
+    coeffs = {"k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0, "k3": 0.0}
+    if distortion is not None:
+        d = np.asarray(distortion, dtype=np.float64).ravel()
+        if d.size not in (4, 5, 8, 12, 14) or (d.size > 5 and np.any(d[5:] != 0)):
+            raise ValueError(
+                f"{source}: distortion must be OpenCV's (k1, k2, p1, p2[, k3]), got {d.size} "
+                "coefficients (rational and thin-prism terms are not supported)"
+            )
+        for name, value in zip(("k1", "k2", "p1", "p2", "k3"), d[:5], strict=False):
+            coeffs[name] = float(value)
+    return Intrinsics(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), **coeffs)
+
+
+def K_from_intrinsics(intr: Intrinsics) -> np.ndarray:
+    """``(3, 3)`` OpenCV camera matrix of ``intr`` (``cx, cy`` unchanged, module docstring)."""
+    return np.array(
+        [[intr.fl_x, 0.0, intr.cx], [0.0, intr.fl_y, intr.cy], [0.0, 0.0, 1.0]], np.float64
+    )
+
+
+def decompose_projection(P: np.ndarray, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """A 3×4 (or 4×4) projection ``P = K [R | t]`` → (``K`` 3×3 with ``K[2, 2] = 1``, the
+    OpenCV camera-to-world 4×4: columns x right, y down, z forward, camera centre).
+
+    What IDR's ``load_K_Rt_from_P`` (lioryariv/idr, ``code/utils/rend_util.py``) gets from
+    ``cv2.decomposeProjectionMatrix``, by an RQ decomposition in numpy: ``P`` is defined up to
+    scale, its sign is chosen so that ``det K R > 0`` (a proper rotation), and ``K`` has a
+    positive diagonal. One-line ValueError naming ``source`` for a singular ``P``.
+    """
+    P = np.asarray(P, dtype=np.float64)[:3, :4]
+    if P.shape != (3, 4) or not np.isfinite(P).all():
+        raise ValueError(f"{source}: projection must be a finite 3x4 or 4x4, got {P.shape}")
+    M = P[:, :3]
+    det = float(np.linalg.det(M))
+    if not abs(det) > 1e-12 * max(float(np.abs(M).max()), 1e-300) ** 3:
+        raise ValueError(f"{source}: projection matrix is singular (det {det:.3g})")
+    if det < 0:
+        P, M = -P, -M
+    # RQ of M through QR of the row-reversed transpose
+    flip = np.eye(3)[::-1]
+    q, r = np.linalg.qr((flip @ M).T)
+    K = flip @ r.T @ flip
+    R = flip @ q.T
+    signs = np.diag(np.sign(np.diag(K)))
+    K, R = K @ signs, signs @ R
+    if np.linalg.det(R) < 0:  # cannot happen with det M > 0 and a positive diagonal K
+        raise ValueError(f"{source}: projection matrix is not a camera's (improper rotation)")
+    centre = -np.linalg.solve(M, P[:, 3])
+    c2w = np.eye(4)
+    c2w[:3, :3] = R.T
+    c2w[:3, 3] = centre
+    return K / K[2, 2], c2w
+
+
+def check_view_count(counts: dict[str, int], root: Path) -> int:
+    """The common number of views of ``counts`` (what → how many); a one-line ValueError
+    naming every count when they differ."""
+    values = set(counts.values())
+    if len(values) != 1:
+        listed = ", ".join(f"{k}: {v}" for k, v in counts.items())
+        raise ValueError(f"{root}: view counts do not match ({listed})")
+    n = values.pop()
+    if n == 0:
+        raise ValueError(f"{root}: no views ({', '.join(counts)})")
+    return n
+
+
+def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
+    """Split name → view indices: from ``root / splits.json`` when present (written by our
+    exporters; it must name each view exactly once), else every :data:`LLFF_HOLDOUT`-th view
+    (0, 8, 16, …) as ``test`` and the rest as ``train`` (all ``train`` below 2 views)."""
+    path = root / SPLITS_FILE
+    index = {n: i for i, n in enumerate(names)}
+    if path.is_file():
+        try:
+            doc = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: malformed JSON ({exc})") from None
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}: expected an object split name → list of view names")
+        out: dict[str, list[int]] = {}
+        seen: set[str] = set()
+        for split, listed in doc.items():
+            if split not in ("train", "val", "test") or not isinstance(listed, list):
+                raise ValueError(f"{path}: key {split!r} must be train, val or test with a list")
+            for name in listed:
+                if name not in index or name in seen:
+                    raise ValueError(f"{path}: key {split!r}: view {name!r} unknown or repeated")
+                seen.add(name)
+            out[split] = [index[n] for n in listed]
+        return out
+    if len(names) < 2:
+        return {"train": list(range(len(names)))}
+    test = list(range(0, len(names), LLFF_HOLDOUT))
+    return {"train": [i for i in range(len(names)) if i % LLFF_HOLDOUT], "test": test}
+
+
+def write_splits(dataset: PolarDataset, names: dict[int, str], out: Path) -> None:
+    """Write ``out / splits.json``: each split's views under the names ``names`` gives the
+    exported views (index in :func:`all_views` order → name)."""
+    doc: dict[str, list[str]] = {}
+    i = 0
+    for split, views in dataset.splits.items():
+        doc[split] = [names[i + k] for k in range(len(views))]
+        i += len(views)
+    (out / SPLITS_FILE).write_text(json.dumps(doc, indent=1))
+
+
+def all_views(dataset: PolarDataset) -> list[View]:
+    """Every view of ``dataset``, split after split (the order exporters number them in)."""
+    return [v for views in dataset.splits.values() for v in views]
+
+
+def linear_mask(shape: tuple[int, ...], observed: np.ndarray | None = None) -> torch.Tensor:
+    """``(H, W, C, 4)`` bool mask of a format without s3: s0..s2 observed (where ``observed``
+    ``(H, W)`` is True, default everywhere), s3 never."""
+    mask = np.zeros(shape, bool)
+    mask[..., :3] = True if observed is None else observed[:, :, None, None]
+    return torch.from_numpy(mask)
+
+
+def fov_x_of(intr: Intrinsics, width: int) -> float:
+    """Horizontal field of view of ``intr`` (``View.fov_x``; informational once intrinsics
+    are given)."""
+    return 2.0 * math.atan(0.5 * width / intr.fl_x)
+
+
+def make_dataset(
+    root: Path,
+    views: list[View],
+    channels: list[str],
+    scene_bbox: Any,
+    meta: dict[str, Any],
+) -> PolarDataset:
+    """A :class:`PolarDataset` from ``views`` (in the folder's order), split by
+    :func:`assign_splits`; ``scene_bbox`` a ``(2, 3)`` box (list, array or tensor)."""
+    box = torch.as_tensor(np.asarray(scene_bbox, dtype=np.float64))
+    if tuple(box.shape) != (2, 3) or not bool((box[1] > box[0]).all()):
+        raise ValueError(f"{root}: scene_bbox must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
+    splits = {
+        split: [views[i] for i in idx]
+        for split, idx in assign_splits([v.name for v in views], root).items()
+    }
+    return PolarDataset(root=str(root), channels=channels, splits=splits, scene_bbox=box, meta=meta)
