@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import math
+import struct
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,7 @@ from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
 
 __all__ = [
     "LLFF_HOLDOUT",
-    "SPLITS_FILE",
+    "EXPORT_RECORD",
     "load_npz",
     "npz_array",
     "intrinsics_from_K",
@@ -30,15 +32,21 @@ __all__ = [
     "decompose_projection",
     "check_view_count",
     "assign_splits",
-    "write_splits",
+    "read_export_record",
+    "write_export_record",
+    "write_png16",
+    "write_preview_png",
     "linear_mask",
     "fov_x_of",
     "make_dataset",
+    "with_channels",
     "all_views",
 ]
 
 LLFF_HOLDOUT = 8  # every 8th view is a test view when the folder names no split (LLFF's llffhold)
-SPLITS_FILE = "splits.json"  # our exporters' split record; the peers' own code ignores it
+# What nesp-export adds to a folder it writes (the peers' own code ignores it): the split of each
+# view, the radiance that one stored Stokes unit stands for, the scene box in the format's world.
+EXPORT_RECORD = "nesp_export.json"
 
 
 def load_npz(path: Path) -> dict[str, np.ndarray]:
@@ -160,27 +168,65 @@ def check_view_count(counts: dict[str, int], root: Path) -> int:
     return n
 
 
+def read_export_record(root: Path) -> dict[str, Any] | None:
+    """The ``nesp_export.json`` that :func:`write_export_record` left in ``root``, or None."""
+    path = root / EXPORT_RECORD
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: malformed JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return doc
+
+
+def write_export_record(
+    out: Path,
+    dataset: PolarDataset,
+    format: str,
+    names: list[str],
+    *,
+    stokes_scale: float = 1.0,
+    scene_bbox: Any = None,
+) -> None:
+    """Write ``out / nesp_export.json``: each split's views under their exported ``names``
+    (in :func:`all_views` order), ``stokes_scale`` (our radiance per stored unit) and the
+    scene box in the exported world (default: the dataset's)."""
+    doc: dict[str, Any] = {"format": format, "source": str(dataset.root), "splits": {}}
+    i = 0
+    for split, views in dataset.splits.items():
+        doc["splits"][split] = names[i : i + len(views)]
+        i += len(views)
+    doc["stokes_scale"] = float(stokes_scale)
+    box = dataset.scene_bbox if scene_bbox is None else scene_bbox
+    doc["scene_bbox"] = np.asarray(box, dtype=np.float64).tolist()
+    doc["channels"] = list(dataset.channels)
+    (out / EXPORT_RECORD).write_text(json.dumps(doc, indent=1))
+
+
 def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
-    """Split name → view indices: from ``root / splits.json`` when present (written by our
-    exporters; it must name each view exactly once), else every :data:`LLFF_HOLDOUT`-th view
-    (0, 8, 16, …) as ``test`` and the rest as ``train`` (all ``train`` below 2 views)."""
-    path = root / SPLITS_FILE
+    """Split name → view indices: from ``root / nesp_export.json`` when present (it must name
+    each view at most once), else every :data:`LLFF_HOLDOUT`-th view (0, 8, 16, …) as
+    ``test`` and the rest as ``train`` (all ``train`` below 2 views)."""
+    record = read_export_record(root)
     index = {n: i for i, n in enumerate(names)}
-    if path.is_file():
-        try:
-            doc = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: malformed JSON ({exc})") from None
-        if not isinstance(doc, dict):
-            raise ValueError(f"{path}: expected an object split name → list of view names")
+    if record is not None and "splits" in record:
+        path = root / EXPORT_RECORD
+        splits = record["splits"]
+        if not isinstance(splits, dict):
+            raise ValueError(f"{path}: key 'splits' must map split names to lists of views")
         out: dict[str, list[int]] = {}
         seen: set[str] = set()
-        for split, listed in doc.items():
+        for split, listed in splits.items():
             if split not in ("train", "val", "test") or not isinstance(listed, list):
-                raise ValueError(f"{path}: key {split!r} must be train, val or test with a list")
+                raise ValueError(f"{path}: key 'splits.{split}' must be train, val or test")
             for name in listed:
                 if name not in index or name in seen:
-                    raise ValueError(f"{path}: key {split!r}: view {name!r} unknown or repeated")
+                    raise ValueError(
+                        f"{path}: key 'splits.{split}': view {name!r} unknown or repeated"
+                    )
                 seen.add(name)
             out[split] = [index[n] for n in listed]
         return out
@@ -190,15 +236,45 @@ def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
     return {"train": [i for i in range(len(names)) if i % LLFF_HOLDOUT], "test": test}
 
 
-def write_splits(dataset: PolarDataset, names: dict[int, str], out: Path) -> None:
-    """Write ``out / splits.json``: each split's views under the names ``names`` gives the
-    exported views (index in :func:`all_views` order → name)."""
-    doc: dict[str, list[str]] = {}
-    i = 0
-    for split, views in dataset.splits.items():
-        doc[split] = [names[i + k] for k in range(len(views))]
-        i += len(views)
-    (out / SPLITS_FILE).write_text(json.dumps(doc, indent=1))
+def write_png16(path: Path, image: np.ndarray) -> None:
+    """Write ``(H, W, 4)`` uint16 as a 16-bit RGBA PNG (what ``cv2.imread(path, -1)`` reads
+    back as B, G, R, A). Pillow cannot write 16-bit colour PNGs, so the few chunks are
+    written here (PNG spec: colour type 6, bit depth 16, filter 0 on every row)."""
+    image = np.asarray(image)
+    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 4:
+        raise ValueError(f"{path}: expected (H, W, 4) uint16, got {image.dtype} {image.shape}")
+    height, width = image.shape[:2]
+    rows = np.ascontiguousarray(image.astype(">u2")).view(np.uint8).reshape(height, width * 8)
+    raw = np.concatenate([np.zeros((height, 1), np.uint8), rows], axis=1).tobytes()
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return (
+            struct.pack(">I", len(body))
+            + kind
+            + body
+            + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+        )
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 16, 6, 0, 0, 0)
+    data = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
+    path.write_bytes(data)
+
+
+def write_preview_png(path: Path, s0: np.ndarray, white: float) -> None:
+    """An 8-bit sRGB-ish preview (``(s0 / white) ^ (1 / 2.2)``) of ``s0`` ``(H, W, C)``, grey
+    when C is not 3: the "image" the peers' loaders want next to the Stokes files."""
+    import imageio.v3 as iio
+
+    s0 = np.asarray(s0, dtype=np.float64)
+    if s0.shape[2] != 3:
+        s0 = np.repeat(s0.mean(axis=2, keepdims=True), 3, axis=2)
+    tone = np.clip(s0 / max(white, 1e-12), 0.0, 1.0) ** (1.0 / 2.2)
+    iio.imwrite(path, np.round(tone * 255.0).astype(np.uint8))
 
 
 def all_views(dataset: PolarDataset) -> list[View]:
@@ -237,3 +313,13 @@ def make_dataset(
         for split, idx in assign_splits([v.name for v in views], root).items()
     }
     return PolarDataset(root=str(root), channels=channels, splits=splits, scene_bbox=box, meta=meta)
+
+
+def with_channels(view: View, names: list[str], wanted: list[str] | None, source: str) -> View:
+    """``view`` (colour channels ``names``) in the channels ``wanted`` (None: as it is), its
+    mask along (:func:`nesp_s2l2.data.loaders.in_channels`: a subset, or ``["mono"]``)."""
+    if wanted is None or list(wanted) == list(names):
+        return view
+    from nesp_s2l2.data.loaders import _with_channels
+
+    return _with_channels(view, list(names), list(wanted), source)
