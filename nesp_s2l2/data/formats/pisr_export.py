@@ -14,8 +14,8 @@ Written on PISR's terms, without the reader's code (:mod:`nesp_s2l2.data.formats
   (k1, k2, p1, p2, k3);
 - ``cameras_sphere.npz``: ``world_mat_i`` = K [R | t] (OpenCV world-to-camera: our OpenGL camera
   axes with y and z negated), ``scale_mat_i``: the sphere around our scene box → unit sphere;
-- ``nesp_export.json``: our splits, the radiance of a full-scale raw value (``stokes_scale``: radiance per raw / 4095), the scene
-  box in the normalized world.
+- ``nesp_export.json``: our splits, ``stokes_scale`` (the radiance of a full-scale raw value,
+  what raw / 4095 = 1 stands for) and the scene box in the normalized world.
 
 The views need one shared camera model (PISR has one ``intrinsics.npz``) and even sizes.
 """
