@@ -161,10 +161,7 @@ def export_dataset(dataset: PolarDataset, format: str, out: str | os.PathLike) -
     name = check_format(format)
     if name == AUTO:
         raise ValueError("format: name the layout to write ('auto' only reads)")
-    try:
-        writer = _module(name, "_export")
-    except ModuleNotFoundError:
-        raise ValueError(
-            f"format: no writer for {name!r} (nesp-export --help lists them)"
-        ) from None
+    writer = _module(name, "_export")
+    if writer is None:
+        raise ValueError(f"format: no writer for {name!r} in this installation")
     writer.export(dataset, Path(out))
