@@ -242,6 +242,7 @@ def load_dataset(
     image_key: str = "file_path",
     raw_pattern: str | None = None,
     format: str = "auto",
+    **format_options: Any,
 ) -> PolarDataset:
     """Read a dataset folder (our ``transforms.json`` or per-split ``transforms_<split>.json``,
     or another project's layout: ``format``).
@@ -250,6 +251,7 @@ def load_dataset(
         root: dataset folder (or the path of its ``transforms.json``).
         format: ``"nesp"`` (this layout), another project's (:data:`nesp_s2l2.data.formats.FORMATS`:
             that format's reader, docs/formats.md) or ``"auto"`` (detected from the files).
+        format_options: further options of that format's reader (e.g. ``mask_background``).
         channels: colour channels to read, in order (default: all, R, G, B order for RGB).
         load_images: read the images (False: cameras only, ``View.stokes`` is None).
         image_key: the frame key naming each view's image: ``file_path`` (default), or e.g.
@@ -270,9 +272,8 @@ def load_dataset(
         format = formats.detect_format(root)
     if format != "nesp":
         options = {"image_key": image_key, "raw_pattern": raw_pattern}
-        given = {
-            k: v for k, v in options.items() if v != (None if k == "raw_pattern" else "file_path")
-        }
+        defaults = {"image_key": "file_path", "raw_pattern": None}
+        given = {k: v for k, v in options.items() if v != defaults[k]}
         return formats.load_dataset(
             root,
             format,
@@ -281,7 +282,10 @@ def load_dataset(
             scene_bbox=scene_bbox,
             dtype=dtype,
             **given,
+            **format_options,
         )
+    if format_options:
+        raise ValueError(f"format 'nesp': unknown options {sorted(format_options)}")
     root = Path(root)
     if root.is_file() and root.suffix == ".json":
         root = root.parent
