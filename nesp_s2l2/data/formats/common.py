@@ -40,6 +40,8 @@ __all__ = [
     "fov_x_of",
     "make_dataset",
     "with_channels",
+    "opencv_view",
+    "sphere_normalization",
     "all_views",
 ]
 
@@ -323,3 +325,38 @@ def with_channels(view: View, names: list[str], wanted: list[str] | None, source
     from nesp_s2l2.data.loaders import _with_channels
 
     return _with_channels(view, list(names), list(wanted), source)
+
+
+def opencv_view(
+    name: str,
+    c2w_opencv: np.ndarray,
+    intr: Intrinsics,
+    size: tuple[int, int],
+    stokes: torch.Tensor | None,
+    mask: torch.Tensor | None,
+) -> View:
+    """A :class:`View` of an OpenCV camera-to-world ``(4, 4)`` (x right, y down, z forward),
+    ``size`` = (width, height)."""
+    from nesp_s2l2.data.rays import opencv_to_opengl
+
+    return View(
+        name=name,
+        c2w=opencv_to_opengl(torch.from_numpy(np.asarray(c2w_opencv, dtype=np.float64))),
+        width=size[0],
+        height=size[1],
+        fov_x=fov_x_of(intr, size[0]),
+        stokes=stokes,
+        intrinsics=intr,
+        mask=mask,
+    )
+
+
+def sphere_normalization(scene_bbox: Any) -> tuple[np.ndarray, np.ndarray]:
+    """IDR's ``scale_mat`` for a scene box: the unit sphere → the sphere around the box
+    (centre, half diagonal); and the box in the normalized world ``(2, 3)``."""
+    box = np.asarray(scene_bbox, dtype=np.float64)
+    centre, radius = box.mean(axis=0), 0.5 * float(np.linalg.norm(box[1] - box[0]))
+    scale_mat = np.eye(4)
+    scale_mat[:3, :3] *= radius
+    scale_mat[:3, 3] = centre
+    return scale_mat, (box - centre) / radius

@@ -45,16 +45,15 @@ import torch
 from nesp_s2l2.data.formats.common import (
     check_view_count,
     decompose_projection,
-    fov_x_of,
     intrinsics_from_K,
     linear_mask,
     load_npz,
     make_dataset,
     npz_array,
+    opencv_view,
     read_export_record,
     with_channels,
 )
-from nesp_s2l2.data.rays import opencv_to_opengl
 from nesp_s2l2.data.types import PolarDataset, View
 
 __all__ = ["detect", "read", "CHANNELS", "COMPONENTS"]
@@ -162,16 +161,7 @@ def read(
                 observed = _object_mask(azimuth, (height, width))
             stokes = torch.from_numpy(image).to(dtype)
             mask = linear_mask(image.shape, observed)
-        view = View(
-            name=name,
-            c2w=opencv_to_opengl(torch.from_numpy(c2w_cv)),
-            width=width,
-            height=height,
-            fov_x=fov_x_of(intr, width),
-            stokes=stokes,
-            intrinsics=intr,
-            mask=mask,
-        )
+        view = opencv_view(name, c2w_cv, intr, (width, height), stokes, mask)
         views.append(with_channels(view, CHANNELS, channels, str(files[0])))
     if scene_bbox is None:
         scene_bbox = record.get("scene_bbox", [[-1.01] * 3, [1.01] * 3])  # NeRSP's object box

@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from nesp_s2l2.data.formats.common import (
     all_views,
+    sphere_normalization,
     write_export_record,
     write_png16,
     write_preview_png,
@@ -60,11 +61,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
         )
     for sub in ("s0", "s1", "s2", "image", "input_azimuth_maps"):
         (out / sub).mkdir()
-    box = np.asarray(dataset.scene_bbox, dtype=np.float64)
-    centre, radius = box.mean(axis=0), 0.5 * float(np.linalg.norm(box[1] - box[0]))
-    scale_mat = np.eye(4)
-    scale_mat[:3, :3] *= radius
-    scale_mat[:3, 3] = centre
+    scale_mat, normalized = sphere_normalization(dataset.scene_bbox)
     intr = intrinsics[0]
     K = np.eye(4)
     K[:3, :3] = [[intr.fl_x, 0.0, intr.cx], [0.0, intr.fl_y, intr.cy], [0.0, 0.0, 1.0]]
@@ -86,5 +83,4 @@ def export(dataset: PolarDataset, out: Path) -> None:
         cameras[f"world_mat_{i}"] = K @ np.linalg.inv(c2w_cv)
         cameras[f"scale_mat_{i}"] = scale_mat
     np.savez(out / "cameras.npz", **cameras)
-    normalized = (box - centre) / radius
     write_export_record(out, dataset, "nersp", names, scene_bbox=normalized)

@@ -8,17 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from nesp_s2l2.data.loaders import _is_number
 from nesp_s2l2.data.types import PolarDataset
 
 __all__ = ["detect", "read"]
-
-
-def _is_number(name: str) -> bool:
-    try:
-        float(name)
-    except ValueError:
-        return False
-    return True
 
 
 def detect(root: Path) -> bool:

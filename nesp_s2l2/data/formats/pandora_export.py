@@ -28,7 +28,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from nesp_s2l2.data.formats.common import all_views, write_export_record, write_preview_png
+from nesp_s2l2.data.formats.common import (
+    all_views,
+    sphere_normalization,
+    write_export_record,
+    write_preview_png,
+)
 from nesp_s2l2.data.formats.radiance_hdr import write_hdr
 from nesp_s2l2.data.types import PolarDataset
 
@@ -37,17 +42,6 @@ __all__ = ["export"]
 # OpenGL camera axes (x right, y up, z back) → PANDORA's / IDR's OpenCV axes (x right, y down,
 # z forward): negate the y and z columns of the camera-to-world.
 _GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
-
-
-def _normalization(dataset: PolarDataset) -> np.ndarray:
-    """IDR's ``scale_mat``: the unit sphere → the sphere around the scene box."""
-    box = np.asarray(dataset.scene_bbox, dtype=np.float64)
-    centre = box.mean(axis=0)
-    radius = 0.5 * float(np.linalg.norm(box[1] - box[0]))
-    scale_mat = np.eye(4)
-    scale_mat[:3, :3] *= radius
-    scale_mat[:3, 3] = centre
-    return scale_mat
 
 
 def export(dataset: PolarDataset, out: Path) -> None:
@@ -60,7 +54,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
     views = all_views(dataset)
     for sub in ("images_stokes", "images"):
         (out / sub).mkdir()
-    scale_mat = _normalization(dataset)
+    scale_mat, normalized = sphere_normalization(dataset.scene_bbox)
     cameras: dict[str, np.ndarray] = {}
     names = [f"{i + 1:02d}" for i in range(len(views))]
     white = max(float(v.stokes[..., 0].max()) for v in views if v.stokes is not None) or 1.0
@@ -85,8 +79,6 @@ def export(dataset: PolarDataset, out: Path) -> None:
         cameras[f"world_mat_{name}"] = K @ np.linalg.inv(c2w_cv)
         cameras[f"scale_mat_{name}"] = scale_mat
     np.savez(out / "cameras.npz", **cameras)
-    box = np.asarray(dataset.scene_bbox, dtype=np.float64)
-    normalized = (box - scale_mat[:3, 3]) / scale_mat[0, 0]
     corners = np.array(
         [
             [normalized[i, 0], normalized[j, 1], normalized[k, 2]]

@@ -41,15 +41,14 @@ import torch
 from nesp_s2l2.data.formats.common import (
     check_view_count,
     decompose_projection,
-    fov_x_of,
     intrinsics_from_K,
     load_npz,
     make_dataset,
     npz_array,
+    opencv_view,
     read_export_record,
     with_channels,
 )
-from nesp_s2l2.data.rays import opencv_to_opengl
 from nesp_s2l2.data.types import PolarDataset, View
 
 __all__ = ["detect", "read", "SENSOR", "WHITE_LEVEL"]
@@ -172,16 +171,7 @@ def read(
             mask = torch.from_numpy(observed)
         else:
             height, width = np.load(path, mmap_mode="r").shape[:2]
-        view = View(
-            name=name,
-            c2w=opencv_to_opengl(torch.from_numpy(c2w_cv)),
-            width=width,
-            height=height,
-            fov_x=fov_x_of(intr, width),
-            stokes=stokes,
-            intrinsics=intr,
-            mask=mask,
-        )
+        view = opencv_view(name, c2w_cv, intr, (width, height), stokes, mask)
         views.append(with_channels(view, CHANNELS, channels, str(path)))
     if scene_bbox is None:
         scene_bbox = record.get("scene_bbox", [[-1.0] * 3, [1.0] * 3])  # PISR: radius 1.0

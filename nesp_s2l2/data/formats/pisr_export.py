@@ -27,7 +27,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from nesp_s2l2.data.formats.common import all_views, write_export_record, write_preview_png
+from nesp_s2l2.data.formats.common import (
+    all_views,
+    sphere_normalization,
+    write_export_record,
+    write_preview_png,
+)
 from nesp_s2l2.data.types import PolarDataset
 
 __all__ = ["export", "pisr_mosaic"]
@@ -67,11 +72,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
     mono = [v.stokes.double().numpy().mean(axis=2) for v in views]  # (H, W, 4)
     mosaics = [pisr_mosaic(m[..., 0], m[..., 1], m[..., 2]) for m in mono]
     white = max(float(m.max()) for m in mosaics) or 1.0
-    box = np.asarray(dataset.scene_bbox, dtype=np.float64)
-    centre, radius = box.mean(axis=0), 0.5 * float(np.linalg.norm(box[1] - box[0]))
-    scale_mat = np.eye(4)
-    scale_mat[:3, :3] *= radius
-    scale_mat[:3, 3] = centre
+    scale_mat, normalized = sphere_normalization(dataset.scene_bbox)
     K_half = np.array(
         [[intr.fl_x / 2, 0.0, intr.cx / 2], [0.0, intr.fl_y / 2, intr.cy / 2], [0.0, 0.0, 1.0]]
     )
@@ -95,5 +96,4 @@ def export(dataset: PolarDataset, out: Path) -> None:
         cameras[f"world_mat_{i}"] = K4 @ np.linalg.inv(c2w_cv)
         cameras[f"scale_mat_{i}"] = scale_mat
     np.savez(out / "cameras_sphere.npz", **cameras)
-    normalized = (box - centre) / radius
     write_export_record(out, dataset, "pisr", names, stokes_scale=white, scene_bbox=normalized)
