@@ -3,7 +3,8 @@
 - :func:`load_dataset` reads our ``transforms.json`` layout and NeSpoF's per-split layout
   into a :class:`PolarDataset` (:mod:`nesp_s2l2.data.loaders`); :func:`load_training_dataset`
   what training reads (the training split from one image key, e.g. raw DoFP mosaics, the
-  others from another, e.g. their clean Stokes);
+  others from another, e.g. their clean Stokes); ``format=`` reads other projects' layouts
+  too (PANDORA, NeRSP, PISR, NeISF, NeSpoF: :mod:`nesp_s2l2.data.formats`, docs/formats.md);
 - :func:`view_rays` / :func:`split_rays` turn views into :class:`RayBundle` s with Mitsuba's own
   rays and camera Stokes frames (:mod:`nesp_s2l2.data.rays`).
 """
