@@ -17,7 +17,7 @@ from nesp_s2l2.data.synthetic import analytic_scene
 @pytest.fixture(scope="module")
 def ours(tmp_path_factory):
     """The analytic scene written in our transforms.json layout."""
-    dataset = analytic_scene(size=16, train_azimuths=8)
+    dataset = analytic_scene(size=12, train_azimuths=4)
     root = tmp_path_factory.mktemp("ours")
     export_dataset(dataset, "nesp", root)
     return dataset, root
@@ -86,12 +86,13 @@ def test_cli_errors_are_one_line(ours, tmp_path, capsys):
 
 
 def test_data_format_reaches_the_training_dataset(ours, tmp_path):
-    _, root = ours
+    source, root = ours
     out = tmp_path / "pandora"
     assert main(["--format", "pandora", "--in", str(root), "--out", str(out)]) == 0
     for fmt in ("pandora", "auto"):
         dataset = prepare_dataset(DataConfig(root=str(out), format=fmt))
-        assert dataset.meta["format"] == "pandora" and len(dataset.splits["train"]) == 16
+        assert dataset.meta["format"] == "pandora"
+        assert len(dataset.splits["train"]) == len(source.splits["train"]) == 8
         assert not dataset.splits["test"][0].mask[..., 3].any()  # s3 unobserved everywhere
     with pytest.raises(ValueError, match=r"^format: unknown dataset format 'PANDORA'"):
         load_training_dataset(out, format="PANDORA")
