@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, Field, model_validator
 
 from nesp_s2l2.data.dofp import PATTERNS
+from nesp_s2l2.data.formats import DETECT_ORDER
 from nesp_s2l2.data.loaders import IMAGE_KEYS
 from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.io.config import Schema, config_problem
@@ -35,6 +36,9 @@ class DataConfig(Schema):
     # Frame key of the other splits' images (None: image_key); file_path scores a simulated
     # capture against its clean Stokes EXRs (in the sensor's colour channels).
     eval_image_key: Literal[IMAGE_KEYS] | None = None
+    # Layout of root: auto (detected), nesp (ours), or another project's: nespof, pandora,
+    # nersp, neisf, pisr (nesp_s2l2.data.formats, docs/formats.md).
+    format: Literal[("auto", *DETECT_ORDER)] = "auto"
     sensor: Literal[PATTERNS] | None = None  # DoFP sensor of raw mosaics (None: the file's)
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
     # as a mono polarization sensor sees them (their mean).

@@ -62,6 +62,18 @@ def _generate(root: Path, generate: str) -> None:
         )
 
 
+def _holds_other_format(root: Path, format: str) -> bool:
+    """``root`` holds a dataset of another project's layout (``format``, or any when "auto")."""
+    from nesp_s2l2.data import formats
+
+    if formats.check_format(format) == formats.AUTO:
+        try:
+            format = formats.detect_format(root)
+        except FileNotFoundError:
+            return False
+    return format != "nesp" and formats.detects(format, root)
+
+
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
     from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
@@ -69,7 +81,9 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     subprocess: this package never imports Mitsuba). A folder that nesp-datagen made from
     another version of ``data.generate`` is refused (:func:`stale_dataset_reason`)."""
     root = Path(data.root)
-    has_data = root.is_dir() and any(root.glob("transforms*.json"))
+    has_data = root.is_dir() and (
+        any(root.glob("transforms*.json")) or _holds_other_format(root, data.format)
+    )
     if has_data and data.generate is not None:
         reason = stale_dataset_reason(root, data.generate)
         if reason is not None:
@@ -100,4 +114,5 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         eval_image_key=data.eval_image_key,
         raw_pattern=data.sensor,
         channels=data.channels,
+        format=data.format,
     )
