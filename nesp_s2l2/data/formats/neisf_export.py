@@ -1,0 +1,161 @@
+"""A dataset of ours → NeISF's layout, as NeISF's README ("Dataset") asks for it.
+
+Written on its own terms, not through :mod:`nesp_s2l2.data.formats.neisf`:
+
+- ``poses_bounds.npy`` the way LLFF's ``imgs2poses`` writes it: from the camera's COLMAP /
+  OpenCV camera-to-world [right, down, forward] to ``[c[:, 1], c[:, 0], -c[:, 2], t, hwf]``
+  ("[-u, r, -t] from [r, -u, t]"), then (near, far) = the depth range of the scene box;
+- if a camera lies further than NeISF's bounding sphere (radius 3) from the origin, the
+  world is scaled about the origin as ``preprocess_camera_normalization.py`` scales it (all
+  cameras within 3 / 1.1); the factor goes into ``nesp_export.json``;
+- ``images_s{0,1,2}/img_NNN.exr``: R, G, B float channels of s0, s1, s2, in the camera frame
+  Mitsuba renders (NeISF's ``calc_diffuse_stokes_mitsuba`` frame), total-intensity scale;
+  s3 is dropped;
+- ``masks/img_NNN.png``: 16-bit RGB, 65535 where every linear component of that colour is
+  observed, else 0.
+
+NeISF needs square pixels, a centred principal point, no distortion, one image size and focal
+for all views, and even width and height (``renderutils.generate_rays_cam_coord``); anything
+else is refused with the view named.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from nesp_s2l2.data.formats.sidecar import write_sidecar
+from nesp_s2l2.data.rays import opencv_to_opengl
+from nesp_s2l2.data.types import PolarDataset, View
+from nesp_s2l2.io.atomic import atomic_path
+from nesp_s2l2.io.exr import write_exr_channels
+
+__all__ = ["export", "write_png16_rgb"]
+
+_SPHERE_R = 3.0  # NeISF mymodules/globals.py BOUNDING_SPHERE_R
+_NORMALIZED_R = _SPHERE_R / 1.1  # preprocess_camera_normalization: R / cam_loc_max / 1.1
+
+
+def write_png16_rgb(path: Path, image: np.ndarray) -> None:
+    """Write ``(H, W, 3)`` uint16 as a 16-bit RGB PNG, atomically (what NeISF's masks are;
+    Pillow cannot write this mode)."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint16:
+        raise ValueError(f"{path}: expected (H, W, 3) uint16, got {image.dtype} {image.shape}")
+    h, w, _ = image.shape
+    rows = image.astype(">u2").reshape(h, w * 3).view(np.uint8)
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), rows], axis=1).tobytes()
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
+
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, 2, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(png)
+
+
+def _check_camera(view: View, first: View) -> float:
+    """The view's focal length; ValueError naming the view where NeISF cannot hold it."""
+    intr = view.camera_intrinsics()
+    w, h = view.width, view.height
+    where = f"view {view.name!r}"
+    if w % 2 or h % 2:
+        raise ValueError(f"{where}: NeISF needs even width and height, got {w}x{h}")
+    if intr.distorted:
+        raise ValueError(f"{where}: NeISF has no lens distortion, got {intr.distortion}")
+    if abs(intr.fl_x - intr.fl_y) > 1e-9 * intr.fl_x:
+        raise ValueError(
+            f"{where}: NeISF needs square pixels, got fl_x {intr.fl_x}, fl_y {intr.fl_y}"
+        )
+    if abs(intr.cx - 0.5 * w) > 1e-9 * w or abs(intr.cy - 0.5 * h) > 1e-9 * h:
+        raise ValueError(
+            f"{where}: NeISF puts the principal point at the image centre "
+            f"({0.5 * w}, {0.5 * h}), got ({intr.cx}, {intr.cy})"
+        )
+    f0 = first.camera_intrinsics().fl_x
+    if (w, h) != (first.width, first.height) or abs(intr.fl_x - f0) > 1e-9 * f0:
+        raise ValueError(
+            f"{where}: NeISF needs one size and focal for all views: {w}x{h} f={intr.fl_x}, "
+            f"view {first.name!r} {first.width}x{first.height} f={f0}"
+        )
+    return float(intr.fl_x)
+
+
+def _llff_row(
+    c2w_opengl: torch.Tensor,
+    scale: float,
+    hwf: tuple[float, float, float],
+    near_far: tuple[float, float],
+) -> np.ndarray:
+    cv = opencv_to_opengl(c2w_opengl.to(torch.float64)).numpy()  # [right, down, forward]
+    pose = np.stack([cv[:3, 1], cv[:3, 0], -cv[:3, 2], scale * cv[:3, 3], np.array(hwf)], 1)
+    return np.concatenate([pose.ravel(), np.array(near_far)])
+
+
+def _depth_range(c2w: np.ndarray, box: np.ndarray) -> tuple[float, float]:
+    corners = np.array(
+        [[box[i, 0], box[j, 1], box[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+    )
+    forward = -c2w[:3, 2]
+    depth = (corners - c2w[:3, 3]) @ forward
+    far = float(depth.max())
+    return max(float(depth.min()), 1e-3 * far), far
+
+
+def export(dataset: PolarDataset, out: Path) -> None:
+    """Write ``dataset`` (every split, in split order) to ``out`` in NeISF's layout."""
+    out = Path(out)
+    views = [v for vs in dataset.splits.values() for v in vs]
+    if not views:
+        raise ValueError(f"{dataset.root}: no views to export")
+    if list(dataset.channels) != ["R", "G", "B"]:
+        raise ValueError(
+            f"{dataset.root}: NeISF stores R, G, B images; the dataset has "
+            f"channels {dataset.channels}"
+        )
+    focal = [_check_camera(v, views[0]) for v in views][0]
+    for v in views:
+        if v.stokes is None:
+            raise ValueError(f"view {v.name!r}: has no Stokes image to export")
+    centres = torch.stack([torch.as_tensor(v.c2w, dtype=torch.float64)[:3, 3] for v in views])
+    reach = float(torch.linalg.vector_norm(centres, dim=-1).max())
+    scale = 1.0 if reach <= _SPHERE_R else _NORMALIZED_R / reach
+    box = scale * dataset.scene_bbox.to(torch.float64).numpy()
+    hwf = (float(views[0].height), float(views[0].width), focal)
+    for folder in ("images_s0", "images_s1", "images_s2", "masks"):
+        (out / folder).mkdir(parents=True, exist_ok=True)
+    rows, names = [], []
+    for i, view in enumerate(tqdm(views, desc="neisf export", unit="view", leave=False)):
+        name = f"img_{i + 1:03d}"
+        c2w = torch.as_tensor(view.c2w, dtype=torch.float64)
+        scaled = c2w.clone()
+        scaled[:3, 3] *= scale
+        rows.append(_llff_row(c2w, scale, hwf, _depth_range(scaled.numpy(), box)))
+        stokes = torch.as_tensor(view.stokes).to(torch.float32).numpy()
+        for k in range(3):
+            write_exr_channels(
+                out / f"images_s{k}" / f"{name}.exr",
+                {c: stokes[:, :, ci, k] for ci, c in enumerate("RGB")},
+            )
+        if view.mask is None:
+            valid = np.ones(stokes.shape[:3], dtype=bool)
+        else:
+            valid = view.mask[..., :3].all(dim=-1).numpy()
+        write_png16_rgb(out / "masks" / f"{name}.png", np.where(valid, 65535, 0).astype(np.uint16))
+        names.append(view.name)
+    with atomic_path(out / "poses_bounds.npy") as tmp:
+        with open(tmp, "wb") as f:
+            np.save(f, np.stack(rows))
+    write_sidecar(out, dataset, "neisf", names, {"world_scale": scale, "scene_bbox": box.tolist()})
