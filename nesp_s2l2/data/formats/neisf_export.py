@@ -29,8 +29,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from nesp_s2l2.data.formats.llff_export import depth_range, poses_bounds_row
 from nesp_s2l2.data.formats.sidecar import write_sidecar
-from nesp_s2l2.data.rays import opencv_to_opengl
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.atomic import atomic_path
 from nesp_s2l2.io.exr import write_exr_channels
@@ -93,27 +93,6 @@ def _check_camera(view: View, first: View) -> float:
     return float(intr.fl_x)
 
 
-def _llff_row(
-    c2w_opengl: torch.Tensor,
-    scale: float,
-    hwf: tuple[float, float, float],
-    near_far: tuple[float, float],
-) -> np.ndarray:
-    cv = opencv_to_opengl(c2w_opengl.to(torch.float64)).numpy()  # [right, down, forward]
-    pose = np.stack([cv[:3, 1], cv[:3, 0], -cv[:3, 2], scale * cv[:3, 3], np.array(hwf)], 1)
-    return np.concatenate([pose.ravel(), np.array(near_far)])
-
-
-def _depth_range(c2w: np.ndarray, box: np.ndarray) -> tuple[float, float]:
-    corners = np.array(
-        [[box[i, 0], box[j, 1], box[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)]
-    )
-    forward = -c2w[:3, 2]
-    depth = (corners - c2w[:3, 3]) @ forward
-    far = float(depth.max())
-    return max(float(depth.min()), 1e-3 * far), far
-
-
 def export(dataset: PolarDataset, out: Path) -> None:
     """Write ``dataset`` (every split, in split order) to ``out`` in NeISF's layout."""
     out = Path(out)
@@ -142,7 +121,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
         c2w = torch.as_tensor(view.c2w, dtype=torch.float64)
         scaled = c2w.clone()
         scaled[:3, 3] *= scale
-        rows.append(_llff_row(c2w, scale, hwf, _depth_range(scaled.numpy(), box)))
+        rows.append(poses_bounds_row(c2w, scale, hwf, depth_range(scaled.numpy(), box)))
         stokes = torch.as_tensor(view.stokes).to(torch.float32).numpy()
         for k in range(3):
             write_exr_channels(
