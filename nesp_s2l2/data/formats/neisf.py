@@ -105,6 +105,7 @@ def _read_mask(path: Path, height: int, width: int) -> np.ndarray:
 def read(
     root: Path,
     *,
+    channels: list[str] | None = None,
     load_images: bool = True,
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
@@ -113,12 +114,15 @@ def read(
 
     Args:
         root: the folder holding ``poses_bounds.npy`` and ``images_s0/ _s1/ _s2/``.
+        channels: must be None or R, G, B (NeISF stores exactly those).
         load_images: read the images (False: cameras only).
         scene_bbox: ``(2, 3)`` world box of the content; default the sidecar's, else NeISF's
             bounding sphere (radius 3 about the origin).
         dtype: dtype of the Stokes images.
     """
     root = Path(root)
+    if channels is not None and list(channels) != list(_RGB):
+        raise ValueError(f"{root}: NeISF images are R, G, B; cannot give channels {channels}")
     poses = read_poses_bounds(root / POSES_BOUNDS)
     n = len(poses)
     hwf0 = poses.hwf[0]

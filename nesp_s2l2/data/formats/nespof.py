@@ -80,9 +80,9 @@ def detect(root: Path) -> bool:
     root = Path(root)
     if is_real(root):
         return True
-    return (root / "transforms_train.json").is_file() and any(
-        p.is_dir() and p.name.replace(".", "", 1).isdigit() for p in root.iterdir()
-    )
+    if (root / "transforms.json").is_file() or not any(root.glob("transforms_*.json")):
+        return False
+    return any(p.is_dir() and p.name.replace(".", "", 1).isdigit() for p in root.iterdir())
 
 
 def _camera_directions(view_width: int, view_height: int, intr: Intrinsics) -> torch.Tensor:
@@ -154,15 +154,19 @@ def _bands(folder: Path) -> list[tuple[float, Path]]:
 def read(
     root: Path,
     *,
+    channels: list[str] | None = None,
     load_images: bool = True,
     scene_bbox: Any = None,
     scale_factor: float = 1.0,
     dtype: torch.dtype = torch.float32,
+    **options: Any,
 ) -> PolarDataset:
     """Read a NeSpoF dataset folder, real or synthetic (module docstring).
 
     Args:
         root: the dataset folder.
+        channels: wavelength channels to keep, in order (default all); the synthetic layout
+            passes it, and ``options`` (``image_key``, ``raw_pattern``), to ``load_dataset``.
         load_images: read the images (False: cameras only).
         scene_bbox: ``(2, 3)`` world box; default the sidecar's, else the views' frusta
             between their near and far bounds.
@@ -173,21 +177,37 @@ def read(
     if not is_real(root):
         from nesp_s2l2.data.loaders import load_dataset
 
-        return load_dataset(root, load_images=load_images, scene_bbox=scene_bbox, dtype=dtype)
+        return load_dataset(
+            root,
+            format="nesp",
+            channels=channels,
+            load_images=load_images,
+            scene_bbox=scene_bbox,
+            dtype=dtype,
+            **options,
+        )
+    if options:
+        raise ValueError(f"format 'nespof' (real layout): unknown options {sorted(options)}")
     source = root / POSES_BOUNDS
     poses = read_poses_bounds(source)
     folders = _view_folders(root, len(poses))
     sidecar = read_sidecar(root, "nespof", len(poses))
-    bands = [w for w, _ in _bands(folders[0])]
-    channels = [band_name(w) for w in bands]
+    all_bands = [w for w, _ in _bands(folders[0])]
+    names = [band_name(w) for w in all_bands]
+    wanted = names if channels is None else list(channels)
+    missing = [c for c in wanted if c not in names]
+    if missing:
+        raise ValueError(f"{folders[0]}: channels {missing} not among its wavelengths {names}")
+    pick = [names.index(c) for c in wanted]
     splits: dict[str, list[View]] = {}
     for i, folder in enumerate(folders):
         files = _bands(folder)
-        if [w for w, _ in files] != bands:
+        if [w for w, _ in files] != all_bands:
             raise ValueError(
                 f"{folder}: wavelengths {[band_name(w) for w, _ in files]}, view "
-                f"{folders[0].name!r} has {channels}"
+                f"{folders[0].name!r} has {names}"
             )
+        files = [files[k] for k in pick]
         h, w, f = (float(x) for x in poses.hwf[i])
         height, width = int(h), int(w)
         intr = Intrinsics(f, f, 0.5 * width, 0.5 * height)
@@ -232,4 +252,5 @@ def read(
         if poses.bounds.min() > 0
         else math.nan,
     }
-    return PolarDataset(str(root), channels, splits, box, meta, wavelengths_nm=bands)
+    bands = [all_bands[k] for k in pick]
+    return PolarDataset(str(root), wanted, splits, box, meta, wavelengths_nm=bands)
