@@ -9,8 +9,9 @@
   rays and camera Stokes frames (:mod:`nesp_s2l2.data.rays`).
 """
 
-from nesp_s2l2.data.loaders import SPLITS, STOKES_FRAME, load_dataset, load_training_dataset
+from nesp_s2l2.data.loaders import SPLITS, STOKES_FRAME, load_dataset
 from nesp_s2l2.data.rays import pixel_directions, split_rays, view_rays
+from nesp_s2l2.data.training_set import load_training_dataset
 from nesp_s2l2.data.types import PolarDataset, RayBundle, View
 
 __all__ = [

@@ -39,7 +39,6 @@ the sensor's colour channels), each scored only on the Stokes components trainin
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -49,7 +48,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from nesp_s2l2.data.dofp import mono_stokes
 from nesp_s2l2.data.spectral import band_name, channel_wavelengths, check_wavelengths_nm
 from nesp_s2l2.data.transforms import frame_intrinsics, frame_pose, frame_size
 from nesp_s2l2.data.types import PolarDataset, View
@@ -58,9 +56,6 @@ from nesp_s2l2.io.raw import RAW_SUFFIXES
 
 __all__ = [
     "load_dataset",
-    "load_training_dataset",
-    "observed_components",
-    "in_channels",
     "SPLITS",
     "STOKES_FRAME",
     "MONO",
@@ -411,108 +406,3 @@ def load_dataset(
         meta=meta,
         wavelengths_nm=channel_wavelengths(channel_names, f"{source}: channels"),
     )
-
-
-def in_channels(
-    stokes: torch.Tensor, names: list[str], wanted: list[str], source: str
-) -> torch.Tensor:
-    """A Stokes image ``(H, W, C, 4)`` with colour channels ``names`` in the channels
-    ``wanted``: the same, a subset (picked), or ``["mono"]`` from R, G, B (what the mono
-    sensor sees, :func:`nesp_s2l2.data.dofp.mono_stokes`). ValueError naming ``source``
-    otherwise."""
-    if names == wanted:
-        return stokes
-    if wanted == [MONO] and sorted(names) == ["B", "G", "R"]:
-        return mono_stokes(stokes[:, :, [names.index(c) for c in ("R", "G", "B")]])
-    missing = [c for c in wanted if c not in names]
-    if missing:
-        raise ValueError(
-            f"{source}: has colour channels {names}, cannot give the training channels {wanted}"
-        )
-    return stokes[:, :, [names.index(c) for c in wanted]]
-
-
-def observed_components(views: list[View]) -> torch.Tensor:
-    """``(4,)`` bool: which Stokes components some view observes somewhere (a view without
-    a mask observes everything; a DoFP capture never observes s3)."""
-    seen = torch.zeros(4, dtype=torch.bool)
-    for view in views:
-        if view.mask is None:
-            return torch.ones(4, dtype=torch.bool)
-        seen |= view.mask.reshape(-1, 4).any(0)
-    return seen
-
-
-def load_training_dataset(
-    root: str | os.PathLike,
-    *,
-    train_split: str = "train",
-    image_key: str = "file_path",
-    eval_image_key: str | None = None,
-    raw_pattern: str | None = None,
-    channels: list[str] | None = None,
-    format: str = "auto",
-) -> PolarDataset:
-    """The dataset a model is fitted to and scored on (``root`` read in ``format``,
-    :func:`load_dataset`).
-
-    ``train_split`` is read from each frame's ``image_key`` (:data:`IMAGE_KEYS`), the other
-    splits from ``eval_image_key`` (default: the same), converted to the training split's
-    colour channels (:func:`in_channels`; a mono sensor's clean reference is the mean of
-    R, G, B). Stokes components that no training view observes (s3 of a DoFP camera) are
-    masked out of every other split too: a model is not scored on what it never saw (the
-    metrics report them as not observed). ``channels`` converts every split to those
-    channels first (e.g. ``["mono"]``: clean R, G, B Stokes as a mono sensor would see them).
-    """
-    for key in (image_key, eval_image_key):
-        if key is not None and key not in IMAGE_KEYS:
-            raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
-    dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern, format=format)
-    if channels is not None and list(channels) != dataset.channels:
-        for split, views in dataset.splits.items():
-            dataset.splits[split] = [
-                _with_channels(v, dataset.channels, list(channels), f"{dataset.root}: {v.name}")
-                for v in views
-            ]
-        dataset = dataclasses.replace(
-            dataset,
-            channels=list(channels),
-            wavelengths_nm=channel_wavelengths(list(channels), f"{root}: channels"),
-        )
-    train = dataset.splits.get(train_split) or []
-    if eval_image_key not in (None, image_key):
-        other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern, format=format)
-        for split, views in other.splits.items():
-            if split == train_split:
-                continue
-            dataset.splits[split] = [
-                _with_channels(v, other.channels, dataset.channels, f"{dataset.root}: {v.name}")
-                for v in views
-            ]
-    seen = observed_components(train)
-    if train and not bool(seen.all()):
-        for split, views in dataset.splits.items():
-            if split != train_split:
-                dataset.splits[split] = [_mask_components(v, seen) for v in views]
-    return dataset
-
-
-def _with_channels(view: View, names: list[str], wanted: list[str], source: str) -> View:
-    if view.stokes is None:
-        return view
-    stokes = in_channels(view.stokes, names, wanted, source)
-    mask = None
-    if view.mask is not None:  # a component is observed in a mono mix when all colours are
-        if wanted == [MONO] and names != wanted:
-            mask = view.mask.all(dim=2, keepdim=True)
-        else:
-            mask = view.mask[:, :, [names.index(c) for c in wanted]]
-    return dataclasses.replace(view, stokes=stokes, mask=mask)
-
-
-def _mask_components(view: View, observed: torch.Tensor) -> View:
-    """``view`` with the components ``observed`` ``(4,)`` lacks marked unobserved."""
-    if view.stokes is None:
-        return view
-    base = view.mask if view.mask is not None else torch.ones(view.stokes.shape, dtype=torch.bool)
-    return dataclasses.replace(view, mask=base & observed)

@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 from nesp_s2l2.data.config import DataConfig
-from nesp_s2l2.data.loaders import load_training_dataset
+from nesp_s2l2.data.training_set import load_training_dataset
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.io.manifest import DATASET_MANIFEST, mismatch, source_fingerprint

@@ -319,12 +319,12 @@ def make_dataset(
 
 def with_channels(view: View, names: list[str], wanted: list[str] | None, source: str) -> View:
     """``view`` (colour channels ``names``) in the channels ``wanted`` (None: as it is), its
-    mask along (:func:`nesp_s2l2.data.loaders.in_channels`: a subset, or ``["mono"]``)."""
+    mask along (:func:`nesp_s2l2.data.training_set.in_channels`: a subset, or ``["mono"]``)."""
     if wanted is None or list(wanted) == list(names):
         return view
-    from nesp_s2l2.data.loaders import _with_channels
+    from nesp_s2l2.data.training_set import with_channels
 
-    return _with_channels(view, list(names), list(wanted), source)
+    return with_channels(view, list(names), list(wanted), source)
 
 
 def opencv_view(
