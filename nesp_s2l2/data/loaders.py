@@ -32,9 +32,10 @@ file's ``capture.sensor``; the scale from ``capture.white_level`` / ``capture.ex
 A frame's ``mask_path`` (nerfstudio) is a grey PNG (0 = not observed, applied to every
 component) or an ``.npy`` bool array ``(H, W, C, 4)``; it is combined with the raw mask.
 
-:func:`load_training_dataset` is what training reads: the training split from one image key
-(e.g. the simulated raw mosaics), the other splits from another (their clean Stokes EXRs, in
-the sensor's colour channels), each scored only on the Stokes components training observed.
+:func:`nesp_s2l2.data.training_set.load_training_dataset` is what training reads: the training
+split from one image key (e.g. the simulated raw mosaics), the other splits from another (their
+clean Stokes EXRs, in the sensor's colour channels), each scored only on the Stokes components
+training observed.
 """
 
 from __future__ import annotations
