@@ -64,6 +64,11 @@ def _wavelengths(text: str | None) -> list[float] | None:
         ) from None
 
 
+def _number(value: float | None) -> str:
+    """A metric for the summary line (None: not measurable, e.g. no rays near the Duff plane)."""
+    return "n/a" if value is None else f"{value:.3f}"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from nesp_s2l2.eval.export import render_orbit, render_split
@@ -110,8 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     if metrics:
         print(
             f"[nesp-render] {out}: s0 PSNR {metrics['s0_psnr']:.2f} dB, Stokes PSNR "
-            f"{metrics['stokes_psnr']:.2f} dB, J = {metrics['jump_score']}, "
-            f"Jex = {metrics['jump_excess']}"
+            f"{metrics['stokes_psnr']:.2f} dB, J = {_number(metrics['jump_score'])}, "
+            f"Jex = {_number(metrics['jump_excess'])}"
         )
     else:
         print(f"[nesp-render] wrote {out}")
