@@ -4,6 +4,9 @@
 ``tests/assets/`` (each folder with its licence and provenance), so a fresh clone needs
 nothing from outside it.
 
+``spectral_tiny``: the ``spectral_tiny`` dataset preset (3 bands), generated once per session by
+``nesp-datagen`` with its defaults; the spectral tests read it and never write into it.
+
 ``load_script``: ``load_script("fig6c")`` imports ``scripts/fig6c.py`` as a module from its
 file (scripts are not a package; nothing is added to ``sys.path``).
 
@@ -48,3 +51,13 @@ def load_script() -> Callable[[str], ModuleType]:
         return module
 
     return load
+
+
+@pytest.fixture(scope="session")
+def spectral_tiny(tmp_path_factory) -> Path:
+    """The ``spectral_tiny`` preset generated with the CLI defaults (variant auto), read only."""
+    from data_gen.cli import main
+
+    out = tmp_path_factory.mktemp("spectral_tiny") / "st"
+    assert main(["--config", "spectral_tiny", "--out", str(out), "--quiet"]) == 0
+    return out

@@ -232,16 +232,6 @@ def test_spectral_refuses_a_dofp_capture(make_config):
         parse_config(data, "x.yaml")
 
 
-@pytest.fixture(scope="module")
-def spectral_tiny(tmp_path_factory):
-    """The spectral_tiny preset generated with the CLI defaults (variant auto)."""
-    from data_gen.cli import main
-
-    out = tmp_path_factory.mktemp("spectral_tiny") / "st"
-    assert main(["--config", "spectral_tiny", "--out", str(out), "--quiet"]) == 0
-    return out
-
-
 @pytest.mark.slow
 def test_spectral_tiny_layout_and_loader(spectral_tiny):
     out = spectral_tiny

@@ -40,7 +40,7 @@ def test_evidence_runs_hold_out_every_other_band():
 
 @pytest.mark.slow
 @pytest.mark.mitsuba
-def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch, load_script):
+def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch, load_script, spectral_tiny):
     monkeypatch.chdir(REPO)
     spectral_evidence = load_script("spectral_evidence")
 
@@ -52,7 +52,7 @@ def test_evidence_script_on_the_tiny_preset(tmp_path, monkeypatch, load_script):
             "--out",
             str(out),
             "--no-progress",
-            f"data.root={tmp_path / 'data'}",
+            f"data.root={spectral_tiny}",
             "train.steps=12",
             "train.eval_every=6",
         ]

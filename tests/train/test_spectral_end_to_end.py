@@ -1,7 +1,7 @@
 """Spectral fields end to end on the 3-band preset (configs/experiments/spectral_tiny.yaml):
-nesp-train generates data/spectral_tiny with nesp-datagen, trains a wavelength-conditioned
-S2L2 field on 500 and 600 nm only, and is scored at 500, 550 and 600 nm; nesp-render renders
-any in-range wavelength and refuses others without --extrapolate.
+nesp-train, on the session's spectral_tiny dataset (tests/conftest.py), trains a
+wavelength-conditioned S2L2 field on 500 and 600 nm only, and is scored at 500, 550 and
+600 nm; nesp-render renders any in-range wavelength and refuses others without --extrapolate.
 
 Physics checked on the learned sky (the polarizing dome under an emitter whose spectrum falls
 with the wavelength; ground truth s0 = 0.95, 0.80, 0.65 at 500, 550, 600 nm): the field's sky
@@ -36,10 +36,9 @@ pytestmark = pytest.mark.mitsuba
 
 
 @pytest.fixture(scope="module")
-def spectral_run(tmp_path_factory):
+def spectral_run(tmp_path_factory, spectral_tiny):
     """(run folder, data folder): 80 steps on bands 500 and 600 nm, scored at 500-600."""
-    root = tmp_path_factory.mktemp("spectral")
-    run, data = root / "run", root / "data"
+    run, data = tmp_path_factory.mktemp("spectral") / "run", spectral_tiny
     cwd = Path.cwd()
     try:
         os.chdir(REPO)  # data.generate is relative to the repository
@@ -67,7 +66,7 @@ def spectral_run(tmp_path_factory):
 @pytest.mark.slow
 def test_spectral_run_metrics_and_checkpoint(spectral_run):
     run, data = spectral_run
-    assert load_dataset(data).wavelengths_nm == [500.0, 550.0, 600.0]  # generated
+    assert load_dataset(data).wavelengths_nm == [500.0, 550.0, 600.0]
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["spectral"] is True
     assert metrics["train_wavelengths_nm"] == [500.0, 600.0]
