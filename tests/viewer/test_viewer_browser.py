@@ -141,7 +141,8 @@ def check_viewer_in_browser(trained_runs, browser_page, tmp_path: Path) -> None:
         while moved is not None and moved.dataset_view:  # frames asked for before the drag
             moved = app.wait_for_frame(moved.number, 60)
         assert moved is not None and moved.level == 0  # the coarse level comes first
-        assert not torch.allclose(moved.view.c2w, first.view.c2w, atol=1e-3)
+        moved_c2w, first_c2w = moved.view.c2w.double(), first.view.c2w.double()  # any dtype
+        assert not torch.allclose(moved_c2w, first_c2w, atol=1e-3)
         refined = moved
         while refined is not None and refined.level < refined.levels - 1:
             refined = app.wait_for_frame(refined.number, 60)
