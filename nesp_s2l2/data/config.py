@@ -39,6 +39,10 @@ class DataConfig(Schema):
     # Layout of root: auto (detected), nesp (ours), or another project's: nespof, pandora,
     # nersp, neisf, pisr (nesp_s2l2.data.formats, docs/formats.md).
     format: Literal[("auto", *DETECT_ORDER)] = "auto"
+    # Options of that format's reader (docs/formats.md), e.g. {normalize: false}: an IDR-style
+    # (pandora, nersp, pisr) or NeISF copy in the world it was exported from, not the format's
+    # normalized one; {mask_background: true}: object masks only (pandora, nersp, pisr).
+    format_options: dict[str, bool | int | float | str] = {}
     sensor: Literal[PATTERNS] | None = None  # DoFP sensor of raw mosaics (None: the file's)
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
     # as a mono polarization sensor sees them (their mean).

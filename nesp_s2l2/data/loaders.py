@@ -61,6 +61,7 @@ __all__ = [
     "load_training_dataset",
     "observed_components",
     "in_channels",
+    "view_in_channels",
     "SPLITS",
     "STOKES_FRAME",
     "MONO",
@@ -452,9 +453,10 @@ def load_training_dataset(
     raw_pattern: str | None = None,
     channels: list[str] | None = None,
     format: str = "auto",
+    format_options: dict[str, Any] | None = None,
 ) -> PolarDataset:
-    """The dataset a model is fitted to and scored on (``root`` read in ``format``,
-    :func:`load_dataset`).
+    """The dataset a model is fitted to and scored on (``root`` read in ``format``, with that
+    format's reader options ``format_options``: :func:`load_dataset`).
 
     ``train_split`` is read from each frame's ``image_key`` (:data:`IMAGE_KEYS`), the other
     splits from ``eval_image_key`` (default: the same), converted to the training split's
@@ -467,11 +469,14 @@ def load_training_dataset(
     for key in (image_key, eval_image_key):
         if key is not None and key not in IMAGE_KEYS:
             raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
-    dataset = load_dataset(root, image_key=image_key, raw_pattern=raw_pattern, format=format)
+    options = dict(format_options or {})
+    dataset = load_dataset(
+        root, image_key=image_key, raw_pattern=raw_pattern, format=format, **options
+    )
     if channels is not None and list(channels) != dataset.channels:
         for split, views in dataset.splits.items():
             dataset.splits[split] = [
-                _with_channels(v, dataset.channels, list(channels), f"{dataset.root}: {v.name}")
+                view_in_channels(v, dataset.channels, list(channels), f"{dataset.root}: {v.name}")
                 for v in views
             ]
         dataset = dataclasses.replace(
@@ -481,12 +486,14 @@ def load_training_dataset(
         )
     train = dataset.splits.get(train_split) or []
     if eval_image_key not in (None, image_key):
-        other = load_dataset(root, image_key=eval_image_key, raw_pattern=raw_pattern, format=format)
+        other = load_dataset(
+            root, image_key=eval_image_key, raw_pattern=raw_pattern, format=format, **options
+        )
         for split, views in other.splits.items():
             if split == train_split:
                 continue
             dataset.splits[split] = [
-                _with_channels(v, other.channels, dataset.channels, f"{dataset.root}: {v.name}")
+                view_in_channels(v, other.channels, dataset.channels, f"{dataset.root}: {v.name}")
                 for v in views
             ]
     seen = observed_components(train)
@@ -497,9 +504,15 @@ def load_training_dataset(
     return dataset
 
 
-def _with_channels(view: View, names: list[str], wanted: list[str], source: str) -> View:
-    if view.stokes is None:
+def view_in_channels(view: View, names: list[str], wanted: list[str] | None, source: str) -> View:
+    """``view`` (colour channels ``names``) with its Stokes image and mask in the channels
+    ``wanted``: a subset of ``names`` in any order, or ``["mono"]`` (:func:`in_channels`; a
+    component of the mono mix is observed where every colour's is). ``view`` itself when
+    ``wanted`` is None or ``names``, or when it has no image; a one-line ValueError naming
+    ``source`` for a channel ``names`` lacks."""
+    if wanted is None or list(wanted) == list(names) or view.stokes is None:
         return view
+    names, wanted = list(names), list(wanted)
     stokes = in_channels(view.stokes, names, wanted, source)
     mask = None
     if view.mask is not None:  # a component is observed in a mono mix when all colours are

@@ -115,4 +115,5 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         raw_pattern=data.sensor,
         channels=data.channels,
         format=data.format,
+        format_options=dict(data.format_options),
     )

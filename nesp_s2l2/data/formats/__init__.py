@@ -28,11 +28,13 @@ Rules for the modules:
   splits, view counts, masks, one-line errors naming the file and key);
 - every error a user can hit is one line naming the file (and the key or value).
 
-Splits. The peers' layouts have no train / test split; a reader takes the split from a
-``splits.json`` next to the data when there is one (``{"train": [names], "test": [...]}``, what
-our exporters write so a round trip keeps the split; the peers' own code ignores it), else holds
-out every 8th view as ``test`` (LLFF's ``llffhold = 8``) and trains on the rest
-(:func:`nesp_s2l2.data.formats.common.assign_splits`).
+Splits. The peers' layouts have no train / test split; a reader takes the split from the
+``nesp_export.json`` that our exporters write next to the data
+(:func:`nesp_s2l2.data.formats.common.write_export_record`; the peers' own code ignores it),
+else holds out every 8th view as ``test`` (LLFF's ``llffhold = 8``) and trains on the rest
+(:func:`nesp_s2l2.data.formats.common.assign_splits`). Reader options beyond the common ones
+(e.g. ``normalize``, ``mask_background``) are checked against the reader's signature: an
+unknown one is a one-line ValueError listing those it takes.
 
 Dispatch: :func:`load_dataset` (and ``nesp_s2l2.data.load_dataset(root, format=...)``, the
 experiment config key ``data.format``) takes a name of :data:`FORMATS` or ``"auto"``
@@ -45,6 +47,7 @@ folder). ``"nesp"`` is our ``transforms.json`` layout (:mod:`nesp_s2l2.data.load
 from __future__ import annotations
 
 import importlib
+import inspect
 import os
 from pathlib import Path
 from typing import Any
@@ -100,6 +103,21 @@ def _reader(name: str) -> Any:
     return module
 
 
+def _check_options(name: str, read: Any, options: dict[str, Any]) -> None:
+    """A one-line ValueError naming the options of ``options`` that format ``name``'s reader
+    ``read`` does not take, and those it does."""
+    params = inspect.signature(read).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    common = {"root", "channels", "load_images", "scene_bbox", "dtype"}
+    known = sorted(k for k in params if k not in common)
+    unknown = sorted(k for k in options if k not in params or k in common)
+    if unknown:
+        raise ValueError(
+            f"format {name!r}: unknown options {unknown} (known: {', '.join(known) or 'none'})"
+        )
+
+
 def detects(name: str, root: Path) -> bool:
     """Whether format ``name``'s reader recognises the folder ``root``."""
     module = _module(check_format(name))
@@ -146,7 +164,9 @@ def load_dataset(
         raise ValueError(
             f"format {name!r}: {', '.join(extra)} applies to transforms JSON layouts only"
         )
-    return _reader(name).read(
+    reader = _reader(name)
+    _check_options(name, reader.read, format_options)
+    return reader.read(
         Path(root),
         channels=channels,
         load_images=load_images,

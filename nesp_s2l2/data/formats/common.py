@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
+from nesp_s2l2.io.atomic import atomic_path, write_json_atomic
 
 __all__ = [
     "LLFF_HOLDOUT",
@@ -30,6 +31,8 @@ __all__ = [
     "intrinsics_from_K",
     "K_from_intrinsics",
     "decompose_projection",
+    "idr_projection",
+    "box_through",
     "check_view_count",
     "assign_splits",
     "read_export_record",
@@ -39,7 +42,6 @@ __all__ = [
     "linear_mask",
     "fov_x_of",
     "make_dataset",
-    "with_channels",
     "opencv_view",
     "sphere_normalization",
     "all_views",
@@ -157,6 +159,26 @@ def decompose_projection(P: np.ndarray, source: str) -> tuple[np.ndarray, np.nda
     return K / K[2, 2], c2w
 
 
+def idr_projection(world_mat: np.ndarray, scale_mat: np.ndarray, normalize: bool) -> np.ndarray:
+    """The ``(3, 4)`` projection of an IDR ``cameras.npz`` camera: ``world_mat @ scale_mat``
+    (IDR's ``load_K_Rt_from_P`` input: the normalized world, the unit sphere around the object)
+    when ``normalize``, else ``world_mat`` alone (the world the file's cameras were given in,
+    ``scale_mat`` times larger)."""
+    P = np.asarray(world_mat, dtype=np.float64)[:3, :4]
+    return P @ np.asarray(scale_mat, dtype=np.float64) if normalize else P
+
+
+def box_through(box: Any, transform: np.ndarray) -> np.ndarray:
+    """``(2, 3)`` axis-aligned box around the 8 corners of ``box`` ``(2, 3)`` mapped by the
+    ``(4, 4)`` affine ``transform`` (for IDR's ``scale_mat``, a scale and a shift: exact)."""
+    b = np.asarray(box, dtype=np.float64)
+    corners = np.array(
+        [[b[i, 0], b[j, 1], b[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+    )
+    mapped = corners @ np.asarray(transform, dtype=np.float64)[:3, :3].T + transform[:3, 3]
+    return np.stack((mapped.min(axis=0), mapped.max(axis=0)))
+
+
 def check_view_count(counts: dict[str, int], root: Path) -> int:
     """The common number of views of ``counts`` (what → how many); a one-line ValueError
     naming every count when they differ."""
@@ -170,8 +192,9 @@ def check_view_count(counts: dict[str, int], root: Path) -> int:
     return n
 
 
-def read_export_record(root: Path) -> dict[str, Any] | None:
-    """The ``nesp_export.json`` that :func:`write_export_record` left in ``root``, or None."""
+def read_export_record(root: Path, format: str | None = None) -> dict[str, Any] | None:
+    """The ``nesp_export.json`` that :func:`write_export_record` left in ``root``, or None;
+    with ``format``, a one-line ValueError naming the file when it was written for another."""
     path = root / EXPORT_RECORD
     if not path.is_file():
         return None
@@ -181,6 +204,8 @@ def read_export_record(root: Path) -> dict[str, Any] | None:
         raise ValueError(f"{path}: malformed JSON ({exc})") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
+    if format is not None and doc.get("format") != format:
+        raise ValueError(f"{path}: key 'format' is {doc.get('format')!r}, expected {format!r}")
     return doc
 
 
@@ -192,10 +217,12 @@ def write_export_record(
     *,
     stokes_scale: float = 1.0,
     scene_bbox: Any = None,
+    extra: dict[str, Any] | None = None,
 ) -> None:
-    """Write ``out / nesp_export.json``: each split's views under their exported ``names``
-    (in :func:`all_views` order), ``stokes_scale`` (our radiance per stored unit) and the
-    scene box in the exported world (default: the dataset's)."""
+    """Write ``out / nesp_export.json`` atomically: each split's views under their exported
+    ``names`` (in :func:`all_views` order), ``stokes_scale`` (our radiance per stored unit), the
+    scene box in the exported world (default: the dataset's) and the format's own ``extra``
+    entries (e.g. NeISF's ``world_scale``, the factor its writer scaled the world by)."""
     doc: dict[str, Any] = {"format": format, "source": str(dataset.root), "splits": {}}
     i = 0
     for split, views in dataset.splits.items():
@@ -205,7 +232,8 @@ def write_export_record(
     box = dataset.scene_bbox if scene_bbox is None else scene_bbox
     doc["scene_bbox"] = np.asarray(box, dtype=np.float64).tolist()
     doc["channels"] = list(dataset.channels)
-    (out / EXPORT_RECORD).write_text(json.dumps(doc, indent=1))
+    doc.update(extra or {})
+    write_json_atomic(out / EXPORT_RECORD, doc, indent=1)
 
 
 def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
@@ -239,14 +267,17 @@ def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
 
 
 def write_png16(path: Path, image: np.ndarray) -> None:
-    """Write ``(H, W, 4)`` uint16 as a 16-bit RGBA PNG (what ``cv2.imread(path, -1)`` reads
-    back as B, G, R, A). Pillow cannot write 16-bit colour PNGs, so the few chunks are
-    written here (PNG spec: colour type 6, bit depth 16, filter 0 on every row)."""
+    """Write ``(H, W, 3)`` or ``(H, W, 4)`` uint16 as a 16-bit RGB or RGBA PNG, atomically
+    (what ``cv2.imread(path, -1)`` reads back as B, G, R[, A]). Pillow cannot write 16-bit
+    colour PNGs, so the few chunks are written here (PNG spec: colour type 2 or 6, bit depth
+    16, filter 0 on every row)."""
     image = np.asarray(image)
-    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 4:
-        raise ValueError(f"{path}: expected (H, W, 4) uint16, got {image.dtype} {image.shape}")
-    height, width = image.shape[:2]
-    rows = np.ascontiguousarray(image.astype(">u2")).view(np.uint8).reshape(height, width * 8)
+    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise ValueError(
+            f"{path}: expected (H, W, 3) or (H, W, 4) uint16, got {image.dtype} {image.shape}"
+        )
+    height, width, depth = image.shape
+    rows = image.astype(">u2").reshape(height, width * depth).view(np.uint8)
     raw = np.concatenate([np.zeros((height, 1), np.uint8), rows], axis=1).tobytes()
 
     def chunk(kind: bytes, body: bytes) -> bytes:
@@ -257,14 +288,16 @@ def write_png16(path: Path, image: np.ndarray) -> None:
             + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
         )
 
-    ihdr = struct.pack(">IIBBBBB", width, height, 16, 6, 0, 0, 0)
+    colour_type = 2 if depth == 3 else 6
+    ihdr = struct.pack(">IIBBBBB", width, height, 16, colour_type, 0, 0, 0)
     data = (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", ihdr)
         + chunk(b"IDAT", zlib.compress(raw, 6))
         + chunk(b"IEND", b"")
     )
-    path.write_bytes(data)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
 
 
 def write_preview_png(path: Path, s0: np.ndarray, white: float) -> None:
@@ -304,6 +337,7 @@ def make_dataset(
     channels: list[str],
     scene_bbox: Any,
     meta: dict[str, Any],
+    wavelengths_nm: list[float] | None = None,
 ) -> PolarDataset:
     """A :class:`PolarDataset` from ``views`` (in the folder's order), split by
     :func:`assign_splits`; ``scene_bbox`` a ``(2, 3)`` box (list, array or tensor)."""
@@ -314,17 +348,14 @@ def make_dataset(
         split: [views[i] for i in idx]
         for split, idx in assign_splits([v.name for v in views], root).items()
     }
-    return PolarDataset(root=str(root), channels=channels, splits=splits, scene_bbox=box, meta=meta)
-
-
-def with_channels(view: View, names: list[str], wanted: list[str] | None, source: str) -> View:
-    """``view`` (colour channels ``names``) in the channels ``wanted`` (None: as it is), its
-    mask along (:func:`nesp_s2l2.data.loaders.in_channels`: a subset, or ``["mono"]``)."""
-    if wanted is None or list(wanted) == list(names):
-        return view
-    from nesp_s2l2.data.loaders import _with_channels
-
-    return _with_channels(view, list(names), list(wanted), source)
+    return PolarDataset(
+        root=str(root),
+        channels=channels,
+        splits=splits,
+        scene_bbox=box,
+        meta=meta,
+        wavelengths_nm=wavelengths_nm,
+    )
 
 
 def opencv_view(

@@ -34,8 +34,12 @@ Conventions, as that code and its README state them:
   stored, whatever its scale, and put the box at NeISF's bounding sphere when nothing else says
   where the scene is.
 
-A ``nesp_export.json`` written by ``nesp-export`` (:mod:`nesp_s2l2.data.formats.sidecar`)
-restores our splits and scene box; without it every view is a training view.
+A ``nesp_export.json`` written by ``nesp-export``
+(:func:`nesp_s2l2.data.formats.common.write_export_record`) restores our splits and scene box
+and records the factor the writer scaled the world by (``world_scale``); without it every 8th
+view is a test view (:func:`~nesp_s2l2.data.formats.common.assign_splits`). With
+``normalize=False`` the reader undoes that factor: the world is the one the dataset was
+exported from (docs/formats.md, "Training on other layouts").
 """
 
 from __future__ import annotations
@@ -46,8 +50,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from nesp_s2l2.data.formats.common import make_dataset, read_export_record
 from nesp_s2l2.data.formats.llff import POSES_BOUNDS, read_poses_bounds
-from nesp_s2l2.data.formats.sidecar import read_sidecar
+from nesp_s2l2.data.loaders import view_in_channels
 from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
 from nesp_s2l2.io.exr import read_exr_channels
 
@@ -109,20 +114,23 @@ def read(
     load_images: bool = True,
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
+    normalize: bool = True,
 ) -> PolarDataset:
     """Read a NeISF dataset folder (module docstring).
 
     Args:
         root: the folder holding ``poses_bounds.npy`` and ``images_s0/ _s1/ _s2/``.
-        channels: must be None or R, G, B (NeISF stores exactly those).
+        channels: R, G, B (default), a subset, or ``["mono"]``
+            (:func:`nesp_s2l2.data.loaders.view_in_channels`).
         load_images: read the images (False: cameras only).
-        scene_bbox: ``(2, 3)`` world box of the content; default the sidecar's, else NeISF's
+        scene_bbox: ``(2, 3)`` world box of the content; default the export record's, else NeISF's
             bounding sphere (radius 3 about the origin).
         dtype: dtype of the Stokes images.
+        normalize: True: the world as stored (NeISF's, all cameras within its bounding
+            sphere). False: the world of the dataset it was exported from, the stored one
+            divided by the export record's ``world_scale`` (1 without a record).
     """
     root = Path(root)
-    if channels is not None and list(channels) != list(_RGB):
-        raise ValueError(f"{root}: NeISF images are R, G, B; cannot give channels {channels}")
     poses = read_poses_bounds(root / POSES_BOUNDS)
     n = len(poses)
     hwf0 = poses.hwf[0]
@@ -140,11 +148,13 @@ def read(
             raise ValueError(
                 f"{root / folder}: {len(found)} EXR images, but {POSES_BOUNDS} has {n} poses"
             )
-    sidecar = read_sidecar(root, "neisf", n)
+    record = read_export_record(root, "neisf") or {}
+    world_scale = float(record.get("world_scale", 1.0))
+    unscale = 1.0 if normalize else 1.0 / world_scale
     intrinsics = Intrinsics(focal, focal, 0.5 * width, 0.5 * height)
     fov_x = intrinsics.fov_x(width)
     has_masks = (root / "masks").is_dir()
-    splits: dict[str, list[View]] = {}
+    views: list[View] = []
     source = f"{root / POSES_BOUNDS} (hwf)"
     for i in range(n):
         name = image_name(i)
@@ -163,25 +173,20 @@ def read(
                 observed &= valid[:, :, :, None]
             stokes = torch.from_numpy(image).to(dtype)
             mask = torch.from_numpy(observed)
-        split = "train"
-        if sidecar is not None:
-            entry = sidecar["views"][i]
-            split, name = str(entry["split"]), str(entry.get("name", name))
-        view = View(name, poses.c2w[i].clone(), width, height, fov_x, stokes, intrinsics, mask)
-        splits.setdefault(split, []).append(view)
-    if scene_bbox is not None:
-        box = torch.as_tensor(np.asarray(scene_bbox, dtype=np.float64))
-    elif sidecar is not None and "scene_bbox" in sidecar:
-        box = torch.as_tensor(np.asarray(sidecar["scene_bbox"], dtype=np.float64))
-    else:
+        c2w = poses.c2w[i].clone()
+        c2w[:3, 3] *= unscale
+        view = View(name, c2w, width, height, fov_x, stokes, intrinsics, mask)
+        views.append(view_in_channels(view, list(_RGB), channels, str(root / IMAGE_DIRS[0])))
+    if scene_bbox is None:
         r = BOUNDING_SPHERE_R
-        box = torch.tensor([[-r, -r, -r], [r, r, r]], dtype=torch.float64)
-    if tuple(box.shape) != (2, 3) or not bool((box[1] > box[0]).all()):
-        raise ValueError(f"{root}: scene_bbox must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
+        scene_bbox = unscale * np.asarray(record.get("scene_bbox", [[-r] * 3, [r] * 3]))
     meta = {
+        "format": "neisf",
         "layout": "neisf",
         "stokes_frame": "mitsuba_camera",
-        "bounds": poses.bounds.tolist(),
-        "world_scale": 1.0 if sidecar is None else float(sidecar.get("world_scale", 1.0)),
+        "bounds": (unscale * poses.bounds).tolist(),
+        "world_scale": world_scale if normalize else 1.0,
     }
-    return PolarDataset(str(root), list(_RGB), splits, box, meta)
+    if unscale != 1.0:
+        meta["world_from_format"] = np.diag([world_scale] * 3 + [1.0]).tolist()
+    return make_dataset(root, views, list(channels or _RGB), scene_bbox, meta)

@@ -7,7 +7,7 @@ Written on its own terms, not through :mod:`nesp_s2l2.data.formats.neisf`:
   ("[-u, r, -t] from [r, -u, t]"), then (near, far) = the depth range of the scene box;
 - if a camera lies further than NeISF's bounding sphere (radius 3) from the origin, the
   world is scaled about the origin as ``preprocess_camera_normalization.py`` scales it (all
-  cameras within 3 / 1.1); the factor goes into ``nesp_export.json``;
+  cameras within 3 / 1.1); the factor goes into ``nesp_export.json`` (``world_scale``);
 - ``images_s{0,1,2}/img_NNN.exr``: R, G, B float channels of s0, s1, s2, in the camera frame
   Mitsuba renders (NeISF's ``calc_diffuse_stokes_mitsuba`` frame), total-intensity scale;
   s3 is dropped;
@@ -21,49 +21,22 @@ else is refused with the view named.
 
 from __future__ import annotations
 
-import struct
-import zlib
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from nesp_s2l2.data.formats.common import all_views, write_export_record, write_png16
 from nesp_s2l2.data.formats.llff_export import depth_range, poses_bounds_row
-from nesp_s2l2.data.formats.sidecar import write_sidecar
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.atomic import atomic_path
 from nesp_s2l2.io.exr import write_exr_channels
 
-__all__ = ["export", "write_png16_rgb"]
+__all__ = ["export"]
 
 _SPHERE_R = 3.0  # NeISF mymodules/globals.py BOUNDING_SPHERE_R
 _NORMALIZED_R = _SPHERE_R / 1.1  # preprocess_camera_normalization: R / cam_loc_max / 1.1
-
-
-def write_png16_rgb(path: Path, image: np.ndarray) -> None:
-    """Write ``(H, W, 3)`` uint16 as a 16-bit RGB PNG, atomically (what NeISF's masks are;
-    Pillow cannot write this mode)."""
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint16:
-        raise ValueError(f"{path}: expected (H, W, 3) uint16, got {image.dtype} {image.shape}")
-    h, w, _ = image.shape
-    rows = image.astype(">u2").reshape(h, w * 3).view(np.uint8)
-    raw = np.concatenate([np.zeros((h, 1), np.uint8), rows], axis=1).tobytes()
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return (
-            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-        )
-
-    png = (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, 2, 0, 0, 0))
-        + chunk(b"IDAT", zlib.compress(raw, 6))
-        + chunk(b"IEND", b"")
-    )
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(png)
 
 
 def _check_camera(view: View, first: View) -> float:
@@ -96,7 +69,7 @@ def _check_camera(view: View, first: View) -> float:
 def export(dataset: PolarDataset, out: Path) -> None:
     """Write ``dataset`` (every split, in split order) to ``out`` in NeISF's layout."""
     out = Path(out)
-    views = [v for vs in dataset.splits.values() for v in vs]
+    views = all_views(dataset)
     if not views:
         raise ValueError(f"{dataset.root}: no views to export")
     if list(dataset.channels) != ["R", "G", "B"]:
@@ -132,9 +105,9 @@ def export(dataset: PolarDataset, out: Path) -> None:
             valid = np.ones(stokes.shape[:3], dtype=bool)
         else:
             valid = view.mask[..., :3].all(dim=-1).numpy()
-        write_png16_rgb(out / "masks" / f"{name}.png", np.where(valid, 65535, 0).astype(np.uint16))
-        names.append(view.name)
+        write_png16(out / "masks" / f"{name}.png", np.where(valid, 65535, 0).astype(np.uint16))
+        names.append(name)
     with atomic_path(out / "poses_bounds.npy") as tmp:
         with open(tmp, "wb") as f:
             np.save(f, np.stack(rows))
-    write_sidecar(out, dataset, "neisf", names, {"world_scale": scale, "scene_bbox": box.tolist()})
+    write_export_record(out, dataset, "neisf", names, scene_bbox=box, extra={"world_scale": scale})

@@ -43,8 +43,10 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    box_through,
     check_view_count,
     decompose_projection,
+    idr_projection,
     intrinsics_from_K,
     linear_mask,
     load_npz,
@@ -52,8 +54,8 @@ from nesp_s2l2.data.formats.common import (
     npz_array,
     opencv_view,
     read_export_record,
-    with_channels,
 )
+from nesp_s2l2.data.loaders import view_in_channels
 from nesp_s2l2.data.types import PolarDataset, View
 
 __all__ = ["detect", "read", "CHANNELS", "COMPONENTS"]
@@ -110,8 +112,11 @@ def read(
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
     mask_background: bool = False,
+    normalize: bool = True,
 ) -> PolarDataset:
-    """Read a NeRSP folder (module docstring) into our conventions."""
+    """Read a NeRSP folder (module docstring) into our conventions; ``normalize``: the
+    unit-sphere world of its loader (True) or the world of ``world_mat`` (False: cameras from
+    ``world_mat`` alone, the box through the first ``scale_mat``)."""
     cams_path = root / "cameras.npz"
     arrays = load_npz(cams_path)
     names = _numbered(root / "s0", ".npy")
@@ -123,7 +128,7 @@ def read(
         if (root / folder).is_dir():
             counts[f"{folder}/*.png"] = len(_numbered(root / folder, ".png"))
     check_view_count(counts, root)
-    record = read_export_record(root) or {}
+    record = read_export_record(root, "nersp") or {}
     scale = float(record.get("stokes_scale", 1.0))
     K0 = None
     scale_mats = []
@@ -137,7 +142,8 @@ def read(
             )
         scale_mats.append(scale_mat)
         K, c2w_cv = decompose_projection(
-            world_mat[:3, :4] @ scale_mat, f"{cams_path}: world_mat_{i} @ scale_mat_{i}"
+            idr_projection(world_mat, scale_mat, normalize),
+            f"{cams_path}: world_mat_{i} @ scale_mat_{i}",
         )
         K0 = K if K0 is None else K0  # NeRSP: one camera matrix, view 0's
         files = [root / c / f"{name}.npy" for c in COMPONENTS]
@@ -162,13 +168,16 @@ def read(
             stokes = torch.from_numpy(image).to(dtype)
             mask = linear_mask(image.shape, observed)
         view = opencv_view(name, c2w_cv, intr, (width, height), stokes, mask)
-        views.append(with_channels(view, CHANNELS, channels, str(files[0])))
+        views.append(view_in_channels(view, CHANNELS, channels, str(files[0])))
     if scene_bbox is None:
         scene_bbox = record.get("scene_bbox", [[-1.01] * 3, [1.01] * 3])  # NeRSP's object box
+        if not normalize:
+            scene_bbox = box_through(scene_bbox, scale_mats[0])
     meta = {
         "format": "nersp",
         "layout": "nersp",
         "stokes_frame": "mitsuba_camera",
-        "world_from_format": scale_mats[0].tolist(),
     }
+    if normalize:
+        meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)

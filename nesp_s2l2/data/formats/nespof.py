@@ -42,8 +42,10 @@ calls it.
 - **Pixel centres**: LLFF's ``get_rays`` traces (i − W/2, j − H/2) (integer corners); we use
   centres (i + 0.5, j + 0.5) (:class:`~nesp_s2l2.data.types.Intrinsics`).
 
-A ``nesp_export.json`` (:mod:`nesp_s2l2.data.formats.sidecar`) restores our splits and box;
-without it every view is a training view and the box spans the views' near-far frusta.
+A ``nesp_export.json`` (:func:`nesp_s2l2.data.formats.common.write_export_record`) restores our
+splits and box; without it every 8th view is a test view
+(:func:`~nesp_s2l2.data.formats.common.assign_splits`) and the box spans the views' near-far
+frusta.
 """
 
 from __future__ import annotations
@@ -55,8 +57,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from nesp_s2l2.data.formats.common import make_dataset, read_export_record
 from nesp_s2l2.data.formats.llff import POSES_BOUNDS, frustum_bbox, read_poses_bounds
-from nesp_s2l2.data.formats.sidecar import read_sidecar
 from nesp_s2l2.data.rays import pixel_directions
 from nesp_s2l2.data.spectral import band_name, check_wavelengths_nm
 from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
@@ -168,7 +170,7 @@ def read(
         channels: wavelength channels to keep, in order (default all); the synthetic layout
             passes it, and ``options`` (``image_key``, ``raw_pattern``), to ``load_dataset``.
         load_images: read the images (False: cameras only).
-        scene_bbox: ``(2, 3)`` world box; default the sidecar's, else the views' frusta
+        scene_bbox: ``(2, 3)`` world box; default the export record's, else the views' frusta
             between their near and far bounds.
         scale_factor: NeSpoF's ``scale_factor``: the stored values are multiplied by it.
         dtype: dtype of the Stokes images.
@@ -191,7 +193,7 @@ def read(
     source = root / POSES_BOUNDS
     poses = read_poses_bounds(source)
     folders = _view_folders(root, len(poses))
-    sidecar = read_sidecar(root, "nespof", len(poses))
+    record = read_export_record(root, "nespof") or {}
     all_bands = [w for w, _ in _bands(folders[0])]
     names = [band_name(w) for w in all_bands]
     wanted = names if channels is None else list(channels)
@@ -199,7 +201,7 @@ def read(
     if missing:
         raise ValueError(f"{folders[0]}: channels {missing} not among its wavelengths {names}")
     pick = [names.index(c) for c in wanted]
-    splits: dict[str, list[View]] = {}
+    views: list[View] = []
     for i, folder in enumerate(folders):
         files = _bands(folder)
         if [w for w, _ in files] != all_bands:
@@ -225,25 +227,26 @@ def read(
             measured = torch.from_numpy(np.stack(images, axis=2)).to(torch.float64) * scale_factor
             stokes = measurement_to_camera(measured, _camera_directions(width, height, intr))
             stokes = stokes.to(dtype)
-        split, name = "train", folder.name
-        if sidecar is not None:
-            entry = sidecar["views"][i]
-            split, name = str(entry["split"]), str(entry.get("name", name))
-        view = View(
-            name, poses.c2w[i].clone(), width, height, intr.fov_x(width), stokes, intr, mask
+        views.append(
+            View(
+                folder.name,
+                poses.c2w[i].clone(),
+                width,
+                height,
+                intr.fov_x(width),
+                stokes,
+                intr,
+                mask,
+            )
         )
-        splits.setdefault(split, []).append(view)
-    if scene_bbox is not None:
-        box = torch.as_tensor(np.asarray(scene_bbox, dtype=np.float64))
-    elif sidecar is not None and "scene_bbox" in sidecar:
-        box = torch.as_tensor(np.asarray(sidecar["scene_bbox"], dtype=np.float64))
-    else:
-        box = frustum_bbox(poses.c2w, poses.hwf, poses.bounds)
-        if box is None:
+    if scene_bbox is None:
+        scene_bbox = record.get("scene_bbox")
+    if scene_bbox is None:
+        scene_bbox = frustum_bbox(poses.c2w, poses.hwf, poses.bounds)
+        if scene_bbox is None:
             raise ValueError(f"{source}: no view has near < far bounds; pass scene_bbox")
-    if tuple(box.shape) != (2, 3) or not bool((box[1] > box[0]).all()):
-        raise ValueError(f"{root}: scene_bbox must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
     meta = {
+        "format": "nespof",
         "layout": "nespof_real",
         "stokes_frame": "mitsuba_camera",
         "bounds": poses.bounds.tolist(),
@@ -253,4 +256,4 @@ def read(
         else math.nan,
     }
     bands = [all_bands[k] for k in pick]
-    return PolarDataset(str(root), wanted, splits, box, meta, wavelengths_nm=bands)
+    return make_dataset(root, views, wanted, scene_bbox, meta, wavelengths_nm=bands)

@@ -26,8 +26,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from nesp_s2l2.data.formats.common import all_views, write_export_record
 from nesp_s2l2.data.formats.llff_export import depth_range, poses_bounds_row
-from nesp_s2l2.data.formats.sidecar import write_sidecar
 from nesp_s2l2.data.rays import pixel_directions
 from nesp_s2l2.data.spectral import band_name
 from nesp_s2l2.data.types import PolarDataset, View
@@ -81,7 +81,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
             f"{dataset.root}: NeSpoF stores one EXR per wavelength; channels {dataset.channels} "
             "are not wavelengths (render with render.spectral)"
         )
-    views = [v for vs in dataset.splits.values() for v in vs]
+    views = all_views(dataset)
     if not views:
         raise ValueError(f"{dataset.root}: no views to export")
     box = dataset.scene_bbox.to(torch.float64).numpy()
@@ -102,14 +102,15 @@ def export(dataset: PolarDataset, out: Path) -> None:
         ).numpy()
         stokes = torch.as_tensor(view.stokes).to(torch.float64).numpy()
         measured = camera_to_measurement(stokes, d_cam)
-        folder = out / "exr" / f"{i:03d}"
+        name = f"{i:03d}"
+        folder = out / "exr" / name
         folder.mkdir(parents=True, exist_ok=True)
         for ci, wave in enumerate(dataset.wavelengths_nm):
             write_exr_channels(
                 folder / f"{band_name(wave)}.exr",
                 {f"s{k}": measured[:, :, ci, k] for k in range(4)},
             )
-        names.append(view.name)
+        names.append(name)
     with atomic_path(out / "poses_bounds.npy") as tmp, open(tmp, "wb") as f:
         np.save(f, np.stack(rows))
-    write_sidecar(out, dataset, "nespof", names, {"scene_bbox": box.tolist()})
+    write_export_record(out, dataset, "nespof", names, scene_bbox=box)

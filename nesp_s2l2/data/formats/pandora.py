@@ -30,6 +30,9 @@ Follows ``SceneDataset.__init__`` in ``dataio/Ours.py`` (``processed=True``), wi
   this reader keeps K's cx, cy and traces col + 0.5 (INTERFACES.md): half a pixel from PANDORA.
 
 ``meta["world_from_format"]`` is the first view's ``scale_mat`` (normalized → original world).
+``normalize=False`` keeps the original world instead: each camera from ``world_mat`` alone and
+the box through ``scale_mat`` (what training at our own settings wants for a dataset exported
+from ours, docs/formats.md "Training on other layouts").
 ``mask_background=True`` marks pixels outside the object masks unobserved (default: every pixel
 observed; s3 never is).
 """
@@ -44,8 +47,10 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    box_through,
     check_view_count,
     decompose_projection,
+    idr_projection,
     intrinsics_from_K,
     linear_mask,
     load_npz,
@@ -53,9 +58,9 @@ from nesp_s2l2.data.formats.common import (
     npz_array,
     opencv_view,
     read_export_record,
-    with_channels,
 )
 from nesp_s2l2.data.formats.radiance_hdr import hdr_size, read_hdr
+from nesp_s2l2.data.loaders import view_in_channels
 from nesp_s2l2.data.types import PolarDataset, View
 
 __all__ = ["detect", "read", "CHANNELS", "SUFFIXES"]
@@ -128,8 +133,10 @@ def read(
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
     mask_background: bool = False,
+    normalize: bool = True,
 ) -> PolarDataset:
-    """Read a PANDORA folder (module docstring) into our conventions."""
+    """Read a PANDORA folder (module docstring) into our conventions; ``normalize``: the
+    unit-sphere world of PANDORA's loader (True) or the world of ``world_mat`` (False)."""
     cams_path = root / "cameras.npz"
     arrays = load_npz(cams_path)
     names = _view_names(arrays, cams_path)
@@ -139,7 +146,7 @@ def read(
     for suffix in SUFFIXES:
         counts[f"images_stokes/*_{suffix}.hdr"] = len(list(stokes_dir.glob(f"*_{suffix}.hdr")))
     check_view_count(counts, root)
-    record = read_export_record(root) or {}
+    record = read_export_record(root, "pandora") or {}
     scale = float(record.get("stokes_scale", 1.0))
     calibrated = _first_image_size(root)
     views: list[View] = []
@@ -153,7 +160,7 @@ def read(
                 "expected (4, 4) or (3, 4)"
             )
         scale_mats.append(scale_mat)
-        P = world_mat[:3, :4] @ scale_mat
+        P = idr_projection(world_mat, scale_mat, normalize)
         K, c2w_cv = decompose_projection(P, f"{cams_path}: world_mat_{name} @ scale_mat_{name}")
         files = [stokes_dir / f"{tag}_{suffix}.hdr" for suffix in SUFFIXES]
         sizes = [hdr_size(f) for f in files]
@@ -185,13 +192,12 @@ def read(
             stokes = torch.from_numpy(image).to(dtype)
             mask = linear_mask(image.shape, observed)
         view = opencv_view(tag, c2w_cv, intr, (width, height), stokes, mask)
-        views.append(with_channels(view, CHANNELS, channels, str(files[0])))
+        views.append(view_in_channels(view, CHANNELS, channels, str(files[0])))
     if scene_bbox is None:
         scene_bbox = record.get("scene_bbox", [[-1.0] * 3, [1.0] * 3])  # IDR: the unit sphere
-    meta = {
-        "format": "pandora",
-        "layout": "pandora",
-        "stokes_frame": "mitsuba_camera",
-        "world_from_format": scale_mats[0].tolist(),
-    }
+        if not normalize:
+            scene_bbox = box_through(scene_bbox, scale_mats[0])
+    meta = {"format": "pandora", "layout": "pandora", "stokes_frame": "mitsuba_camera"}
+    if normalize:
+        meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)

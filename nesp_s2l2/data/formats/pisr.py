@@ -39,16 +39,18 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    box_through,
     check_view_count,
     decompose_projection,
+    idr_projection,
     intrinsics_from_K,
     load_npz,
     make_dataset,
     npz_array,
     opencv_view,
     read_export_record,
-    with_channels,
 )
+from nesp_s2l2.data.loaders import view_in_channels
 from nesp_s2l2.data.types import PolarDataset, View
 
 __all__ = ["detect", "read", "SENSOR", "WHITE_LEVEL"]
@@ -127,8 +129,11 @@ def read(
     cameras_file: str = "cameras_sphere.npz",
     scale_factor: float = 1.0,
     mask_background: bool = False,
+    normalize: bool = True,
 ) -> PolarDataset:
-    """Read a PISR folder (module docstring) into our conventions."""
+    """Read a PISR folder (module docstring) into our conventions; ``normalize``: the
+    unit-sphere world of its loader (True) or the world of ``world_mat`` (False: cameras from
+    ``world_mat`` alone, the box through the first ``scale_mat``)."""
     intr_path, cams_path = root / "intrinsics.npz", root / cameras_file
     intr_arrays, cams = load_npz(intr_path), load_npz(cams_path)
     K_half = npz_array(intr_arrays, "camera_matrix", intr_path, (3, 3))
@@ -140,7 +145,7 @@ def read(
     raws = sorted(p.stem for p in (root / "raw").glob("*.npy"))
     check_view_count({f"{cams_path.name} world_mat_*": len(indices), "raw/*.npy": len(raws)}, root)
     gamma = read_gamma(root) if load_images else 1.0
-    record = read_export_record(root) or {}
+    record = read_export_record(root, "pisr") or {}
     scale = float(record.get("stokes_scale", 1.0))
     views: list[View] = []
     scale_mats = []
@@ -154,7 +159,8 @@ def read(
                 f"{cams_path}: key 'world_mat_{idx}' has shape {world_mat.shape}, expected (4, 4)"
             )
         _, c2w_cv = decompose_projection(
-            world_mat[:3, :4] @ scale_mat, f"{cams_path}: world_mat_{idx} @ scale_mat_{idx}"
+            idr_projection(world_mat, scale_mat, normalize),
+            f"{cams_path}: world_mat_{idx} @ scale_mat_{idx}",
         )
         name = f"{idx:03d}"
         path = root / "raw" / f"{name}.npy"
@@ -172,14 +178,17 @@ def read(
         else:
             height, width = np.load(path, mmap_mode="r").shape[:2]
         view = opencv_view(name, c2w_cv, intr, (width, height), stokes, mask)
-        views.append(with_channels(view, CHANNELS, channels, str(path)))
+        views.append(view_in_channels(view, CHANNELS, channels, str(path)))
     if scene_bbox is None:
         scene_bbox = record.get("scene_bbox", [[-1.0] * 3, [1.0] * 3])  # PISR: radius 1.0
+        if not normalize:
+            scene_bbox = box_through(scene_bbox, scale_mats[0])
     meta = {
         "format": "pisr",
         "layout": "pisr",
         "stokes_frame": "mitsuba_camera",
         "gamma": gamma,
-        "world_from_format": scale_mats[0].tolist(),
     }
+    if normalize:
+        meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)

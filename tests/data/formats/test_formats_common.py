@@ -98,11 +98,15 @@ def test_rgbe_quantisation_and_opencv_interop(tmp_path):
     assert hdr_size(tmp_path / "cv.hdr") == (40, 21)
 
 
-def test_png16_reads_back_through_opencv(tmp_path):
-    image = np.random.default_rng(1).integers(0, 65536, (5, 7, 4)).astype(np.uint16)
+@pytest.mark.parametrize("depth", [3, 4])
+def test_png16_reads_back_through_opencv(tmp_path, depth):
+    """RGBA (NeRSP's azimuth maps) and RGB (NeISF's masks), read back as OpenCV reads them."""
+    image = np.random.default_rng(1).integers(0, 65536, (5, 7, depth)).astype(np.uint16)
     write_png16(tmp_path / "a.png", image)
     back = cv2.imread(str(tmp_path / "a.png"), cv2.IMREAD_UNCHANGED)
-    np.testing.assert_array_equal(back, image[..., [2, 1, 0, 3]])  # OpenCV: B, G, R, A
+    assert back.dtype == np.uint16
+    np.testing.assert_array_equal(back, image[..., [2, 1, 0, 3][:depth]])  # OpenCV: B, G, R, A
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]  # no temporary left
 
 
 def test_unknown_format_lists_the_names(tmp_path):
