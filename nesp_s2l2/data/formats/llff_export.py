@@ -12,8 +12,9 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.rays import opencv_to_opengl
+from nesp_s2l2.data.types import View
 
-__all__ = ["poses_bounds_row", "depth_range"]
+__all__ = ["poses_bounds_row", "depth_range", "hwf_focal"]
 
 
 def poses_bounds_row(
@@ -39,3 +40,24 @@ def depth_range(c2w: np.ndarray, box: np.ndarray) -> tuple[float, float]:
     depth = (corners - c2w[:3, 3]) @ forward
     far = float(depth.max())
     return max(float(depth.min()), 1e-3 * far), far
+
+
+def hwf_focal(view: View, layout: str) -> float:
+    """The focal length of ``view`` for LLFF's hwf column, which holds one focal and puts the
+    principal point at (W/2, H/2); a one-line ValueError naming the view and ``layout`` for
+    lens distortion, non-square pixels or an off-centre principal point."""
+    intr = view.camera_intrinsics()
+    w, h = view.width, view.height
+    where = f"view {view.name!r}"
+    if intr.distorted:
+        raise ValueError(f"{where}: {layout} has no lens distortion, got {intr.distortion}")
+    if abs(intr.fl_x - intr.fl_y) > 1e-9 * intr.fl_x:
+        raise ValueError(
+            f"{where}: {layout} needs square pixels, got fl_x {intr.fl_x}, fl_y {intr.fl_y}"
+        )
+    if abs(intr.cx - 0.5 * w) > 1e-9 * w or abs(intr.cy - 0.5 * h) > 1e-9 * h:
+        raise ValueError(
+            f"{where}: {layout} puts the principal point at the image centre "
+            f"({0.5 * w}, {0.5 * h}), got ({intr.cx}, {intr.cy})"
+        )
+    return float(intr.fl_x)

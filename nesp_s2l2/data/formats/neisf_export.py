@@ -28,7 +28,7 @@ import torch
 from tqdm import tqdm
 
 from nesp_s2l2.data.formats.common import all_views, write_export_record, write_png16
-from nesp_s2l2.data.formats.llff_export import depth_range, poses_bounds_row
+from nesp_s2l2.data.formats.llff_export import depth_range, hwf_focal, poses_bounds_row
 from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.io.atomic import atomic_path
 from nesp_s2l2.io.exr import write_exr_channels
@@ -41,29 +41,18 @@ _NORMALIZED_R = _SPHERE_R / 1.1  # preprocess_camera_normalization: R / cam_loc_
 
 def _check_camera(view: View, first: View) -> float:
     """The view's focal length; ValueError naming the view where NeISF cannot hold it."""
-    intr = view.camera_intrinsics()
     w, h = view.width, view.height
     where = f"view {view.name!r}"
     if w % 2 or h % 2:
         raise ValueError(f"{where}: NeISF needs even width and height, got {w}x{h}")
-    if intr.distorted:
-        raise ValueError(f"{where}: NeISF has no lens distortion, got {intr.distortion}")
-    if abs(intr.fl_x - intr.fl_y) > 1e-9 * intr.fl_x:
-        raise ValueError(
-            f"{where}: NeISF needs square pixels, got fl_x {intr.fl_x}, fl_y {intr.fl_y}"
-        )
-    if abs(intr.cx - 0.5 * w) > 1e-9 * w or abs(intr.cy - 0.5 * h) > 1e-9 * h:
-        raise ValueError(
-            f"{where}: NeISF puts the principal point at the image centre "
-            f"({0.5 * w}, {0.5 * h}), got ({intr.cx}, {intr.cy})"
-        )
+    focal = hwf_focal(view, "NeISF")
     f0 = first.camera_intrinsics().fl_x
-    if (w, h) != (first.width, first.height) or abs(intr.fl_x - f0) > 1e-9 * f0:
+    if (w, h) != (first.width, first.height) or abs(focal - f0) > 1e-9 * f0:
         raise ValueError(
-            f"{where}: NeISF needs one size and focal for all views: {w}x{h} f={intr.fl_x}, "
+            f"{where}: NeISF needs one size and focal for all views: {w}x{h} f={focal}, "
             f"view {first.name!r} {first.width}x{first.height} f={f0}"
         )
-    return float(intr.fl_x)
+    return focal
 
 
 def export(dataset: PolarDataset, out: Path) -> None:

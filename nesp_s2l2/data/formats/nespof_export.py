@@ -27,10 +27,10 @@ import torch
 from tqdm import tqdm
 
 from nesp_s2l2.data.formats.common import all_views, write_export_record
-from nesp_s2l2.data.formats.llff_export import depth_range, poses_bounds_row
+from nesp_s2l2.data.formats.llff_export import depth_range, hwf_focal, poses_bounds_row
 from nesp_s2l2.data.rays import pixel_directions
 from nesp_s2l2.data.spectral import band_name
-from nesp_s2l2.data.types import PolarDataset, View
+from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.frames import duff_frame
 from nesp_s2l2.io.atomic import atomic_path
 from nesp_s2l2.io.exr import write_exr_channels
@@ -57,22 +57,6 @@ def camera_to_measurement(stokes: np.ndarray, directions_cam: np.ndarray) -> np.
     return np.stack([s0, r1, -r2, -s3], axis=-1)
 
 
-def _focal(view: View) -> float:
-    intr = view.camera_intrinsics()
-    w, h = view.width, view.height
-    where = f"view {view.name!r}"
-    if intr.distorted:
-        raise ValueError(f"{where}: LLFF's hwf holds no lens distortion, got {intr.distortion}")
-    if abs(intr.fl_x - intr.fl_y) > 1e-9 * intr.fl_x:
-        raise ValueError(f"{where}: LLFF's hwf needs square pixels, got {intr.fl_x}, {intr.fl_y}")
-    if abs(intr.cx - 0.5 * w) > 1e-9 * w or abs(intr.cy - 0.5 * h) > 1e-9 * h:
-        raise ValueError(
-            f"{where}: LLFF puts the principal point at the image centre ({0.5 * w}, "
-            f"{0.5 * h}), got ({intr.cx}, {intr.cy})"
-        )
-    return float(intr.fl_x)
-
-
 def export(dataset: PolarDataset, out: Path) -> None:
     """Write ``dataset`` (every split, in split order) to ``out`` in NeSpoF's real layout."""
     out = Path(out)
@@ -89,7 +73,7 @@ def export(dataset: PolarDataset, out: Path) -> None:
     for i, view in enumerate(tqdm(views, desc="nespof export", unit="view", leave=False)):
         if view.stokes is None:
             raise ValueError(f"view {view.name!r}: has no Stokes image to export")
-        focal = _focal(view)
+        focal = hwf_focal(view, "LLFF's hwf")
         c2w = torch.as_tensor(view.c2w, dtype=torch.float64)
         hwf = (float(view.height), float(view.width), focal)
         rows.append(poses_bounds_row(c2w, 1.0, hwf, depth_range(c2w.numpy(), box)))
