@@ -40,9 +40,7 @@ def test_normalize_false_gives_the_exported_world(copies, fmt):
     size = (normalized.scene_bbox[1] - normalized.scene_bbox[0]).norm()
     assert size < 0.75 * (source.scene_bbox[1] - source.scene_bbox[0]).norm()
     for split, views in source.splits.items():
-        assert [v.name for v in kept.splits[split]] == [
-            v.name for v in normalized.splits[split]
-        ]
+        assert [v.name for v in kept.splits[split]] == [v.name for v in normalized.splits[split]]
         for a, b in zip(views, kept.splits[split], strict=True):
             ra, rb = view_rays(a, torch.float64), view_rays(b, torch.float64)
             torch.testing.assert_close(rb.origins, ra.origins, atol=1e-5, rtol=0)
