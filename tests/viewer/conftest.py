@@ -65,7 +65,18 @@ def scene():
 
 @pytest.fixture(scope="session")
 def trained_runs(tmp_path_factory, scene) -> list[ViewerRun]:
-    """The two runs as nesp-view loads them (:func:`load_run`), S2L2 first."""
+    """The two runs as nesp-view loads them (:func:`load_run`), S2L2 first.
+
+    ``NESP_VIEWER_RUNS=<s2l2 run>,<duff run>`` checks two existing run folders instead (e.g. the
+    seam demo's; with ``NESP_VIEWER_FIGURE=<png>`` the browser test saves the page there, as
+    for docs/figures/viewer.png)."""
+    given = os.environ.get("NESP_VIEWER_RUNS")
+    if given:
+        runs, dataset = [], None
+        for run_dir in given.split(","):
+            _, model, dataset = load_run(run_dir, "cpu", dataset)
+            runs.append(ViewerRun(Path(run_dir).name, model, dataset))
+        return runs
     root = tmp_path_factory.mktemp("viewer_runs")
     runs = []
     for head in ("s2l2", "duff"):
