@@ -5,6 +5,10 @@ takes exactly its kind's keys, and colours (a number, ``[r, g, b]`` or a spectru
 Every parameter a material or emitter leaves out (None) is left to Mitsuba's default; its
 ``params`` are the ones given. Relative file names (meshes, env maps) are resolved against
 the folder in the validation context's ``base`` (the config file's folder) and must exist.
+
+Reflectances of ``diffuse`` (``reflectance``) and ``plastic`` / ``pplastic``
+(``diffuse_reflectance``) may be textures instead of colours: Mitsuba's ``checkerboard``, or
+a ``bitmap`` read from a file or generated from a ``noise`` spec (:mod:`data_gen.textures`).
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import AfterValidator, Discriminator, Field, Tag, ValidationInfo, model_validator
 
 from nesp_s2l2.data.config import WavelengthsNm
 from nesp_s2l2.io.config import Schema, config_problem
@@ -21,6 +25,12 @@ __all__ = [
     "MITSUBA_NM",
     "Spectrum",
     "Color",
+    "Checkerboard",
+    "NoiseSpec",
+    "Bitmap",
+    "Texture",
+    "TEXTURE_TYPES",
+    "ColorOrTexture",
     "Material",
     "MATERIAL_TYPES",
     "Emitter",
@@ -73,6 +83,102 @@ class Spectrum(Schema):
 
 Color = NonNegative | Annotated[list[NonNegative], Field(min_length=3, max_length=3)] | Spectrum
 
+# ------------------------------------------------------------------ textures
+# Texture coordinates are multiplied by ``scale`` (one number, or [su, sv]) before the lookup:
+# Mitsuba's ``to_uv`` transform. Rectangles span uv [0, 1]^2 over the whole shape, spheres
+# u = azimuth / 2π, v = polar angle / π, boxes [0, 1]^2 on each face.
+UvScale = Positive | Annotated[list[Positive], Field(min_length=2, max_length=2)]
+
+
+class Checkerboard(Schema):
+    """Mitsuba's ``checkerboard``: with (u, v) the scaled texture coordinates, ``color0``
+    where frac(u) and frac(v) lie on the same side of ½, ``color1`` elsewhere (2 × 2
+    squares per unit of u and v)."""
+
+    type: Literal["checkerboard"]
+    color0: Color = 0.4
+    color1: Color = 0.2
+    scale: UvScale = 1.0
+
+
+class NoiseSpec(Schema):
+    """A procedural colour texture (:func:`data_gen.textures.noise_texture`): fractal value
+    noise, the same pixels for the same keys on every machine, tileable (no seam where it
+    repeats).
+
+    Attributes:
+        resolution: pixels along each side of the square image.
+        seed: random seed of the lattice values.
+        octaves: number of noise layers; layer k has ``cells`` · 2^k lattice cells across.
+        cells: lattice cells across the coarsest layer.
+        persistence: amplitude ratio of each layer to the one before (detail strength).
+        mean: mean linear reflectance of every channel.
+        contrast: standard deviation of the reflectance relative to ``mean`` (before the
+            clip to [0.01, 0.99]).
+        saturation: 0 grey noise, 1 independent noise per colour channel.
+    """
+
+    resolution: int = Field(512, ge=8, le=8192)
+    seed: int = 0
+    octaves: int = Field(6, ge=1, le=12)
+    cells: int = Field(4, ge=1)
+    persistence: float = Field(0.6, gt=0, le=1)
+    mean: float = Field(0.45, gt=0, lt=1)
+    contrast: float = Field(0.5, ge=0)
+    saturation: float = Field(0.4, ge=0, le=1)
+
+    @model_validator(mode="after")
+    def _fits(self) -> NoiseSpec:
+        finest = self.cells * 2 ** (self.octaves - 1)
+        if 2 * finest > self.resolution:
+            why = (
+                f"the finest layer has {finest} cells across, more than resolution / 2 = "
+                f"{self.resolution // 2} (fewer octaves or cells, or a larger resolution)"
+            )
+            raise config_problem("octaves", why)
+        return self
+
+
+class Bitmap(Schema):
+    """Mitsuba's ``bitmap``: an image file (PNG, JPEG, EXR, ...; relative to the config's
+    folder) or a generated ``noise`` texture, exactly one of them. 8-bit files are sRGB-
+    encoded and linearized unless ``raw: true`` (Mitsuba's rule; EXRs are linear); a
+    generated texture is linear reflectance."""
+
+    type: Literal["bitmap"]
+    filename: ExistingFile | None = None
+    noise: NoiseSpec | None = None
+    scale: UvScale = 1.0
+    raw: bool | None = None
+    filter_type: Literal["bilinear", "nearest"] | None = None
+    wrap_mode: Literal["repeat", "mirror", "clamp"] | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Bitmap:
+        if (self.filename is None) == (self.noise is None):
+            raise config_problem("filename", "give exactly one of filename and noise")
+        if self.noise is not None and self.raw is not None:
+            raise config_problem("raw", "only for a filename (a noise texture is linear)")
+        return self
+
+
+TEXTURE_TYPES = ("checkerboard", "bitmap")
+Texture = Annotated[Checkerboard | Bitmap, Field(discriminator="type")]
+
+
+def _colour_or_texture(value: Any) -> str:
+    """Which member of :data:`ColorOrTexture` a value is: a mapping with a ``type`` (or a
+    texture model) is a texture, anything else a colour."""
+    if isinstance(value, dict):
+        return "texture" if "type" in value else "color"
+    return "texture" if isinstance(value, Checkerboard | Bitmap) else "color"
+
+
+ColorOrTexture = Annotated[
+    Annotated[Color, Tag("color")] | Annotated[Texture, Tag("texture")],
+    Discriminator(_colour_or_texture),
+]
+
 
 class _Plugin(Schema):
     @property
@@ -84,12 +190,12 @@ class _Plugin(Schema):
 # ------------------------------------------------------------------ materials
 class Diffuse(_Plugin):
     type: Literal["diffuse"]
-    reflectance: Color | None = None
+    reflectance: ColorOrTexture | None = None
 
 
 class Plastic(_Plugin):
     type: Literal["plastic"]
-    diffuse_reflectance: Color | None = None
+    diffuse_reflectance: ColorOrTexture | None = None
     specular_reflectance: Color | None = None
     int_ior: Ior | None = None
     ext_ior: Ior | None = None
@@ -98,7 +204,7 @@ class Plastic(_Plugin):
 
 class PPlastic(_Plugin):
     type: Literal["pplastic"]
-    diffuse_reflectance: Color | None = None
+    diffuse_reflectance: ColorOrTexture | None = None
     specular_reflectance: Color | None = None
     alpha: float | None = None
     int_ior: Ior | None = None

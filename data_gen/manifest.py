@@ -5,6 +5,9 @@
 - ``settings``: the resolved dataset config (any Mitsuba variant renders the same images, so
   ``render.variant`` does not count): ``--resume`` and ``--check``;
 - ``renders``: the same without the capture: ``--renders-from`` (only the capture may differ);
+- both also hold, when the config has bitmap textures, what each one shows
+  (:func:`data_gen.textures.texture_fingerprints`: a changed texture file or noise generator
+  renders other images from the same config text);
 - ``source``: the YAML and overrides it was made from
   (:func:`nesp_s2l2.io.manifest.source_fingerprint`): nesp-train's check of a stale
   ``data.root`` without importing data_gen.
@@ -15,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_gen.config import DatasetConfig
+from data_gen.textures import texture_fingerprints
 from nesp_s2l2.io.manifest import DATASET_MANIFEST, fingerprint, mismatch, write_manifest
 
 __all__ = [
@@ -27,20 +31,28 @@ __all__ = [
 ]
 
 
+def _render_settings(cfg: DatasetConfig) -> dict:
+    """The resolved config as hashed: ``render.variant`` and the file name aside (any variant
+    renders the same images), plus the texture contents when there are bitmaps (configs
+    without them keep the fingerprints they always had)."""
+    data = cfg.to_dict()
+    data.pop("source", None)
+    data["render"].pop("variant", None)
+    textures = texture_fingerprints(cfg)
+    if textures:
+        data["textures"] = textures
+    return data
+
+
 def settings_fingerprint(cfg: DatasetConfig) -> str:
     """Fingerprint of the settings that decide a dataset's files (``render.variant`` and
     the config's file name aside)."""
-    data = cfg.to_dict()
-    data.pop("source", None)
-    data["render"].pop("variant", None)  # any variant renders the same images
-    return fingerprint(data)
+    return fingerprint(_render_settings(cfg))
 
 
 def renders_fingerprint(cfg: DatasetConfig) -> str:
     """Fingerprint of the settings that decide the clean renders (the capture aside)."""
-    data = cfg.to_dict()
-    data.pop("source", None)
-    data["render"].pop("variant", None)
+    data = _render_settings(cfg)
     data.pop("capture", None)
     return fingerprint(data)
 

@@ -7,6 +7,10 @@ per view with ``mi.traverse`` instead of reloading the scene.
 
 Mitsuba's environment maps are y-up; ``envmap`` emitters get Rx(90°) first so their image's
 up is the world's +z, then their own ``euler_xyz_deg``, then the world pose.
+
+Textured reflectances become Mitsuba ``checkerboard`` / ``bitmap`` textures; their ``scale``
+is the ``to_uv`` transform and a generated ``noise`` bitmap is handed over as an ``mi.Bitmap``
+(:func:`data_gen.textures.noise_texture`).
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import numpy as np
 
 from data_gen.cameras import euler_xyz_matrix, mitsuba_to_world
 from data_gen.config import DatasetConfig, Material, SceneObject
+from data_gen.config_specs import TEXTURE_TYPES, NoiseSpec
+from data_gen.textures import noise_texture
 
 __all__ = ["SENSOR_ID", "scene_dict", "torus_mesh", "content_bbox"]
 
@@ -58,6 +64,36 @@ def _spectrum(value: float | list[float] | dict) -> Any:
     return float(value)
 
 
+def _texture(value: dict) -> dict[str, Any]:
+    """A config texture (``checkerboard`` or ``bitmap``, as plain data) as a Mitsuba texture
+    dict."""
+    import mitsuba as mi
+
+    su, sv = np.broadcast_to(np.asarray(value["scale"], dtype=np.float64), (2,))
+    out: dict[str, Any] = {
+        "type": value["type"],
+        "to_uv": mi.ScalarTransform4f.scale([float(su), float(sv), 1.0]),
+    }
+    if value["type"] == "checkerboard":
+        out["color0"] = _spectrum(value["color0"])
+        out["color1"] = _spectrum(value["color1"])
+        return out
+    if "noise" in value:
+        out["bitmap"] = mi.Bitmap(np.array(noise_texture(NoiseSpec(**value["noise"]))))
+    else:
+        out["filename"] = value["filename"]
+    for key in ("raw", "filter_type", "wrap_mode"):
+        if key in value:
+            out[key] = value[key]
+    return out
+
+
+def _colour_or_texture(value: float | list[float] | dict) -> Any:
+    if isinstance(value, dict) and value.get("type") in TEXTURE_TYPES:
+        return _texture(value)
+    return _spectrum(value)
+
+
 def _bsdf(mat: Material) -> dict[str, Any]:
     out: dict[str, Any] = {"type": mat.type}
     for key, value in mat.params.items():
@@ -70,7 +106,7 @@ def _bsdf(mat: Material) -> dict[str, Any]:
         elif key == "alpha" or key == "transmittance":
             out[key] = float(value)
         else:
-            out[key] = _spectrum(value)
+            out[key] = _colour_or_texture(value)
     return out
 
 
