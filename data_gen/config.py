@@ -10,7 +10,8 @@ optional; see ``docs/datagen.md`` and the shipped presets for examples):
 ``cameras``    target, up, radius, groups: [{split, placement, count, elevation_deg, ...}]
 ``world_pose`` euler_xyz_deg (rotation of scene AND cameras together; paper Fig. 13)
 ``materials``  name → {type: pplastic | plastic | conductor | roughconductor | dielectric |
-               roughdielectric | diffuse | polarizer, <type's parameters>}
+               roughdielectric | diffuse | polarizer, <type's parameters>}; diffuse
+               reflectances may be textures ({type: checkerboard | bitmap, ...})
 ``emitters``   [{type: constant | envmap | directional, ...}]  (area lights: ``emitter`` on
                an object)
 ``objects``    [{shape: sphere | box | rectangle | disk | cylinder | torus | mesh, material,
