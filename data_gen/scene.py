@@ -88,7 +88,8 @@ def _texture(value: dict) -> dict[str, Any]:
     return out
 
 
-def _colour_or_texture(value: float | list[float] | dict) -> Any:
+def _reflectance(value: float | list[float] | dict) -> Any:
+    """A config colour or texture as Mitsuba data."""
     if isinstance(value, dict) and value.get("type") in TEXTURE_TYPES:
         return _texture(value)
     return _spectrum(value)
@@ -106,7 +107,7 @@ def _bsdf(mat: Material) -> dict[str, Any]:
         elif key == "alpha" or key == "transmittance":
             out[key] = float(value)
         else:
-            out[key] = _colour_or_texture(value)
+            out[key] = _reflectance(value)
     return out
 
 
