@@ -33,6 +33,7 @@ This module has no Mitsuba import; :mod:`data_gen.scene` turns a config into a s
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -82,6 +83,10 @@ __all__ = [
 
 PLACEMENTS = ("orbit", "upper_hemisphere", "full_sphere")
 SPLIT_NAMES = ("train", "val", "test")
+# Mitsuba pixel samplers; multijitter rounds other sample counts up to a product a·b, so
+# its counts must be squares to be rendered as written.
+SAMPLERS = ("independent", "multijitter")
+SQUARE_SPP_SAMPLERS = ("multijitter",)
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
 
@@ -123,6 +128,10 @@ class RenderSettings(Schema):
             Mitsuba variant name (``*_polarized``).
         fov_deg: horizontal field of view.
         spectral: narrow-band images instead of R, G, B (:class:`SpectralSettings`).
+        sampler: Mitsuba's pixel sampler: ``independent`` (uniform random samples) or
+            ``multijitter`` (jittered strata, Kensler 2013; every ``spp`` a square number).
+            The same images, less Monte-Carlo noise per sample: on the seam demo's test view
+            multijitter at 256 spp is less noisy than independent at 1024 (docs/datagen.md).
     """
 
     width: int = Field(64, gt=0)
@@ -133,6 +142,7 @@ class RenderSettings(Schema):
     variant: str = Field("auto", pattern=r"^(auto|\w+_polarized)$")
     fov_deg: float = Field(40.0, gt=0, lt=180)
     spectral: SpectralSettings | None = None
+    sampler: Literal[SAMPLERS] = "independent"
 
     @model_validator(mode="after")
     def _depth(self) -> RenderSettings:
@@ -219,6 +229,16 @@ class DatasetConfig(Schema):
         size_problem = self.capture.size_problem(r.width, r.height or r.width)
         if size_problem:
             raise config_problem("capture.sensor", size_problem)
+        if r.sampler in SQUARE_SPP_SAMPLERS:
+            counts = {"render.spp": r.spp}
+            for i, group in enumerate(self.cameras.groups):
+                if group.spp is not None:
+                    counts[f"cameras.groups[{i}].spp"] = group.spp
+            for key, spp in counts.items():
+                if math.isqrt(spp) ** 2 != spp:
+                    k = math.isqrt(spp)
+                    why = f"the {r.sampler} sampler needs a square sample count "
+                    raise config_problem(key, why + f"({k * k} or {(k + 1) ** 2}), got {spp}")
         for i, obj in enumerate(self.objects):
             obj.name = obj.name or f"{obj.shape}_{i}"
             if obj.material is not None and obj.material not in self.materials:

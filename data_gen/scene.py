@@ -236,7 +236,7 @@ def scene_dict(
                 "pixel_format": "rgb",
                 "component_format": "float32",
             },
-            "sampler": {"type": "independent", "sample_count": int(spp)},
+            "sampler": {"type": cfg.render.sampler, "sample_count": int(spp)},
         },
     }
     for i, em in enumerate(cfg.emitters):

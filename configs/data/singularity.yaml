@@ -1,8 +1,8 @@
 name: singularity
 description: >-
   Default seam demo: four spheres at camera height inside a horizontally polarizing dome,
-  cameras mostly at 0 deg elevation (64x64, 52 train views at 128 spp, 2 val, 6 test views at
-  1024 spp).
+  cameras mostly at 0 deg elevation (64x64, 52 train and 2 val views at 64 spp, 6 test views
+  at 256 spp, multi-jittered samples).
 # Designed from the prototype (docs/radiance_field.md, "The prototype"): the Duff frame
 # jumps where the propagation direction crosses the world xy-plane (d_z = 0). With the camera
 # at the height of the sphere centres and 0 deg elevation, that is one fixed image row (31|32 at 64x64) through smooth sphere
@@ -10,14 +10,18 @@ description: >-
 # the whole width. Crossing d_z = 0 the Duff frame turns (s1, s2) by -4 psi (psi the
 # propagation azimuth): the four horizontal test views look along psi = 45 + k 90 deg, where
 # that turn is a sign flip (the largest jump), never at multiples of 90 deg (no jump); they
-# lie midway between training views of the 10-degree ring. Test views at 1024 spp (Monte-Carlo
-# noise 4x lower than at 256 spp: the noise cap of the measured PSNR rises by ~6 dB); the
-# training views at 128 spp (a field cannot fit the per-view noise; the dataset costs about
-# as much to render as the old 40 train views at 256 spp).
+# lie midway between training views of the 10-degree ring.
+# Samples: Mitsuba's multijitter sampler (jittered strata). Measured on test view 0
+# (docs/datagen.md, "Samplers"): s0 noise variance per pixel 1.8e-4 at 64 spp and 4.0e-5 at
+# 256 spp, against 5.3e-4 and 6.3e-5 for independent samples at 128 and 1024 spp (the spp
+# this preset used before). So the training views at 64 spp are 3x less noisy than before,
+# the test views at 256 spp less noisy than at 1024 (the noise cap of the measured s0 PSNR
+# 43.9 dB instead of 42.0 dB), and the dataset is 20.4 M samples instead of 54.5 M.
 render:
   width: 64
   height: 64
-  spp: 128
+  spp: 64
+  sampler: multijitter
   max_depth: 8
   seed: 0
   variant: auto
@@ -30,11 +34,11 @@ cameras:
     - {split: train, placement: orbit, count: 36, elevation_deg: 0, azimuth_offset_deg: 0}
     - {split: train, placement: orbit, count: 8, elevation_deg: 15, azimuth_offset_deg: 22.5}
     - {split: train, placement: orbit, count: 8, elevation_deg: -8, azimuth_offset_deg: 0}
-    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0, spp: 256}
+    - {split: val, placement: orbit, azimuths_deg: [50, 160], elevation_deg: 0}
     - {split: test, placement: orbit, azimuths_deg: [45, 135, 225, 315], elevation_deg: 0,
-       spp: 1024}
-    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10, spp: 1024}
-    - {split: test, placement: orbit, azimuths_deg: [250], elevation_deg: -5, spp: 1024}
+       spp: 256}
+    - {split: test, placement: orbit, azimuths_deg: [60], elevation_deg: 10, spp: 256}
+    - {split: test, placement: orbit, azimuths_deg: [250], elevation_deg: -5, spp: 256}
 world_pose:
   euler_xyz_deg: [0, 0, 0]
 materials:

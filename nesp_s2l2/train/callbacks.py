@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from nesp_s2l2.eval.throughput import ThroughputProbe
 from nesp_s2l2.train.config import ExperimentConfig
+from nesp_s2l2.train.snapshots import TimeSnapshots
 
 if TYPE_CHECKING:
     from nesp_s2l2.train.trainer import Trainer
@@ -33,6 +34,10 @@ class TrainerCallback(Protocol):
 
 def default_callbacks(config: ExperimentConfig) -> list[TrainerCallback]:
     """The measurements a config asks for: the bare-MLP throughput probe every
-    ``train.bare_mlp_every`` steps (off when 0)."""
+    ``train.bare_mlp_every`` steps (off when 0), the model snapshots at
+    ``train.snapshot_seconds`` (none when empty)."""
     every = config.train.bare_mlp_every
-    return [ThroughputProbe(every)] if every > 0 else []
+    callbacks: list[TrainerCallback] = [ThroughputProbe(every)] if every > 0 else []
+    if config.train.snapshot_seconds:
+        callbacks.append(TimeSnapshots(config.train.snapshot_seconds))
+    return callbacks

@@ -61,6 +61,16 @@ class TrainConfig(Schema):
     log_every: int = Field(20, gt=0)  # steps between progress-bar updates
     bare_mlp_every: int = Field(50, ge=0)  # steps between timings of a bare network copy (0: off)
     bands_per_ray: int = Field(1, gt=0)  # spectral models: training bands drawn per ray
+    # Training times (s) at which the model is saved to <run_dir>/snapshots/ (quality-vs-time
+    # curves, nesp_s2l2.experiments.time_to_quality); ascending
+    snapshot_seconds: list[Annotated[float, Field(gt=0)]] = []
+
+    @model_validator(mode="after")
+    def _snapshots_ascend(self) -> TrainConfig:
+        s = self.snapshot_seconds
+        if any(b <= a for a, b in zip(s, s[1:], strict=False)):
+            raise config_problem("snapshot_seconds", f"must be strictly ascending, got {s}")
+        return self
 
 
 class EvalConfig(Schema):

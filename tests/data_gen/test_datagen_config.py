@@ -243,3 +243,38 @@ def test_spec_errors_are_one_line_with_the_full_key_path(tmp_path, mutate, messa
         load_config(path)
     assert str(info.value).startswith(f"{path}: {message}"), str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_sampler_is_part_of_the_fingerprints_and_needs_square_counts(make_config):
+    from data_gen.manifest import settings_fingerprint
+    from data_gen.scene import SENSOR_ID, scene_dict
+    from data_gen.variant import set_variant
+
+    set_variant("scalar_spectral_polarized")
+
+    data = make_config()
+    data["render"]["spp"] = 16
+    plain = parse_config(copy.deepcopy(data), "x.yaml")
+    data["render"]["sampler"] = "independent"  # the default, spelt out: the same dataset
+    assert settings_fingerprint(parse_config(copy.deepcopy(data), "x.yaml")) == (
+        settings_fingerprint(plain)
+    )
+    data["render"]["sampler"] = "multijitter"
+    jittered = parse_config(copy.deepcopy(data), "x.yaml")
+    assert settings_fingerprint(jittered) != settings_fingerprint(plain)
+    sensor = scene_dict(jittered, 8, 8, 16, np.eye(3), np.eye(4))[SENSOR_ID]
+    assert sensor["sampler"] == {"type": "multijitter", "sample_count": 16}
+    data["cameras"]["groups"][0]["spp"] = 128
+    with pytest.raises(
+        ConfigError,
+        match=r"cameras.groups\[0\].spp: the multijitter sampler "
+        r"needs a square sample count \(121 or 144\), got 128",
+    ):
+        parse_config(copy.deepcopy(data), "x.yaml")
+    data["cameras"]["groups"][0]["spp"] = 144
+    data["render"]["spp"] = 8
+    with pytest.raises(ConfigError, match=r"render.spp: .* \(4 or 9\), got 8"):
+        parse_config(copy.deepcopy(data), "x.yaml")
+    data["render"]["sampler"] = "stratified"
+    with pytest.raises(ConfigError, match="render.sampler"):
+        parse_config(copy.deepcopy(data), "x.yaml")

@@ -1,0 +1,332 @@
+"""Quality against wall time: score a run's time snapshots, find when a curve reaches a PSNR.
+
+A run trained with ``train.snapshot_seconds`` holds its model at those training times
+(:mod:`nesp_s2l2.train.snapshots`). :func:`score_snapshots` renders the eval split with each
+(the same :func:`nesp_s2l2.eval.views.evaluate_views` as ``metrics.json``) and caches the
+curve in ``<run_dir>/snapshots/scores.json``; :func:`time_to_reach` reads the first time a
+curve reaches a PSNR (linear between snapshots); :func:`mean_curve` averages seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.eval.views import evaluate_views
+from nesp_s2l2.experiments.study import PlannedRun, run_study
+from nesp_s2l2.io.atomic import write_json_atomic
+from nesp_s2l2.train.checkpoints import load_checkpoint
+from nesp_s2l2.train.runs import load_trained_model
+from nesp_s2l2.train.snapshots import snapshot_dir, snapshot_paths
+
+__all__ = ["CURVE_KEYS", "score_snapshots", "time_to_reach", "mean_curve"]
+
+# What each point of a curve holds: the training clock (s), the step and the eval metrics.
+CURVE_KEYS = ("elapsed", "step", "s0_psnr", "stokes_psnr", "jump_score", "jump_excess")
+
+
+def score_snapshots(
+    run_dir: str | os.PathLike,
+    dataset: PolarDataset,
+    device: str | None = "cpu",
+    progress=None,
+) -> list[dict]:
+    """The run's quality curve: one point per snapshot, earliest first, each with
+    :data:`CURVE_KEYS` (the eval split of the run's config, all its views). Cached in
+    ``snapshots/scores.json`` (rescored when the snapshot files change).
+
+    Args:
+        dataset: the run's dataset (its ``data.eval_split`` views are rendered).
+        progress: optional callable ``progress(done, total)`` after each snapshot.
+    """
+    run_dir = Path(run_dir)
+    paths = snapshot_paths(run_dir)
+    if not paths:
+        raise ValueError(f"{run_dir}: no time snapshots (train with train.snapshot_seconds)")
+    stamp = [[p.name, p.stat().st_size, p.stat().st_mtime_ns] for p in paths]
+    cache = snapshot_dir(run_dir) / "scores.json"
+    if cache.is_file():
+        saved = json.loads(cache.read_text())
+        if saved.get("files") == stamp:
+            return saved["curve"]
+    config, model = load_trained_model(run_dir, device)
+    views = dataset.splits.get(config.data.eval_split) or []
+    if not views:
+        raise ValueError(f"data.eval_split = {config.data.eval_split!r}: no views to evaluate")
+    curve = []
+    for i, path in enumerate(paths):
+        state = load_checkpoint(path, map_location=next(model.parameters()).device)
+        model.load_state_dict(state["model"])
+        with torch.no_grad():
+            m = evaluate_views(model, views, config.eval.chunk, config.eval.band_degrees, device)
+        point = {"elapsed": float(state["elapsed"]), "step": int(state["step"])}
+        point.update({k: None if m[k] is None else float(m[k]) for k in CURVE_KEYS[2:]})
+        curve.append(point)
+        if progress is not None:
+            progress(i + 1, len(paths))
+    write_json_atomic(cache, {"files": stamp, "curve": curve})
+    return curve
+
+
+def time_to_reach(curve: list[dict], psnr: float, key: str = "s0_psnr") -> float | None:
+    """The first training time (s) at which ``curve`` reaches ``psnr`` (linear between the
+    two snapshots around the crossing; the first snapshot's time when it is already there);
+    None when it never does."""
+    prev = None
+    for point in curve:
+        if point[key] >= psnr:
+            if prev is None:
+                return point["elapsed"]
+            t0, p0, t1, p1 = prev["elapsed"], prev[key], point["elapsed"], point[key]
+            return t0 + (t1 - t0) * (psnr - p0) / (p1 - p0)
+        prev = point
+    return None
+
+
+def mean_curve(curves: list[list[dict]], key: str = "s0_psnr") -> dict[str, np.ndarray]:
+    """Seeds' curves averaged on their common snapshot times: ``elapsed`` (the mean clock of
+    each snapshot), ``mean`` and ``std`` of ``key`` ``(T,)``, T the fewest snapshots of any."""
+    n = min(len(c) for c in curves)
+    t = np.array([[c[i]["elapsed"] for i in range(n)] for c in curves])
+    v = np.array([[c[i][key] for i in range(n)] for c in curves])
+    return {"elapsed": t.mean(0), "mean": v.mean(0), "std": v.std(0)}
+
+
+# ---------------------------------------------------------------- the study
+# Snapshot times: dense at first (the peer's whole budget is reached by the demo within
+# seconds), then every 15 s. The peer's evaluations cost about a minute each on the CPU, so
+# it has three besides its final metrics.
+DEMO_SNAPSHOTS = [0.5, 1, 1.5, 2, 3, 4, 5, 7, 10, 15, 20, 30, 45, 60, 75, 90, 120, 150, 200, 250]
+PEER_SNAPSHOTS = [30, 100, 200]
+DEMO_CONFIG = "configs/experiments/demo.yaml"
+PEER_CONFIG = "configs/experiments/nespof_like.yaml"
+# Both the demo's and the peer's runs: no checkpoints but the last, no bare-MLP probe, so the
+# training clock is the wall time of training (one CPU thread each, two runs side by side).
+STUDY_OVERRIDES = ["train.threads=1", "train.checkpoint_every=0", "train.bare_mlp_every=0"]
+
+
+def plan_study(
+    out: str | os.PathLike,
+    seeds: list[int],
+    demo_config: str = DEMO_CONFIG,
+    peer_config: str | None = PEER_CONFIG,
+    overrides: list[str] | None = None,
+) -> list:
+    """The runs of the time-to-quality study, in the order they train two at a time: per seed
+    the S2L2 and Duff heads of ``demo_config`` side by side; then the peer (``peer_config``,
+    seed 0) beside a repeat of the S2L2 seed-0 run, so the ratio of their times comes from
+    one run. ``overrides`` apply to every run (e.g. ``data.root=...``)."""
+    out = Path(out)
+    common = [*STUDY_OVERRIDES, *(overrides or [])]
+    demo_snaps = f"train.snapshot_seconds={DEMO_SNAPSHOTS}"
+    runs = []
+    for seed in seeds:
+        for head in ("s2l2", "duff"):
+            ov = [*common, demo_snaps, f"model.head={head}", f"train.seed={seed}"]
+            ov.append(f"name=ttq_{head}_seed{seed}")
+            runs.append(
+                PlannedRun(f"{head}_seed{seed}", demo_config, out / f"{head}_seed{seed}", ov)
+            )
+    if peer_config is not None:
+        ov = [*common, f"train.snapshot_seconds={PEER_SNAPSHOTS}", "train.seed=0", "name=ttq_peer"]
+        runs.append(PlannedRun("peer", peer_config, out / "peer", ov))
+        ov = [*common, demo_snaps, "model.head=s2l2", "train.seed=0", "name=ttq_s2l2_beside_peer"]
+        runs.append(PlannedRun("s2l2_beside_peer", demo_config, out / "s2l2_beside_peer", ov))
+    return runs
+
+
+def full_curve(run_dir: str | os.PathLike, dataset: PolarDataset, device: str | None = "cpu"):
+    """The run's snapshots' curve (:func:`score_snapshots`) ended by its final metrics
+    (``metrics.json``, at the end of its budget)."""
+    run_dir = Path(run_dir)
+    curve = list(score_snapshots(run_dir, dataset, device))
+    m = json.loads((run_dir / "metrics.json").read_text())
+    final = {"elapsed": float(m["train_seconds"]), "step": int(m["steps"])}
+    final.update({k: m.get(k) for k in CURVE_KEYS[2:]})
+    if not curve or curve[-1]["step"] < final["step"]:
+        curve.append(final)
+    return curve
+
+
+def seam_holds(s2l2: dict, duff: dict) -> bool:
+    """The seam demo's seam criteria on one seed's final metrics: Duff J ≥ 2 and Jex ≥ 0.12,
+    |Jex| of S2L2 ≤ 0.05 (docs/quality.md)."""
+    return (
+        (duff.get("jump_score") or 0.0) >= 2.0
+        and (duff.get("jump_excess") or 0.0) >= 0.12
+        and abs(s2l2.get("jump_excess") or 0.0) <= 0.05
+    )
+
+
+def summarize(curves: dict[str, list[dict]], seeds: list[int], target_db: float = 30.0) -> dict:
+    """The study's numbers from its runs' curves (``{run name: curve}``, names as
+    :func:`plan_study`): per head the final metrics of each seed with their mean ± std,
+    the time each S2L2 seed first reaches ``target_db``, the seam criteria per seed, and,
+    with a peer, its final PSNR and the time the S2L2 run beside it took to reach it."""
+    out: dict = {"seeds": seeds, "target_db": target_db, "heads": {}}
+    for head in ("s2l2", "duff"):
+        finals = [curves[f"{head}_seed{s}"][-1] for s in seeds]
+        values = {k: [f[k] for f in finals] for k in ("s0_psnr", "jump_score", "jump_excess")}
+        out["heads"][head] = {
+            "final": finals,
+            "mean": {k: float(np.mean(v)) for k, v in values.items() if None not in v},
+            "std": {k: float(np.std(v)) for k, v in values.items() if None not in v},
+        }
+    out["s2l2_time_to_target"] = [time_to_reach(curves[f"s2l2_seed{s}"], target_db) for s in seeds]
+    out["seam_holds"] = [
+        seam_holds(curves[f"s2l2_seed{s}"][-1], curves[f"duff_seed{s}"][-1]) for s in seeds
+    ]
+    if "peer" in curves:
+        peer = curves["peer"][-1]
+        ours = time_to_reach(curves["s2l2_beside_peer"], peer["s0_psnr"])
+        out["peer"] = {
+            "final": peer,
+            "s2l2_time_to_peer_final": ours,
+            "ratio": None if not ours else peer["elapsed"] / ours,
+        }
+    return out
+
+
+def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLike) -> Path:
+    """s0 PSNR against training seconds (log axis): S2L2 and Duff mean ± std over ``seeds``,
+    the peer's curve, and the time the S2L2 run beside the peer reached its final PSNR."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2.io.atomic import save_figure_atomic
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for head, colour, label in (("s2l2", "tab:blue", "S2L2"), ("duff", "tab:red", "Duff")):
+        m = mean_curve([curves[f"{head}_seed{s}"] for s in seeds])
+        ax.plot(
+            m["elapsed"],
+            m["mean"],
+            "-o",
+            ms=3,
+            color=colour,
+            label=f"{label} (demo, {len(seeds)} seeds)",
+        )
+        ax.fill_between(
+            m["elapsed"], m["mean"] - m["std"], m["mean"] + m["std"], color=colour, alpha=0.25
+        )
+    if "peer" in curves:
+        peer = curves["peer"]
+        t = [p["elapsed"] for p in peer]
+        ax.plot(
+            t,
+            [p["s0_psnr"] for p in peer],
+            "-s",
+            ms=4,
+            color="tab:gray",
+            label="NeSpoF-like (Duff, 8×256, 192 samples)",
+        )
+        final = peer[-1]["s0_psnr"]
+        ax.axhline(final, ls=":", color="tab:gray", lw=0.8)
+        ours = time_to_reach(curves["s2l2_beside_peer"], final)
+        if ours:
+            ax.plot([ours], [final], "*", ms=11, color="tab:blue")
+            ax.annotate(
+                f"S2L2 reaches it in {ours:.1f} s: {peer[-1]['elapsed'] / ours:.0f}× sooner",
+                (ours, final),
+                xytext=(6, -14),
+                textcoords="offset points",
+                fontsize=8,
+            )
+    ax.axhline(30.0, ls="--", color="k", lw=0.6)
+    ax.set_xscale("log")
+    ax.set_xlabel("training time (s, one CPU thread per run, two runs side by side)")
+    ax.set_ylabel("s0 PSNR on the test views (dB)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _fmt(v, spec: str = ".2f") -> str:
+    return "—" if v is None else format(v, spec)
+
+
+def summary_markdown(summary: dict) -> str:
+    """The study's tables: per seed and head the final s0 PSNR, J, Jex and steps, mean ± std,
+    the time to the target, the seam criteria, and the peer's time-to-quality ratio."""
+    seeds = summary["seeds"]
+    lines = [
+        "| seed | S2L2 s0 PSNR | S2L2 Jex | S2L2 steps | Duff s0 PSNR | Duff J | Duff Jex "
+        f"| Duff steps | S2L2 at {summary['target_db']:g} dB | seam |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    s2l2, duff = summary["heads"]["s2l2"], summary["heads"]["duff"]
+    for i, seed in enumerate(seeds):
+        a, b = s2l2["final"][i], duff["final"][i]
+        t = summary["s2l2_time_to_target"][i]
+        lines.append(
+            f"| {seed} | {_fmt(a['s0_psnr'])} dB | {_fmt(a['jump_excess'], '.3f')} | {a['step']} "
+            f"| {_fmt(b['s0_psnr'])} dB | {_fmt(b['jump_score'])} "
+            f"| {_fmt(b['jump_excess'], '.3f')} "
+            f"| {b['step']} | {_fmt(t, '.1f')} s | {'yes' if summary['seam_holds'][i] else 'NO'} |"
+        )
+
+    def pm(head: dict, key: str, spec: str = ".2f") -> str:
+        return f"{_fmt(head['mean'].get(key), spec)} ± {_fmt(head['std'].get(key), spec)}"
+
+    lines.append(
+        f"| mean ± std | {pm(s2l2, 's0_psnr')} dB | {pm(s2l2, 'jump_excess', '.3f')} | "
+        f"| {pm(duff, 's0_psnr')} dB | {pm(duff, 'jump_score')} | {pm(duff, 'jump_excess', '.3f')} "
+        "| | | |"
+    )
+    peer = summary.get("peer")
+    if peer:
+        lines += [
+            "",
+            "| NeSpoF-like | training time | steps | s0 PSNR | S2L2 beside it reaches that PSNR in "
+            "| ratio |",
+            "|---|---|---|---|---|---|",
+            f"| seed 0 | {peer['final']['elapsed']:.0f} s | {peer['final']['step']} "
+            f"| {_fmt(peer['final']['s0_psnr'])} dB | {_fmt(peer['s2l2_time_to_peer_final'])} s "
+            f"| {_fmt(peer['ratio'], '.0f')}× |",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def run_time_to_quality(
+    out: str | os.PathLike,
+    seeds: list[int],
+    peer: bool = True,
+    jobs: int = 2,
+    retrain: bool = False,
+    progress: bool = True,
+    overrides: list[str] | None = None,
+    figure: str | os.PathLike | None = None,
+) -> dict:
+    """Train (or reuse) the study's runs (:func:`plan_study`), score their snapshots, write
+    ``<out>/time_to_quality.json``, ``.md`` and ``.png`` (and ``figure`` when given)."""
+    from tqdm import tqdm
+
+    from nesp_s2l2.data.prepare import prepare_dataset
+    from nesp_s2l2.io.atomic import write_text_atomic
+    from nesp_s2l2.train.config import load_config
+
+    out = Path(out)
+    runs = plan_study(out, seeds, peer_config=PEER_CONFIG if peer else None, overrides=overrides)
+    dataset = prepare_dataset(load_config(runs[0].config, list(runs[0].overrides)).data)
+    run_study(runs, jobs, progress, retrain, announce="time-to-quality")
+    curves = {}
+    for run in tqdm(runs, desc="score snapshots", unit="run", disable=not progress):
+        curves[run.name] = full_curve(run.run_dir, dataset)
+    summary = summarize(curves, seeds)
+    summary["curves"] = curves
+    write_json_atomic(out / "time_to_quality.json", summary)
+    write_text_atomic(out / "time_to_quality.md", summary_markdown(summary))
+    chart(curves, seeds, out / "time_to_quality.png")
+    if figure:
+        chart(curves, seeds, figure)
+    return summary
