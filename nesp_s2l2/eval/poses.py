@@ -25,7 +25,11 @@ def rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle in degrees of the relative rotation between ``(..., 3, 3)`` rotations a and b."""
     rel = np.swapaxes(np.asarray(a), -1, -2) @ np.asarray(b)
     cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    skew = rel - np.swapaxes(rel, -1, -2)  # 2 sin(angle) [axis]x: precise near 0, unlike arccos
+    sin = 0.5 * np.linalg.norm(
+        np.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]]), axis=0
+    )
+    return np.degrees(np.arctan2(sin, cos))
 
 
 def pose_errors(
