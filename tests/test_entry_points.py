@@ -29,7 +29,15 @@ def test_help_exits_cleanly(name, capsys):
 
 
 def test_expected_commands_are_registered():
-    assert {"nesp-s2l2", "nesp-datagen", "nesp-train", "nesp-render", "nesp-envmap"} <= set(SCRIPTS)
+    expected = {
+        "nesp-s2l2",
+        "nesp-datagen",
+        "nesp-train",
+        "nesp-render",
+        "nesp-envmap",
+        "nesp-capture",
+    }
+    assert expected <= set(SCRIPTS)
 
 
 def test_rf_demo_is_passed_through(capsys):

@@ -306,7 +306,8 @@ def _guide_commands() -> list[list[str]]:
 @pytest.mark.slow
 def test_user_guide_commands(capture_tiny, tmp_path, monkeypatch):
     """Every command of the guide, as written, with the guide's folders under a temporary
-    folder, the raw folder replaced by the simulated capture's and nesp-train shortened."""
+    folder, the raw folder replaced by the simulated capture's, nesp-train shortened and the
+    orbit cut to 4 views."""
     from nesp_s2l2.cli import render as render_cli
     from nesp_s2l2.cli import train as train_cli
 
@@ -327,6 +328,8 @@ def test_user_guide_commands(capture_tiny, tmp_path, monkeypatch):
             args += ["--no-progress", *FAST_TRAIN]
         if program == "nesp-capture":
             args += ["--no-progress"]
+        if "--orbit" in args:  # 4 orbit views instead of 36
+            args[args.index("--orbit") + 1] = "4"
         assert mains[program](args) == 0, f"{program} {' '.join(args)}"
     metrics = json.loads((tmp_path / "runs/mycam/metrics.json").read_text())
     assert metrics["s3_observed"] is False and metrics["eval_views"] == 2
