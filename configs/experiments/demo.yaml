@@ -8,7 +8,11 @@ data:
   generate: configs/data/singularity.yaml
 model:
   head: s2l2
-  pos_frequencies: 8
+  # Tuned for time to quality (docs/time_to_quality.md has each lever's measured effect):
+  # 6 position frequencies (8: -1.9 dB, 7: -0.7 dB at 90 s), 256 rays per step (1024: -2.6
+  # dB), a cosine lr schedule (+0.5 dB) and an occupancy grid that forgets faster (decay 0.3,
+  # refreshed every 16 steps: +1.7 dB over 0.7 / 32).
+  pos_frequencies: 6
   dir_frequencies: 4
   width: 64
   # 2 hidden layers of 64 without a skip, for both heads: the smallest trunk the
@@ -26,17 +30,18 @@ sampler:
   box_padding: 0.02
   occupancy: true
   grid_resolution: 64
-  grid_decay: 0.7          # forget early transient densities quickly (short budgets)
-  grid_update_every: 32     # a quarter of the cells every 32 steps: ~4 % of a step (16: ~9 %)
+  grid_decay: 0.3          # forget the early fog within a few refreshes
+  grid_update_every: 16     # a random quarter of the cells every 16 steps
   grid_warmup: 32
   grid_update_fraction: 0.25  # a random quarter of the cells per update
   early_stop_eps: 0.0      # no density-only pre-pass (see docs/radiance_field.md)
 train:
   steps: 8000
-  max_seconds: 300         # the budget per head; the lr schedule follows the time
-  batch_rays: 1024
+  max_seconds: 90          # the budget per head; the lr schedule follows the time
+  batch_rays: 256
   lr: 5.0e-3
   lr_final: 5.0e-4
+  lr_schedule: cosine
   eval_every: 0
   checkpoint_every: 250
   log_every: 20

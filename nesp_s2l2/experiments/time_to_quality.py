@@ -21,6 +21,7 @@ from nesp_s2l2.eval.views import evaluate_views
 from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.train.checkpoints import load_checkpoint
+from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.runs import load_trained_model
 from nesp_s2l2.train.snapshots import snapshot_dir, snapshot_paths
 
@@ -100,9 +101,9 @@ def mean_curve(curves: list[list[dict]], key: str = "s0_psnr") -> dict[str, np.n
 # ---------------------------------------------------------------- the study
 # Snapshot times: dense at first (the peer's whole budget is reached by the demo within
 # seconds), then every 15 s. The peer's evaluations cost about a minute each on the CPU, so
-# it has three besides its final metrics.
+# it has two besides its final metrics.
 DEMO_SNAPSHOTS = [0.5, 1, 1.5, 2, 3, 4, 5, 7, 10, 15, 20, 30, 45, 60, 75, 90, 120, 150, 200, 250]
-PEER_SNAPSHOTS = [30, 100, 200]
+PEER_SNAPSHOTS = [30, 100]
 DEMO_CONFIG = "configs/experiments/demo.yaml"
 PEER_CONFIG = "configs/experiments/nespof_like.yaml"
 # Both the demo's and the peer's runs: no checkpoints but the last, no bare-MLP probe, so the
@@ -119,8 +120,9 @@ def plan_study(
 ) -> list:
     """The runs of the time-to-quality study, in the order they train two at a time: per seed
     the S2L2 and Duff heads of ``demo_config`` side by side; then the peer (``peer_config``,
-    seed 0) beside a repeat of the S2L2 seed-0 run, so the ratio of their times comes from
-    one run. ``overrides`` apply to every run (e.g. ``data.root=...``)."""
+    seed 0) beside the S2L2 seed-0 run at the peer's budget (``train.max_seconds``), so the
+    ratio of their times comes from one run and the chart shows S2L2 past the default
+    budget. ``overrides`` apply to every run (e.g. ``data.root=...``)."""
     out = Path(out)
     common = [*STUDY_OVERRIDES, *(overrides or [])]
     demo_snaps = f"train.snapshot_seconds={DEMO_SNAPSHOTS}"
@@ -135,7 +137,9 @@ def plan_study(
     if peer_config is not None:
         ov = [*common, f"train.snapshot_seconds={PEER_SNAPSHOTS}", "train.seed=0", "name=ttq_peer"]
         runs.append(PlannedRun("peer", peer_config, out / "peer", ov))
+        budget = load_config(peer_config, list(overrides or [])).train.max_seconds
         ov = [*common, demo_snaps, "model.head=s2l2", "train.seed=0", "name=ttq_s2l2_beside_peer"]
+        ov.append(f"train.max_seconds={budget}")
         runs.append(PlannedRun("s2l2_beside_peer", demo_config, out / "s2l2_beside_peer", ov))
     return runs
 
@@ -215,6 +219,26 @@ def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLi
         )
         ax.fill_between(
             m["elapsed"], m["mean"] - m["std"], m["mean"] + m["std"], color=colour, alpha=0.25
+        )
+    if "s2l2_beside_peer" in curves:
+        longer = curves["s2l2_beside_peer"]
+        ax.plot(
+            [p["elapsed"] for p in longer],
+            [p["s0_psnr"] for p in longer],
+            "--",
+            color="tab:blue",
+            lw=0.9,
+            label=f"S2L2, {longer[-1]['elapsed']:.0f}-s budget (seed 0, beside the peer)",
+        )
+    if "s2l2_beside_peer" in curves:
+        longer = curves["s2l2_beside_peer"]
+        ax.plot(
+            [p["elapsed"] for p in longer],
+            [p["s0_psnr"] for p in longer],
+            "--",
+            color="tab:blue",
+            lw=0.9,
+            label=f"S2L2, {longer[-1]['elapsed']:.0f}-s budget (seed 0, beside the peer)",
         )
     if "peer" in curves:
         peer = curves["peer"]
@@ -313,7 +337,6 @@ def run_time_to_quality(
 
     from nesp_s2l2.data.prepare import prepare_dataset
     from nesp_s2l2.io.atomic import write_text_atomic
-    from nesp_s2l2.train.config import load_config
 
     out = Path(out)
     runs = plan_study(out, seeds, peer_config=PEER_CONFIG if peer else None, overrides=overrides)

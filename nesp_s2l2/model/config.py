@@ -21,7 +21,7 @@ __all__ = ["ModelConfig", "SamplerConfig"]
 
 class ModelConfig(Schema):
     head: Literal[HEAD_NAMES] = "s2l2"  # polarimetric head: s2l2, duff, duff_linear, theta_phi
-    pos_frequencies: int = Field(8, ge=0)  # positional-encoding frequencies L of position
+    pos_frequencies: int = Field(6, ge=0)  # positional-encoding frequencies L of position
     dir_frequencies: int = Field(4, ge=0)  # positional-encoding frequencies L of direction
     width: int = Field(64, gt=0)  # trunk hidden width
     depth: int = Field(2, gt=0)  # trunk hidden layers
@@ -57,8 +57,8 @@ class SamplerConfig(Schema):
     occupancy: bool = True  # skip samples in empty cells of an occupancy grid
     grid_resolution: int = Field(64, gt=0)  # occupancy cells per axis
     grid_threshold: float = 0.01  # opacity of one step below which a cell counts as empty
-    grid_decay: float = 0.7  # running-density decay per update
-    grid_update_every: int = Field(32, gt=0)  # steps between occupancy updates
+    grid_decay: float = 0.3  # running-density decay per update
+    grid_update_every: int = Field(16, gt=0)  # steps between occupancy updates
     grid_warmup: int = Field(32, ge=0)  # steps before the first update (all cells occupied)
     grid_update_fraction: float = Field(0.25, gt=0, le=1)  # share of cells refreshed per update
     early_stop_eps: float = Field(0.0, ge=0)  # skip samples the light reaching them is below

@@ -266,8 +266,8 @@ class OccupancyGrid(nn.Module):
             step_size: the sampler's typical bin length (world units).
             generator: random generator (the same seed on every data-parallel rank keeps
                 the grids identical).
-            fraction: share of cells refreshed this time (all when 1, and always all until
-                every cell has been estimated once).
+            fraction: share of cells refreshed this time, drawn at random with replacement
+                (all when 1, and always all until every cell has been estimated once).
         """
         r = self.resolution
         device = self.density.device
@@ -275,8 +275,10 @@ class OccupancyGrid(nn.Module):
         if fraction >= 1.0 or bool(torch.isinf(self.density).any()):
             cells = torch.arange(n, device=device)  # all cells until each has an estimate
         else:
+            # Drawn with replacement, as nerfacc's update does: a permutation of all R³
+            # cells cost as much as the density evaluation itself (~20 ms at 64³ on a core).
             count = max(1, int(n * fraction))
-            cells = torch.randperm(n, generator=generator, device=device)[:count]
+            cells = torch.randint(n, (count,), generator=generator, device=device)
         ijk = torch.stack((cells // (r * r), (cells // r) % r, cells % r), dim=-1).float()
         u = torch.rand(ijk.shape, generator=generator, device=device)
         normalized = (ijk + u) * (2.0 / r) - 1.0

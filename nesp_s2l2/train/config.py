@@ -45,11 +45,11 @@ LR_SCHEDULES = ("exponential", "cosine")
 class TrainConfig(Schema):
     steps: int = Field(8000, gt=0)  # optimizer steps (the lr schedule spans them)
     # Wall-clock budget (s; None: none); the schedule follows whichever of it and steps ends first
-    max_seconds: float | None = Field(300.0, gt=0)
-    batch_rays: int = Field(1024, gt=0)  # rays per step (all ranks together)
+    max_seconds: float | None = Field(90.0, gt=0)
+    batch_rays: int = Field(256, gt=0)  # rays per step (all ranks together)
     lr: float = Field(5e-3, gt=0)  # initial Adam learning rate
     lr_final: float = Field(5e-4, gt=0)  # final learning rate
-    lr_schedule: Literal[LR_SCHEDULES] = "exponential"  # lr → lr_final over the budget
+    lr_schedule: Literal[LR_SCHEDULES] = "cosine"  # lr → lr_final over the budget
     lr_warmup_steps: int = Field(0, ge=0)  # linear ramp from lr/100 to lr (0: none)
     # Loss weights of s0, s1, s2, s3
     loss_weights: Annotated[list[float], Field(min_length=4, max_length=4)] = [1.0, 1.0, 1.0, 1.0]

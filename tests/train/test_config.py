@@ -140,7 +140,7 @@ def test_lr_schedules_start_end_and_warm_up():
         assert math.isclose(lr_at(c, 1.0, 10), 1e-4)
         assert math.isclose(lr_at(c, 2.0, 10), 1e-4)
     assert math.isclose(lr_at(c, 0.5, 10), 0.5 * (1e-2 + 1e-4))
-    e = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-4}})
+    e = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-4, "lr_schedule": "exponential"}})
     assert math.isclose(lr_at(e, 0.5, 10), 1e-3)
     w = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-2, "lr_warmup_steps": 100}})
     assert math.isclose(lr_at(w, 0.0, 0), 1e-4)

@@ -49,6 +49,7 @@ CONFIG = {
         "batch_rays": 48,
         "lr": 2e-2,
         "lr_final": 2e-3,
+        "lr_schedule": "exponential",
         "seed": 5,
         "device": "cpu",
         "max_seconds": None,  # step-based schedule: reproducible across runs
