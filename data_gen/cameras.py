@@ -121,9 +121,10 @@ def place_cameras(
     cameras: list[PlacedCamera] = []
     for group in settings.groups:
         radius = group.radius if group.radius is not None else settings.radius
+        aim = target if group.target is None else np.asarray(group.target, dtype=np.float64)
         for d_local in _group_directions(group, rng):
-            eye = target + radius * (basis @ d_local)
-            c2w = pose @ look_at(eye, target, up) @ _roll(group.roll_deg)
+            eye = aim + radius * (basis @ d_local)
+            c2w = pose @ look_at(eye, aim, up) @ _roll(group.roll_deg)
             az = math.degrees(math.atan2(d_local[1], d_local[0]))
             el = math.degrees(math.asin(float(np.clip(d_local[2], -1.0, 1.0))))
             cameras.append(PlacedCamera(group.split, c2w, az, el, group.spp))

@@ -152,7 +152,7 @@ class RenderSettings(Schema):
 
 
 class CameraGroup(Schema):
-    """A set of cameras of one split, all looking at ``CameraSettings.target``.
+    """A set of cameras of one split, all looking at ``CameraSettings.target`` (or ``target``).
 
     Attributes:
         split: ``train``, ``val`` or ``test``.
@@ -162,6 +162,8 @@ class CameraGroup(Schema):
             ``full_sphere`` (Fibonacci points on the whole sphere, poles excluded).
         count: number of cameras (ignored when ``azimuths_deg`` is given).
         radius: distance to the target (default ``CameraSettings.radius``).
+        target: the point these cameras look at (default ``CameraSettings.target``): e.g.
+            cameras next to a ring of others that look across the horizon instead.
         roll_deg: rotation of each camera about its own viewing axis (right-handed about
             the camera's back axis: positive turns its right vector towards its up vector,
             so the content turns clockwise in the image); the paper's Fig. 14.
@@ -179,6 +181,7 @@ class CameraGroup(Schema):
     min_elevation_deg: float = Field(5.0, ge=0)
     max_elevation_deg: float = Field(80.0, lt=90)
     radius: float | None = Field(None, gt=0)
+    target: Vec3 | None = None
     roll_deg: float = 0.0
     spp: int | None = Field(None, gt=0)
 
@@ -262,6 +265,9 @@ class DatasetConfig(Schema):
         }
         data["emitters"] = [{"type": e.type, "params": e.params} for e in self.emitters]
         data["objects"] = [{**LEGACY_OBJECT_KEYS, **o} for o in data["objects"]]
+        for group in data["cameras"]["groups"]:  # a group's own target is newer than the form
+            if group["target"] is None:
+                del group["target"]
         return data
 
     def to_yaml_dict(self) -> dict[str, Any]:

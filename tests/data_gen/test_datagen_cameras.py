@@ -76,6 +76,35 @@ def test_placements(make_config):
     assert cams[-1].azimuth_deg == pytest.approx(-160.0)
 
 
+def test_group_target_moves_the_look_at_point_not_the_others(make_config):
+    """A group's own ``target``: its cameras sit ``radius`` from it and look at it; the other
+    groups keep the settings' target, and a config without group targets fingerprints as
+    before (no ``target`` key in its groups)."""
+    aim = [0.5, -0.2, 2.0]
+    cfg = _groups(
+        make_config,
+        {"split": "train", "placement": "orbit", "count": 2, "elevation_deg": 30},
+        {
+            "split": "test",
+            "placement": "orbit",
+            "count": 3,
+            "elevation_deg": 20,
+            "radius": 2.5,
+            "target": aim,
+        },
+    )
+    cams = place_cameras(cfg.cameras)
+    for cam, centre in zip(cams, [[0.0, 0.0, 1.0]] * 2 + [aim] * 3, strict=True):
+        offset = cam.c2w[:3, 3] - np.asarray(centre)
+        np.testing.assert_allclose(-cam.c2w[:3, 2], -offset / np.linalg.norm(offset), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(cams[2].c2w[:3, 3] - aim), 2.5, atol=1e-12)
+    assert cams[4].elevation_deg == pytest.approx(20)
+    groups = cfg.to_dict()["cameras"]["groups"]
+    assert "target" not in groups[0] and groups[1]["target"] == aim
+    with pytest.raises(ValueError, match="target"):
+        _groups(make_config, {"split": "train", "placement": "orbit", "target": [0, 1]})
+
+
 def test_world_pose_rotates_cameras(make_config):
     cfg = _groups(make_config, {"split": "train", "placement": "orbit", "count": 3})
     rot = euler_xyz_matrix([30, -40, 75])
