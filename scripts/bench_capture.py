@@ -2,22 +2,32 @@
 ``nesp-capture`` → poses against ground truth → fields trained on recovered vs true poses →
 the Duff seam in COLMAP's world vs the levelled one.
 
-1. Render the preset (nesp-datagen; reused when present), copy its 30 raw frames into one
+1. Render the preset (nesp-datagen; reused when present), copy its 33 raw frames into one
    folder (``cam_0000.png`` …, as a camera writes them), run the capture (``--up auto``,
-   the preset's 4 test views held out by name), and compare the recovered cameras with the
+   the preset's 3 test views held out by name), and compare the recovered cameras with the
    true ones (:func:`nesp_s2l2.eval.poses.pose_errors`): rotation error (deg), camera-centre
    error in % of the scene size (the preset's scene box diagonal; also of the rig's extent),
    focal error in %, the stage timings.
 2. The same Stokes images and masks with the TRUE cameras (the preset's poses, intrinsics and
-   scene box): the S2L2 field trained on each for the same wall time (two single-thread
-   ``nesp-train`` runs side by side), s0 PSNR on the held-out views.
+   scene box): the S2L2 field trained on each for the same number of steps, s0 PSNR on the
+   held-out views.
 3. ``--up none`` (COLMAP's world as it comes: its own vertical, origin, scale; the SfM is
    reused) against ``--up auto``: both heads, the same budget; the Duff head's seam metrics
-   (J, Jex) depend on the world's z axis, S2L2's should not.
+   (J, Jex) depend on the world's z axis, S2L2's should not. Where the Duff plane (the
+   world xy-plane) crosses each held-out view in each world: the camera's look elevation and
+   the pixel pairs that straddle it (the preset's test views look 18° down, across the
+   levelled world's xy-plane).
 
-Usage (this machine: ≈ 10 min with the default 75 s budgets)::
+Every field is trained for the same number of steps (``--steps``; on a machine shared with
+other jobs a wall-clock budget gave runs of one field 90 to 1800 steps) with ``--seeds``
+training seeds (``train.seed`` 0, 1, …; two single-thread ``nesp-train`` runs side by side),
+so the spread over seeds measures the noise that differences between worlds or poses are
+read against.
 
-    python scripts/bench_capture.py [--out runs/bench_capture] [--seconds 75]
+Usage (this 2-core machine: ≤ 15 min with the defaults, 10 runs of 150 steps, the render
+included)::
+
+    python scripts/bench_capture.py [--out runs/bench_capture] [--steps 150] [--seeds 2]
 
 Writes ``<out>/summary.json`` and ``<out>/summary.md``.
 """
@@ -35,7 +45,10 @@ from pathlib import Path
 
 import numpy as np
 
+from nesp_s2l2.data import load_dataset
 from nesp_s2l2.data.capture import CaptureSettings, capture_dataset
+from nesp_s2l2.data.rays import view_rays
+from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.poses import pose_errors
 from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.io.atomic import write_json_atomic, write_text_atomic
@@ -60,8 +73,7 @@ def collect_raws(root: Path, meta: dict, raw: Path) -> tuple[np.ndarray, list[st
     c2ws, test = [], []
     for i, frame in enumerate(meta["frames"]):
         name = f"cam_{i:04d}.png"
-        if not (raw / name).is_file():
-            shutil.copyfile(root / frame["raw_file_path"], raw / name)
+        shutil.copyfile(root / frame["raw_file_path"], raw / name)  # the preset may have changed
         c2ws.append(frame["transform_matrix"])
         if frame["split"] == "test":
             test.append(name)
@@ -90,23 +102,72 @@ def true_pose_dataset(captured: Path, meta: dict, true_c2w: np.ndarray, out: Pat
     return out
 
 
-def _run(name: str, head: str, root: Path, out: Path, seconds: float) -> PlannedRun:
+def seam_per_view(root: Path) -> list[dict]:
+    """Where the Duff plane (the world xy-plane) crosses each held-out view of the dataset at
+    ``root``, in that dataset's world: the camera's look elevation (deg) and the number of
+    4-neighbour pixel pairs (s1, s2 observed) whose rays lie on opposite sides of it
+    (:class:`nesp_s2l2.eval.metrics.MetricAccumulator`, the pairs J and Jex are measured on)."""
+    rows = []
+    for view in load_dataset(root).splits["test"]:
+        scorer = MetricAccumulator()
+        directions = view_rays(view).directions.reshape(view.height, view.width, 3)
+        scorer.add(view.stokes, view.stokes, directions, view.mask)
+        forward = -view.c2w[:3, 2].double()
+        rows.append(
+            {
+                "view": view.name,
+                "look_elevation_deg": math.degrees(math.asin(float(forward[2].clamp(-1, 1)))),
+                "straddling_pairs": scorer.set_metrics("duff_plane")["straddling_pairs"],
+            }
+        )
+    return rows
+
+
+def _run(name: str, head: str, root: Path, out: Path, steps: int, seed: int) -> PlannedRun:
     overrides = [
         f"model.head={head}",
         f"name=bench_capture_{name}",
         f"data.root={root}",
         "data.generate=null",
-        f"train.max_seconds={seconds}",
+        f"train.steps={steps}",
+        "train.max_seconds=null",
+        f"train.seed={seed}",
         "train.checkpoint_every=0",
     ]
-    return PlannedRun(name, EXPERIMENT, out / "runs" / name, overrides)
+    return PlannedRun(
+        f"{name}_seed{seed}", EXPERIMENT, out / "runs" / f"{name}_seed{seed}", overrides
+    )
+
+
+#: The fields each bench trains: name → (head, dataset folder under ``<out>``).
+FIELDS = {
+    "levelled_s2l2": ("s2l2", "captured_auto"),  # the recovered poses, --up auto
+    "true_s2l2": ("s2l2", "true_poses"),
+    "colmap_s2l2": ("s2l2", "captured_none"),
+    "levelled_duff": ("duff", "captured_auto"),
+    "colmap_duff": ("duff", "captured_none"),
+}
+
+
+def _mean_spread(values: list) -> dict:
+    """Mean and spread (max − min) over seeds of one metric; None where any is missing."""
+    if not values or any(v is None for v in values):
+        return {"values": values, "mean": None, "spread": None}
+    return {
+        "values": values,
+        "mean": float(np.mean(values)),
+        "spread": float(max(values) - min(values)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="runs/bench_capture", help="output folder")
     parser.add_argument("--data", default="data/capture_textured", help="rendered preset")
-    parser.add_argument("--seconds", type=float, default=75.0, help="training budget per run")
+    parser.add_argument(
+        "--steps", type=int, default=150, help="training steps per run (equal for every field)"
+    )
+    parser.add_argument("--seeds", type=int, default=2, help="training seeds per field")
     parser.add_argument("--jobs", type=int, default=2, help="nesp-train runs side by side")
     args = parser.parse_args(argv)
     out, data = Path(args.out), Path(args.data)
@@ -150,22 +211,35 @@ def main(argv: list[str] | None = None) -> int:
         "focal_y_pct": 100 * abs(doc["fl_y"] / meta.get("fl_y", meta["fl_x"]) - 1),
         "distortion": {k: doc[k] for k in ("k1", "k2", "p1", "p2")},
     }
-    truth = true_pose_dataset(out / "captured_auto", meta, true_c2w, out / "true_poses")
+    true_pose_dataset(out / "captured_auto", meta, true_c2w, out / "true_poses")
+    summary["seam"] = {
+        "levelled": seam_per_view(out / "captured_auto"),
+        "colmap": seam_per_view(out / "captured_none"),
+    }
 
-    s = args.seconds
+    seeds = list(range(args.seeds))
     runs = [
-        _run("recovered_s2l2", "s2l2", out / "captured_auto", out, s),
-        _run("true_s2l2", "s2l2", truth, out, s),
-        _run("colmap_world_s2l2", "s2l2", out / "captured_none", out, s),
-        _run("colmap_world_duff", "duff", out / "captured_none", out, s),
-        _run("levelled_world_duff", "duff", out / "captured_auto", out, s),
+        _run(name, head, out / folder, out, args.steps, seed)
+        for seed in seeds
+        for name, (head, folder) in FIELDS.items()
     ]
     trained = run_study(runs, jobs=args.jobs, progress=True, announce="bench_capture")
     metrics = {name: {k: run.metrics.get(k) for k in METRICS} for name, run in trained.items()}
-    metrics["levelled_world_s2l2"] = metrics["recovered_s2l2"]  # the same run
-    summary["fields"] = metrics
-    summary["psnr_gap_db"] = metrics["true_s2l2"]["s0_psnr"] - metrics["recovered_s2l2"]["s0_psnr"]
-    summary["seconds_per_run"] = s
+    summary["runs"] = metrics
+    summary["fields"] = {
+        field: {
+            k: _mean_spread([metrics[f"{field}_seed{seed}"][k] for seed in seeds]) for k in METRICS
+        }
+        for field in FIELDS
+    }
+    gaps = [
+        metrics[f"true_s2l2_seed{seed}"]["s0_psnr"]
+        - metrics[f"levelled_s2l2_seed{seed}"]["s0_psnr"]
+        for seed in seeds
+    ]
+    summary["psnr_gap_db"] = _mean_spread(gaps)
+    summary["steps_per_run"] = args.steps
+    summary["experiment"] = str(EXPERIMENT.relative_to(REPO))
     summary["total_s"] = time.perf_counter() - t0
     write_json_atomic(out / "summary.json", summary)
     write_text_atomic(out / "summary.md", _table(summary))
@@ -177,6 +251,11 @@ def _fmt(value) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "n/a"
     return f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
+def _cell(stat: dict) -> str:
+    """``mean (a / b)``: the mean over seeds and each seed's value."""
+    return f"{_fmt(stat['mean'])} ({' / '.join(_fmt(v) for v in stat['values'])})"
 
 
 def _table(summary: dict) -> str:
@@ -191,15 +270,31 @@ def _table(summary: dict) -> str:
         + ", ".join(f"{k} {v:.1f}" for k, v in c["timings_s"].items())
         + f"; nesp-capture wall {c['wall_s']:.1f} s; rerun with --up none "
         f"{summary['capture_none_world']['wall_s']:.1f} s (SfM reused: "
-        f"{summary['capture_none_world']['sfm_reused']})",
+        f"{summary['capture_none_world']['sfm_reused']}); render {summary['render_s']:.1f} s; "
+        f"bench total {summary['total_s']:.0f} s",
         "",
-        "| run | " + " | ".join(METRICS) + " |",
+        "Duff plane (world xy-plane) per held-out view: look elevation (deg), straddling pairs",
+        "",
+        "| view | levelled world | COLMAP's world |",
+        "|---|---:|---:|",
+    ]
+    for lev, col in zip(summary["seam"]["levelled"], summary["seam"]["colmap"], strict=True):
+        lines.append(
+            f"| {lev['view']} | {lev['look_elevation_deg']:.1f}°, {lev['straddling_pairs']} | "
+            f"{col['look_elevation_deg']:.1f}°, {col['straddling_pairs']} |"
+        )
+    lines += [
+        "",
+        f"fields ({summary['steps_per_run']} steps each, {summary['experiment']}): "
+        "mean over seeds (each seed)",
+        "",
+        "| field | " + " | ".join(METRICS) + " |",
         "|---|" + "---:|" * len(METRICS),
     ]
-    for name, m in summary["fields"].items():
-        lines.append(f"| {name} | " + " | ".join(_fmt(m[k]) for k in METRICS) + " |")
+    for name, stats in summary["fields"].items():
+        lines.append(f"| {name} | " + " | ".join(_cell(stats[k]) for k in METRICS) + " |")
     lines.append("")
-    lines.append(f"s0 PSNR, true − recovered poses: {summary['psnr_gap_db']:.2f} dB")
+    lines.append(f"s0 PSNR, true − recovered poses (dB): {_cell(summary['psnr_gap_db'])}")
     return "\n".join(lines) + "\n"
 
 

@@ -3,15 +3,20 @@ description: >-
   The capture benchmark scene (raw DoFP frames → Stokes → SfM poses → a trained field): a
   floor, a box and spheres covered with generated noise textures, a gold sphere, in the
   polarizing dome, seen by a mono IMX250MZR sensor (shot and read noise, 12 bits), 256x256,
-  24 train / 2 val / 4 test views on two full orbits; structure-from-motion registers every
+  24 train / 6 val / 3 test views on two full orbits; structure-from-motion registers every
   view, the held-out ones included.
 # Feature matching needs distinctive, non-repeating detail: every textured surface shows a
 # generated fractal-noise bitmap (data_gen/textures.py) with its own seed; a checkerboard's
 # identical corners would confuse it. The train rings are 22.5 and 45 degrees apart in
 # azimuth (the upper ring above every other view of the lower one); val and test views lie
-# between them (48 degrees elevation, azimuths off the rings' ones), so
-# SfM registers them from the same folder of raw frames as the training views. 4 spp (test
-# views 8): the sensor's shot noise is of the same order, and the 30 views render in a few
+# between them (48 degrees elevation, azimuths off the rings' ones), so SfM registers them
+# from the same folder of raw frames as the training views. The test views sit on the lower
+# train ring but look across the horizon (18 degrees down, against the ring's 40: the top 15 %
+# of each image lies above it), so the world xy-plane, where the Duff frame flips, crosses
+# them in the levelled world (the capture bench's seam measurement) while SfM sees nearly the
+# training views' viewpoints (held-out views at 8 or 15 degrees elevation were registered 60-120
+# degrees off). 4 spp (test views 8): the sensor's shot noise is of the same order, and the 33
+# views render in a few
 # minutes with the scalar variant.
 render:
   width: 256
@@ -28,9 +33,11 @@ cameras:
   groups:
     - {split: train, placement: orbit, count: 16, elevation_deg: 40, azimuth_offset_deg: 0}
     - {split: train, placement: orbit, count: 8, elevation_deg: 55, azimuth_offset_deg: 22.5}
-    - {split: val, placement: orbit, azimuths_deg: [60, 240], elevation_deg: 48}
-    - {split: test, placement: orbit, azimuths_deg: [10, 100, 190, 280], elevation_deg: 48,
-       spp: 8}
+    - {split: val, placement: orbit, azimuths_deg: [10, 60, 100, 190, 240, 280],
+       elevation_deg: 48}
+    # on the lower train ring (eye 2.45 high, 2.68 from the axis), looking 18 degrees down
+    - {split: test, placement: orbit, azimuths_deg: [55, 115, 175], elevation_deg: 18,
+       radius: 2.82, target: [0, 0, 1.58], spp: 8}
 materials:
   floor:
     type: diffuse
