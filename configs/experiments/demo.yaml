@@ -37,7 +37,10 @@ sampler:
   early_stop_eps: 0.0      # no density-only pre-pass (see docs/radiance_field.md)
 train:
   steps: 8000
-  max_seconds: 90          # the budget per head; the lr schedule follows the time
+  # The budget per head (the lr schedule follows the time): 120 s, from the time-to-quality
+  # chart (docs/time_to_quality.md): at 90 s S2L2 reached 30.11 / 29.64 / 29.66 dB (seeds
+  # 0, 1, 2); the main job stays under 5 minutes on a fresh clone with the dataset.
+  max_seconds: 120
   batch_rays: 256
   lr: 5.0e-3
   lr_final: 5.0e-4

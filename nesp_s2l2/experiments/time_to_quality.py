@@ -187,11 +187,15 @@ def summarize(curves: dict[str, list[dict]], seeds: list[int], target_db: float 
     ]
     if "peer" in curves:
         peer = curves["peer"][-1]
-        ours = time_to_reach(curves["s2l2_beside_peer"], peer["s0_psnr"])
+        beside = curves["s2l2_beside_peer"]
+        ours = time_to_reach(beside, peer["s0_psnr"])
         out["peer"] = {
             "final": peer,
             "s2l2_time_to_peer_final": ours,
             "ratio": None if not ours else peer["elapsed"] / ours,
+            # S2L2 already past it at its first snapshot: the time is an upper bound and the
+            # ratio a lower bound
+            "bound": bool(beside[0]["s0_psnr"] >= peer["s0_psnr"]),
         }
     return out
 
@@ -228,17 +232,7 @@ def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLi
             "--",
             color="tab:blue",
             lw=0.9,
-            label=f"S2L2, {longer[-1]['elapsed']:.0f}-s budget (seed 0, beside the peer)",
-        )
-    if "s2l2_beside_peer" in curves:
-        longer = curves["s2l2_beside_peer"]
-        ax.plot(
-            [p["elapsed"] for p in longer],
-            [p["s0_psnr"] for p in longer],
-            "--",
-            color="tab:blue",
-            lw=0.9,
-            label=f"S2L2, {longer[-1]['elapsed']:.0f}-s budget (seed 0, beside the peer)",
+            label="S2L2, a longer run (seed 0, beside the peer)",
         )
     if "peer" in curves:
         peer = curves["peer"]
@@ -247,17 +241,21 @@ def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLi
             t,
             [p["s0_psnr"] for p in peer],
             "-s",
-            ms=4,
-            color="tab:gray",
+            ms=5,
+            lw=1.6,
+            color="k",
             label="NeSpoF-like (Duff, 8×256, 192 samples)",
         )
         final = peer[-1]["s0_psnr"]
-        ax.axhline(final, ls=":", color="tab:gray", lw=0.8)
-        ours = time_to_reach(curves["s2l2_beside_peer"], final)
+        ax.axhline(final, ls=":", color="k", lw=0.8)
+        beside = curves["s2l2_beside_peer"]
+        ours = time_to_reach(beside, final)
         if ours:
+            bound = beside[0]["s0_psnr"] >= final  # past it at its first snapshot
             ax.plot([ours], [final], "*", ms=11, color="tab:blue")
             ax.annotate(
-                f"S2L2 reaches it in {ours:.1f} s: {peer[-1]['elapsed'] / ours:.0f}× sooner",
+                f"S2L2 is past it {'by' if bound else 'at'} {ours:.1f} s: "
+                f"{'≥ ' if bound else ''}{peer[-1]['elapsed'] / ours:.0f}× sooner",
                 (ours, final),
                 xytext=(6, -14),
                 textcoords="offset points",
@@ -268,7 +266,7 @@ def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLi
     ax.set_xlabel("training time (s, one CPU thread per run, two runs side by side)")
     ax.set_ylabel("s0 PSNR on the test views (dB)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
@@ -315,8 +313,9 @@ def summary_markdown(summary: dict) -> str:
             "| ratio |",
             "|---|---|---|---|---|---|",
             f"| seed 0 | {peer['final']['elapsed']:.0f} s | {peer['final']['step']} "
-            f"| {_fmt(peer['final']['s0_psnr'])} dB | {_fmt(peer['s2l2_time_to_peer_final'])} s "
-            f"| {_fmt(peer['ratio'], '.0f')}× |",
+            f"| {_fmt(peer['final']['s0_psnr'])} dB "
+            f"| {'≤ ' if peer.get('bound') else ''}{_fmt(peer['s2l2_time_to_peer_final'])} s "
+            f"| {'≥ ' if peer.get('bound') else ''}{_fmt(peer['ratio'], '.0f')}× |",
         ]
     return "\n".join(lines) + "\n"
 

@@ -45,7 +45,7 @@ LR_SCHEDULES = ("exponential", "cosine")
 class TrainConfig(Schema):
     steps: int = Field(8000, gt=0)  # optimizer steps (the lr schedule spans them)
     # Wall-clock budget (s; None: none); the schedule follows whichever of it and steps ends first
-    max_seconds: float | None = Field(90.0, gt=0)
+    max_seconds: float | None = Field(120.0, gt=0)
     batch_rays: int = Field(256, gt=0)  # rays per step (all ranks together)
     lr: float = Field(5e-3, gt=0)  # initial Adam learning rate
     lr_final: float = Field(5e-4, gt=0)  # final learning rate

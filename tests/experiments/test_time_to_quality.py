@@ -83,9 +83,14 @@ def test_summary_ratio_is_the_peer_time_over_the_time_beside_it(tmp_path):
     }
     s = summarize(curves, [0, 1])
     assert s["peer"]["s2l2_time_to_peer_final"] == pytest.approx(2.0)  # 15 dB: 1 s + 2 s / 2
-    assert s["peer"]["ratio"] == pytest.approx(150.0)
+    assert s["peer"]["ratio"] == pytest.approx(150.0) and not s["peer"]["bound"]
     assert s["heads"]["s2l2"]["mean"]["s0_psnr"] == pytest.approx(30.5)
     assert s["s2l2_time_to_target"][0] == pytest.approx(1 + 89 * 10 / 11)
     assert s["s2l2_time_to_target"][1] == pytest.approx(90.0)
     table = summary_markdown(s)
     assert "| 150× |" in table and "30.50 ± 0.50 dB" in table
+    # already past the peer at its first snapshot: an upper bound on the time
+    curves["s2l2_beside_peer"] = curve([(0.5, 16.0), (90, 31.0)])
+    bound = summarize(curves, [0, 1])
+    assert bound["peer"]["bound"] and bound["peer"]["ratio"] == pytest.approx(600.0)
+    assert "| ≤ 0.50 s | ≥ 600× |" in summary_markdown(bound)
