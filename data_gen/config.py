@@ -265,9 +265,12 @@ class DatasetConfig(Schema):
         }
         data["emitters"] = [{"type": e.type, "params": e.params} for e in self.emitters]
         data["objects"] = [{**LEGACY_OBJECT_KEYS, **o} for o in data["objects"]]
-        for group in data["cameras"]["groups"]:  # a group's own target is newer than the form
+        # Keys newer than the form are left out at their defaults (the old fingerprints stay):
+        for group in data["cameras"]["groups"]:  # a group's own target
             if group["target"] is None:
                 del group["target"]
+        if data["render"]["sampler"] == "independent":  # the pixel sampler
+            del data["render"]["sampler"]
         return data
 
     def to_yaml_dict(self) -> dict[str, Any]:

@@ -38,8 +38,6 @@ def _render_settings(cfg: DatasetConfig) -> dict:
     data = cfg.to_dict()
     data.pop("source", None)
     data["render"].pop("variant", None)
-    if data["render"].get("sampler") == "independent":  # the fingerprints from before the key
-        data["render"].pop("sampler")
     textures = texture_fingerprints(cfg)
     if textures:
         data["textures"] = textures

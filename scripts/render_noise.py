@@ -40,10 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     print("| sampler | spp | s0 noise variance | s1 | s2 | noise cap of s0 PSNR | CPU s / render |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for sampler in args.samplers:
-        try:
-            cfg = load_config(
-                args.config, [f"render.sampler={sampler}", f"render.spp={args.spp[0]}"]
-            )
+        try:  # the config checks every sample count (multijitter: squares only)
+            for spp in args.spp:
+                cfg = load_config(args.config, [f"render.sampler={sampler}", f"render.spp={spp}"])
         except ConfigError as err:
             print(f"render_noise: error: {err}", file=sys.stderr)
             return 2
@@ -54,11 +53,6 @@ def main(argv: list[str] | None = None) -> int:
         width, height = cfg.render.width, cfg.render.height or cfg.render.width
         renderer = ViewRenderer(cfg, width, height, cfg.render.spp, variant, rotation, view.c2w)
         for spp in args.spp:
-            if sampler == "multijitter" and int(np.sqrt(spp)) ** 2 != spp:
-                print(
-                    f"render_noise: error: --spp {spp}: multijitter needs squares", file=sys.stderr
-                )
-                return 2
             t0 = time.process_time()
             a = renderer.render(view.c2w, seed=11, spp=spp)
             b = renderer.render(view.c2w, seed=12, spp=spp)

@@ -126,12 +126,6 @@ def auto_white_level(frames: list[RawFrame], read: Callable[[Path], np.ndarray])
     return 65520.0 if not np.any(first & 0xF) else 65535.0
 
 
-def tone_map_s0(s0: np.ndarray) -> np.ndarray:
-    """``(H, W)`` s0 in white-level units (2 = unpolarized full well) → uint8 for SfM."""
-    x = np.clip(np.asarray(s0, np.float64) / 2.0, 0.0, 1.0) ** (1 / 2.2)
-    return np.round(255.0 * x).astype(np.uint8)
-
-
 def holdout_names(frames: list[RawFrame], every: int, names: tuple[str, ...]) -> set[str]:
     """Stems of the frames held out as ``test``: the named ones (file names or stems; an
     unknown name is an error), else every ``every``-th (0, every, 2·every, …)."""

@@ -200,9 +200,11 @@ def summarize(curves: dict[str, list[dict]], seeds: list[int], target_db: float 
     return out
 
 
-def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLike) -> Path:
-    """s0 PSNR against training seconds (log axis): S2L2 and Duff mean ± std over ``seeds``,
-    the peer's curve, and the time the S2L2 run beside the peer reached its final PSNR."""
+def chart(curves: dict[str, list[dict]], summary: dict, path: str | os.PathLike) -> Path:
+    """s0 PSNR against training seconds (log axis): S2L2 and Duff mean ± std over the
+    summary's seeds, the peer's curve, and the time the S2L2 run beside the peer reached its
+    final PSNR (``summary``: :func:`summarize` of ``curves``)."""
+    seeds = summary["seeds"]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -248,14 +250,12 @@ def chart(curves: dict[str, list[dict]], seeds: list[int], path: str | os.PathLi
         )
         final = peer[-1]["s0_psnr"]
         ax.axhline(final, ls=":", color="k", lw=0.8)
-        beside = curves["s2l2_beside_peer"]
-        ours = time_to_reach(beside, final)
+        ours, bound = summary["peer"]["s2l2_time_to_peer_final"], summary["peer"]["bound"]
         if ours:
-            bound = beside[0]["s0_psnr"] >= final  # past it at its first snapshot
             ax.plot([ours], [final], "*", ms=11, color="tab:blue")
             ax.annotate(
                 f"S2L2 is past it {'by' if bound else 'at'} {ours:.1f} s: "
-                f"{'≥ ' if bound else ''}{peer[-1]['elapsed'] / ours:.0f}× sooner",
+                f"{'≥ ' if bound else ''}{summary['peer']['ratio']:.0f}× sooner",
                 (ours, final),
                 xytext=(6, -14),
                 textcoords="offset points",
@@ -348,7 +348,7 @@ def run_time_to_quality(
     summary["curves"] = curves
     write_json_atomic(out / "time_to_quality.json", summary)
     write_text_atomic(out / "time_to_quality.md", summary_markdown(summary))
-    chart(curves, seeds, out / "time_to_quality.png")
+    chart(curves, summary, out / "time_to_quality.png")
     if figure:
-        chart(curves, seeds, figure)
+        chart(curves, summary, figure)
     return summary

@@ -143,7 +143,6 @@ def test_textures_are_part_of_the_fingerprints(tmp_path, make_config):
     data = plain.to_dict()
     data.pop("source")
     data["render"].pop("variant")
-    data["render"].pop("sampler")  # the default sampler is left out of the hash too
     assert manifest.settings_fingerprint(plain) == fingerprint(data)
 
 
