@@ -55,6 +55,7 @@ DDP = (
     "test_trainer_steps_under_ddp_draw_different_rays_and_keep_ranks_identical",
 )
 GRIDS = ("tests/envmap/test_envmap_grids.py",)
+MUELLER = ("tests/core/test_mueller.py",)
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------------------ named by the test audit
@@ -568,6 +569,55 @@ MUTANTS: list[Mutant] = [
         "        for axis, stride in enumerate((r * r, r, 1)):\n",
         "        for axis, stride in enumerate((1, r, r * r)):\n",
         VOLUME,
+    ),
+    # ------------------------------------------------------- frame-free Mueller matrices
+    _m(
+        "mueller_rotation_action_transposed",
+        "math core",
+        "rotation_action returns Q(R)ᵀ = Q(R⁻¹) (still orthogonal and block diagonal)",
+        "nesp_s2l2/mueller.py",
+        "    return torch.linalg.solve(gram, (b_all @ a_all.transpose(-1, -2)).transpose(-1, -2))"
+        ".transpose(\n        -1, -2\n    )\n",
+        "    return torch.linalg.solve(gram, (b_all @ a_all.transpose(-1, -2)).transpose(-1, -2))"
+        "\n",
+        MUELLER,
+    ),
+    _m(
+        "mueller_fresnel_rp_sign",
+        "math core",
+        "r_p taken in the other sign convention, (cos θ_t − η cos θ_i)/(…), with our s/p frames",
+        "nesp_s2l2/mueller.py",
+        "    r_p = (e * ci - ct) / (e * ci + ct)\n",
+        "    r_p = (ct - e * ci) / (e * ci + ct)\n",
+        MUELLER,
+    ),
+    _m(
+        "mueller_rotated_element_inverted",
+        "math core",
+        "an element at angle θ is built as C(θ) M₀ C(−θ): its axis at −θ",
+        "nesp_s2l2/mueller.py",
+        "    return rotator(-angle) @ element @ rotator(angle)\n",
+        "    return rotator(angle) @ element @ rotator(-angle)\n",
+        MUELLER,
+    ),
+    _m(
+        "mueller_transmission_without_eta",
+        "math core",
+        "the transmitted irradiance factor drops η: cos θ_t / cos θ_i",
+        "nesp_s2l2/mueller.py",
+        "e * ct / torch.where(none, 1, ci)",
+        "ct / torch.where(none, 1, ci)",
+        MUELLER,
+    ),
+    _m(
+        "mueller_incident_frame_z_sign_dropped",
+        "math core",
+        "the incident s/p frame takes z = ω_i (towards the light) instead of the direction of "
+        "travel −ω_i (right-handed still: y flips with z)",
+        "nesp_s2l2/mueller.py",
+        "frame_from_columns(s, y_in, direction_in)",
+        "frame_from_columns(s, -y_in, -direction_in)",
+        MUELLER,
     ),
     _m(
         "sampler_bins_off_by_one",

@@ -11,7 +11,9 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "nesp_s2l2"
 LAYER = {
-    **dict.fromkeys(("frames", "s2l2", "stokes", "sky", "rotations", "_checks"), 0),
+    **dict.fromkeys(
+        ("frames", "s2l2", "stokes", "sky", "rotations", "_checks", "mueller", "mueller_table"), 0
+    ),
     **dict.fromkeys(("io", "viz", "data"), 1),
     **dict.fromkeys(("envmap", "fields", "render"), 2),
     "model": 3,
