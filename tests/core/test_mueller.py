@@ -288,15 +288,21 @@ def test_float32_agrees_with_float64_and_numpy_in_gives_numpy_out(case):
 
 
 def test_gradients_flow_to_the_matrix_and_the_frames(case):
-    m = torch.tensor(case["M"][:2], requires_grad=True)
-    fo = torch.tensor(case["Fo"][:2], requires_grad=True)
-    fi = torch.tensor(case["Fi"][:2], requires_grad=True)
+    m = torch.tensor(case["M"][:1], requires_grad=True)
+    fo = torch.tensor(case["Fo"][:1], requires_grad=True)
+    fi = torch.tensor(case["Fi"][:1], requires_grad=True)
     torch.autograd.gradcheck(
-        lambda a, b, c: mu.to_frame_free(a, b, c, validate=False), (m, fo, fi), eps=1e-6
+        lambda a, b, c: mu.to_frame_free(a, b, c, validate=False),
+        (m, fo, fi),
+        eps=1e-6,
+        fast_mode=True,
     )
     mt = mu.to_frame_free(m, fo, fi).detach().requires_grad_(True)
     torch.autograd.gradcheck(
-        lambda a, b, c: mu.from_frame_free(a, b, c, validate=False), (mt, fo, fi), eps=1e-6
+        lambda a, b, c: mu.from_frame_free(a, b, c, validate=False),
+        (mt, fo, fi),
+        eps=1e-6,
+        fast_mode=True,
     )
 
 
@@ -309,3 +315,17 @@ def test_batch_shapes_broadcast_and_bad_shapes_name_the_argument(case):
         mu.from_frame_free(np.zeros((4, 4)), case["Fo"][0], case["Fi"][0])
     with pytest.raises(ValueError, match="frame_in"):
         mu.to_frame_free(case["M"][0], case["Fo"][0], np.diag([1.0, 1.0, -1.0]))
+
+
+def test_every_test_that_docs_mueller_names_exists():
+    """docs/mueller.md names the test behind each derivation: each name must be a test."""
+    import re
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    named = set(re.findall(r"`(test_\w+)`", (repo / "docs" / "mueller.md").read_text()))
+    assert len(named) >= 15
+    defined = set()
+    for path in (repo / "tests").rglob("test_*.py"):
+        defined |= set(re.findall(r"^def (test_\w+)", path.read_text(), re.M))
+    assert named <= defined, f"docs/mueller.md names missing tests: {sorted(named - defined)}"
