@@ -41,7 +41,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="run folder (config.yaml + checkpoints/); give it twice to compare two runs",
     )
     parser.add_argument("--port", type=int, default=8080, help="port (the next free one if taken)")
-    parser.add_argument("--host", default="0.0.0.0", help="address to listen on")
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0 serves every "
+        "network interface, so anyone who can reach this machine sees the viewer; from another "
+        "machine prefer an SSH tunnel: ssh -L 8080:localhost:8080 <host>)",
+    )
     parser.add_argument(
         "--levels",
         type=positive_int,

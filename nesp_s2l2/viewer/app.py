@@ -78,7 +78,7 @@ class ViewerApp:
     def __init__(
         self,
         runs: list[ViewerRun],
-        host: str = "0.0.0.0",
+        host: str = "127.0.0.1",
         port: int = 8080,
         levels: tuple[int, ...] = (32, 64),
         chunk: int = 16384,

@@ -73,3 +73,14 @@ def test_ctrl_c_stops_the_server(monkeypatch, capsys):
     assert f"http://localhost:{port}" in out and "stopping" in out
     with socket.socket() as s:
         s.bind(("127.0.0.1", port))  # the server let go of its port
+
+
+def test_the_viewer_listens_on_this_machine_only_unless_told():
+    """No --host: the loopback address (a viewer on 0.0.0.0 is open to the whole network)."""
+    import inspect
+
+    from nesp_s2l2.viewer.app import ViewerApp
+
+    assert view_cli.build_parser().parse_args(["--run", "r"]).host == "127.0.0.1"
+    assert view_cli.build_parser().parse_args(["--run", "r", "--host", "0.0.0.0"]).host == "0.0.0.0"
+    assert inspect.signature(ViewerApp).parameters["host"].default == "127.0.0.1"
