@@ -29,7 +29,19 @@ import torch
 from nesp_s2l2.data.rays import opencv_to_opengl
 from nesp_s2l2.data.types import Intrinsics
 
-__all__ = ["CAMERA_MODELS", "CAMERA_CONVENTIONS", "frame_pose", "frame_intrinsics", "frame_size"]
+__all__ = [
+    "CAMERA_MODELS",
+    "CAMERA_CONVENTIONS",
+    "POSE_TOL",
+    "check_camera_pose",
+    "frame_pose",
+    "frame_intrinsics",
+    "frame_size",
+]
+
+#: Largest |RᵀR − I| accepted in a camera-to-world rotation (COLMAP and Blender poses are
+#: orthonormal to ~1e-7; text exports with 6 digits to ~1e-5).
+POSE_TOL = 1e-3
 
 CAMERA_MODELS = ("PINHOLE", "SIMPLE_PINHOLE", "OPENCV")
 CAMERA_CONVENTIONS = ("opengl", "opencv")
@@ -50,6 +62,26 @@ def _where(path: Path, frame: dict[str, Any]) -> str:
     return f"{path}: frame {frame.get('file_path', '?')!r}"
 
 
+def check_camera_pose(c2w: torch.Tensor, where: str) -> torch.Tensor:
+    """Raise one line naming ``where`` unless ``c2w`` is a finite ``(4, 4)`` camera-to-world
+    matrix whose rotation block is orthonormal within :data:`POSE_TOL`; returns ``c2w``."""
+    if not bool(torch.isfinite(c2w).all()):
+        bad = torch.nonzero(~torch.isfinite(c2w))[0].tolist()
+        value = float(c2w[bad[0], bad[1]])
+        raise ValueError(
+            f"{where}: transform_matrix has a non-finite entry ({value} at row {bad[0]}, "
+            f"column {bad[1]})"
+        )
+    rot = c2w[:3, :3]
+    err = float((rot.T @ rot - torch.eye(3, dtype=rot.dtype)).abs().max())
+    if err > POSE_TOL:
+        raise ValueError(
+            f"{where}: transform_matrix's rotation is not orthonormal (max |RᵀR − I| = "
+            f"{err:.3g} > {POSE_TOL:g}; a scaled or sheared camera?)"
+        )
+    return c2w
+
+
 def frame_pose(path: Path, doc: dict[str, Any], frame: dict[str, Any]) -> torch.Tensor:
     """``(4, 4)`` float64 OpenGL camera-to-world matrix of a frame."""
     where = _where(path, frame)
@@ -61,6 +93,7 @@ def frame_pose(path: Path, doc: dict[str, Any], frame: dict[str, Any]) -> torch.
         raise ValueError(f"{where}: transform_matrix is not a 4x4 matrix of numbers") from exc
     if tuple(c2w.shape) != (4, 4):
         raise ValueError(f"{where}: transform_matrix is not 4x4 (shape {tuple(c2w.shape)})")
+    check_camera_pose(c2w, where)
     convention = _get(doc, frame, "camera_convention") or "opengl"
     if convention not in CAMERA_CONVENTIONS:
         raise ValueError(

@@ -254,6 +254,39 @@ def test_camera_file_errors_name_file_and_frame(tmp_path, change, message):
         load_dataset(tmp_path)
 
 
+@pytest.mark.parametrize(
+    ("pose", "message"),
+    [
+        ("nan", r"non-finite entry \(nan at row 0, column 3\)"),
+        ("scaled", r"rotation is not orthonormal \(max \|RᵀR − I\| = 0\.21"),
+    ],
+)
+def test_a_bad_camera_pose_is_one_line_naming_file_and_frame(tmp_path, capsys, pose, message):
+    """A NaN or a scaled rotation in one frame's transform_matrix stops the load at once,
+    naming the file and the frame (it once became an IndexError deep in the sampler)."""
+    _exr(tmp_path, "v0")
+    _exr(tmp_path, "v1")
+    bad = np.eye(4)
+    if pose == "nan":
+        bad[0, 3] = float("nan")
+    else:
+        bad[:3, :3] *= 1.1
+    doc = {
+        "camera_angle_x": 0.7,
+        "frames": [
+            {"file_path": "v0", "transform_matrix": np.eye(4).tolist()},
+            {"file_path": "v1", "transform_matrix": bad.tolist()},
+        ],
+    }
+    _write(tmp_path, doc)
+    with pytest.raises(ValueError, match=r"transforms\.json: frame 'v1': transform_matrix") as err:
+        load_dataset(tmp_path)
+    assert "\n" not in str(err.value)
+    import re
+
+    assert re.search(message, str(err.value)), str(err.value)
+
+
 def test_mask_and_mosaic_errors_name_the_file(tmp_path):
     import imageio.v3 as iio
 

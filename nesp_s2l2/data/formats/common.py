@@ -369,10 +369,13 @@ def opencv_view(
     """A :class:`View` of an OpenCV camera-to-world ``(4, 4)`` (x right, y down, z forward),
     ``size`` = (width, height)."""
     from nesp_s2l2.data.rays import opencv_to_opengl
+    from nesp_s2l2.data.transforms import check_camera_pose
 
+    c2w = torch.from_numpy(np.asarray(c2w_opencv, dtype=np.float64))
+    check_camera_pose(c2w, f"view {name!r}")
     return View(
         name=name,
-        c2w=opencv_to_opengl(torch.from_numpy(np.asarray(c2w_opencv, dtype=np.float64))),
+        c2w=opencv_to_opengl(c2w),
         width=size[0],
         height=size[1],
         fov_x=fov_x_of(intr, size[0]),
