@@ -296,7 +296,8 @@ def linear_retarder(angle: torch.Tensor | float, phase: torch.Tensor | float) ->
     """Linear retarder: fast axis at ``angle`` from x towards y, retardance ``phase``.
 
     At angle 0 it is Mitsuba's ``mueller.linear_retarder(phase)``:
-    s2' = cos δ s2 − sin δ s3, s3' = sin δ s2 + cos δ s3 (Jones diag(1, e^{iδ})).
+    s2' = cos δ s2 + sin δ s3, s3' = −sin δ s2 + cos δ s3: Jones diag(1, e^{iδ}) with
+    C + iD = conj(J₁₁) J₂₂, the rule the Fresnel matrices follow.
 
     Args:
         angle, phase: ``(...)`` radians, broadcast together. Returns: ``(..., 4, 4)``.
@@ -307,7 +308,7 @@ def linear_retarder(angle: torch.Tensor | float, phase: torch.Tensor | float) ->
     c, s = torch.cos(delta), torch.sin(delta)
     one, zero = torch.ones_like(c), torch.zeros_like(c)
     base = _stack4(
-        [[one, zero, zero, zero], [zero, one, zero, zero], [zero, zero, c, -s], [zero, zero, s, c]]
+        [[one, zero, zero, zero], [zero, one, zero, zero], [zero, zero, c, s], [zero, zero, -s, c]]
     )
     return _rotated_element(theta, base)
 
@@ -401,10 +402,11 @@ def fresnel_transmission(cos_theta_i: torch.Tensor, eta: float | torch.Tensor) -
 
     The amplitude coefficients t_s, t_p times the irradiance factor η cos θ_t / cos θ_i, so
     that reflection and transmission add up to 1 for unpolarized light (s0 row: R + T = 1).
-    Radiance picks up a further 1/η² across the interface (not included here; Mitsuba's
-    ``dielectric`` applies it in radiance mode). Zero beyond the critical angle. Equal to
-    Mitsuba's ``mueller.specular_transmission`` (same s/p basis up to a 180° turn of x); the
-    amplitudes are conjugated like in :func:`fresnel_reflection` (a no-op for real t_s, t_p).
+    Radiance picks up a further (n_t/n_i)² = η² across the interface (L/n² is conserved;
+    not included here; Mitsuba's ``dielectric`` applies it in radiance mode as η_ti²). Zero
+    beyond the critical angle. Equal to Mitsuba's ``mueller.specular_transmission`` (same s/p
+    basis up to a 180° turn of x); the amplitudes are conjugated like in
+    :func:`fresnel_reflection` (a no-op for real t_s, t_p).
 
     Args:
         cos_theta_i: ``(...)`` in [0, 1]; eta: real, scalar or ``(...)``.

@@ -620,6 +620,25 @@ MUTANTS: list[Mutant] = [
         MUELLER,
     ),
     _m(
+        "mueller_retarder_s3_sign",
+        "math core",
+        "linear_retarder couples s2 and s3 with the other sign (Mitsuba's retarder at −δ)",
+        "nesp_s2l2/mueller.py",
+        "[zero, zero, c, s], [zero, zero, -s, c]]",
+        "[zero, zero, c, -s], [zero, zero, s, c]]",
+        ("tests/data_gen/test_datagen_mueller.py",),
+    ),
+    _m(
+        "mitsuba_mueller_incident_basis_z_sign",
+        "data generation",
+        "Mitsuba's incident Stokes basis read as the Duff frame of ω_i, not of −ω_i (the "
+        "direction the incident light travels)",
+        "data_gen/mueller.py",
+        "return np.asarray(duff_frame(-wi)), np.asarray(duff_frame(wo))",
+        "return np.asarray(duff_frame(wi)), np.asarray(duff_frame(wo))",
+        ("tests/data_gen/test_datagen_mueller.py",),
+    ),
+    _m(
         "sampler_bins_off_by_one",
         "renderer",
         "packed samples sit one bin further along the ray than the bins tested for occupancy",
