@@ -7,11 +7,11 @@ errors by distance from the singular sets (nesp_s2l2.experiments.mueller_interp)
 ``--evaluator mitsuba`` evaluates Mitsuba 3's BSDF (data_gen.mueller.bsdf_mueller);
 ``--evaluator analytic`` a pure-library Fresnel-lobe pBRDF.
 
-    python scripts/mueller_interp.py --bsdf pplastic --evaluator mitsuba
-    python scripts/mueller_interp.py --bsdf roughconductor --evaluator mitsuba --storage-bench
+    python scripts/mueller_interp.py --bsdf pplastic --wi pole
+    python scripts/mueller_interp.py --bsdf roughconductor --wi plane --storage-bench
 
-Writes results/mueller_interp/mueller_interp_<evaluator>_<bsdf>.{json,md,png}; with
-``--figure PATH`` the figure goes to PATH (e.g. docs/figures/mueller_interp_pplastic.png).
+Writes results/mueller_interp/mueller_interp_<evaluator>_<bsdf>_<wi>.{json,md,png}; with
+``--figure PATH`` the figure goes to PATH (e.g. docs/figures/mueller_interp_pplastic_pole.png).
 """
 
 from __future__ import annotations
@@ -63,11 +63,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/mueller_interp", help="(default: %(default)s)")
     parser.add_argument("--figure", default=None, help="figure path (default: in --out)")
     parser.add_argument("--tilt", type=float, default=40.0, help="normal tilt, deg (%(default)s)")
+    parser.add_argument(
+        "--wi",
+        choices=("pole", "plane", "fixed"),
+        default="pole",
+        help="set-up (i)'s ω_i: "
+        "specular lobe on the θφ pole, on the Duff seam, or θ 30° (default: %(default)s)",
+    )
     parser.add_argument("--storage-bench", action="store_true", help="time compact vs full")
     args = parser.parse_args(argv)
     fn = build_evaluator(args.evaluator, args.bsdf)
-    spec = StudySpec(tilt_deg=args.tilt)
-    label = f"{args.evaluator}_{args.bsdf}"
+    spec = StudySpec(tilt_deg=args.tilt, wi_mode=args.wi)
+    label = f"{args.evaluator}_{args.bsdf}_{args.wi}"
     results = run_study(fn, spec)
     extra = {"replaced_non_finite_pairs": getattr(fn, "replaced", 0)}
     if args.storage_bench:

@@ -75,6 +75,9 @@ FREE_METHODS = ("frame_free", "frame_free_renorm")
 BIN_EDGES_DEG = (0.0, 1.0, 2.0, 5.0, 10.0, 30.0, 180.0)
 BIN_LABELS = ("0-1°", "1-2°", "2-5°", "5-10°", "10-30°", ">30°")
 D = torch.float64
+WI_MODES = ("fixed", "pole", "plane")
+#: Queries whose exact ‖M‖_F is at least this share of the largest node norm count as lit.
+LIT_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,11 @@ class StudySpec:
     """Sizes of the study. Grid steps are 90°/(n_theta − 1) in θ and 360°/n_phi in φ."""
 
     tilt_deg: float = 40.0
+    #: ω_i of set-up (i): "fixed" (wi_theta_deg, wi_phi_deg), "pole" (its mirror direction is
+    #: the world pole, so the specular lobe sits on the θφ singularity) or "plane" (its mirror
+    #: direction lies on the world xy-plane where the Duff frame's jump turns Stokes vectors
+    #: by 180°, so the lobe sits on the Duff seam at its strongest).
+    wi_mode: str = "fixed"
     wi_theta_deg: float = 30.0
     wi_phi_deg: float = 0.0
     grid1: tuple[int, int] = (19, 72)  # set-up (i) ω_o grid: 5° steps
@@ -94,6 +102,8 @@ class StudySpec:
     world_yaw_deg: float = 0.0  # an extra world rotation about world z (moves no singular set)
 
     def __post_init__(self) -> None:
+        if self.wi_mode not in WI_MODES:
+            raise ValueError(f"wi_mode: expected one of {WI_MODES}, got {self.wi_mode!r}")
         if not 0.0 <= self.tilt_deg < 90.0:
             raise ValueError(f"tilt_deg: expected a value in [0, 90), got {self.tilt_deg!r}")
         if not 0.0 <= self.wi_theta_deg < 90.0:
@@ -127,6 +137,7 @@ class SetupResult:
     is_map: torch.Tensor
     map_shape: tuple[int, int] | None
     scale: float
+    exact_norm: torch.Tensor  # (Q,) ‖M_exact‖_F / scale
     pairs: int
     seconds: dict[str, float] = field(default_factory=dict)
     invariance: float = 0.0
@@ -209,8 +220,9 @@ def _evaluate(
     fn: MuellerFunction,
     wi: torch.Tensor,
     wo: torch.Tensor,
-) -> tuple[dict[str, torch.Tensor], float, dict[str, float]]:
-    """Absolute Frobenius errors per method; returns (errors, frame-free invariance, seconds)."""
+) -> tuple[dict[str, torch.Tensor], float, dict[str, float], torch.Tensor]:
+    """Absolute Frobenius errors per method; returns (errors, frame-free invariance, seconds,
+    ‖M_exact‖_F per query)."""
     errors: dict[str, torch.Tensor] = {}
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -236,7 +248,7 @@ def _evaluate(
     # The frame-free result must not depend on the storage frame field.
     m_tp = table_by_field["theta_phi"].lookup(wi, wo, "frame_free", q_in, q_out)[0]
     m_duff = ref.lookup(wi, wo, "frame_free", q_in, q_out)[0]
-    return errors, float((m_tp - m_duff).abs().max()), seconds
+    return errors, float((m_tp - m_duff).abs().max()), seconds, torch.linalg.matrix_norm(exact)
 
 
 def _tables(
@@ -257,15 +269,41 @@ def _tables(
     return {"duff": duff, "theta_phi": tp}, time.perf_counter() - t0
 
 
+def _mirror(d: torch.Tensor) -> torch.Tensor:
+    """The mirror direction of local ``d`` about the normal +z."""
+    return torch.stack((-d[0], -d[1], d[2]))
+
+
+def incident_direction(spec: StudySpec) -> torch.Tensor:
+    """Local ω_i ``(3,)`` of set-up (i) for ``spec.wi_mode``.
+
+    The Duff frames on the two sides of the world xy-plane, at world azimuth a, differ by a
+    turn of π − 2a about z, which turns Stokes vectors by 4a: the seam vanishes at a = 0°,
+    90°, … and flips the linear polarization (a 180° turn of (s1, s2)) at a = 45°, 135°, ….
+    "plane" mirrors the plane direction at one of those four azimuths that lies highest over
+    the tilted surface.
+    """
+    if spec.wi_mode == "fixed":
+        return _sph(
+            torch.tensor(math.radians(spec.wi_theta_deg), dtype=D),
+            torch.tensor(math.radians(spec.wi_phi_deg), dtype=D),
+        )
+    to_world = spec.to_world
+    if spec.wi_mode == "pole":
+        pole = to_world.T @ torch.tensor([0.0, 0.0, 1.0], dtype=D)
+        return _mirror(pole if float(pole[2]) > 0 else -pole)
+    azimuths = torch.deg2rad(torch.tensor([45.0, 135.0, 225.0, 315.0], dtype=D))
+    on_plane = torch.stack((azimuths.cos(), azimuths.sin(), torch.zeros_like(azimuths)), -1)
+    local = on_plane @ to_world  # rows: to_worldᵀ · d
+    return _mirror(local[int(local[:, 2].argmax())])
+
+
 def run_setup(fn: MuellerFunction, spec: StudySpec, setup: str) -> SetupResult:
     """Run set-up ``"i"`` (fixed ω_i) or ``"ii"`` (grid over both)."""
     g = torch.Generator().manual_seed(spec.seed)
     to_world = spec.to_world
     if setup == "i":
-        wi_dir = _sph(
-            torch.tensor(math.radians(spec.wi_theta_deg), dtype=D),
-            torch.tensor(math.radians(spec.wi_phi_deg), dtype=D),
-        )
+        wi_dir = incident_direction(spec)
         grid_in = DirectionGrid.single(wi_dir)
         grid_out = DirectionGrid.hemisphere(*spec.grid1)
         n_t, n_p = spec.map1
@@ -291,7 +329,7 @@ def run_setup(fn: MuellerFunction, spec: StudySpec, setup: str) -> SetupResult:
     else:
         raise ValueError(f"setup: expected 'i' or 'ii', got {setup!r}")
     tables, build_s = _tables(fn, grid_in, grid_out, to_world)
-    errors, invariance, seconds = _evaluate(tables, fn, wi, wo)
+    errors, invariance, seconds, exact_norm = _evaluate(tables, fn, wi, wo)
     seconds["tabulate"] = build_s
     duff = tables["duff"]
     assert duff.mueller is not None
@@ -310,6 +348,7 @@ def run_setup(fn: MuellerFunction, spec: StudySpec, setup: str) -> SetupResult:
         is_map=is_map,
         map_shape=map_shape,
         scale=scale,
+        exact_norm=exact_norm / scale,
         pairs=grid_in.size * grid_out.size,
         seconds=seconds,
         invariance=invariance,
@@ -337,18 +376,22 @@ def binned_table(result: SetupResult) -> dict[str, Any]:
     out: dict[str, Any] = {"bins": {}, "ratio_within_5deg": {}, "checks": {}}
     for set_name, dist in (("theta_phi", result.dist_theta_phi), ("duff", result.dist_duff)):
         out["bins"][set_name] = {m: _bin_stats(e, dist) for m, e in result.errors.items()}
-        near = dist < 5.0
-        own = result.errors[set_name][near]
-        out["ratio_within_5deg"][set_name] = {
-            f"{set_name}/{free}": {
-                "median_ratio": float(own.median() / result.errors[free][near].median()),
-                "p95_ratio": float(
-                    torch.quantile(own, 0.95) / torch.quantile(result.errors[free][near], 0.95)
-                ),
-                "n": int(near.sum()),
-            }
-            for free in FREE_METHODS
-        }
+        ratios = {}
+        for subset, sel in (
+            ("all", dist < 5.0),
+            ("lit", (dist < 5.0) & (result.exact_norm >= LIT_SHARE)),
+        ):
+            if not bool(sel.any()):
+                continue
+            own = result.errors[set_name][sel]
+            for free in FREE_METHODS:
+                e_free = result.errors[free][sel]
+                ratios[f"{set_name}/{free} ({subset})"] = {
+                    "median_ratio": float(own.median() / e_free.median()),
+                    "p95_ratio": float(torch.quantile(own, 0.95) / torch.quantile(e_free, 0.95)),
+                    "n": int(sel.sum()),
+                }
+        out["ratio_within_5deg"][set_name] = ratios
     checks = {}
     for free in FREE_METHODS:
         for framed in FRAME_METHODS:
@@ -389,11 +432,14 @@ def summary_markdown(results: dict[str, SetupResult], spec: StudySpec, label: st
     ]
     for name, res in results.items():
         tab = binned_table(res)
-        desc = (
-            f"fixed ω_i (θ={spec.wi_theta_deg:g}°), ω_o grid {spec.grid1}"
-            if name == "i"
-            else f"ω_i and ω_o grids {spec.grid2}"
-        )
+        if name == "i":
+            wi_t, wi_p = _local_angles(incident_direction(spec))
+            desc = (
+                f"fixed ω_i ({spec.wi_mode}: local θ={float(wi_t):.1f}°, φ={float(wi_p):.1f}°), "
+                f"ω_o grid {spec.grid1}"
+            )
+        else:
+            desc = f"ω_i and ω_o grids {spec.grid2}"
         lines += [
             f"## Set-up ({name}): {desc}, {res.errors['frame_free'].numel()} queries, "
             f"{res.pairs} node pairs",
@@ -412,7 +458,11 @@ def summary_markdown(results: dict[str, SetupResult], spec: StudySpec, label: st
                 cells = " | ".join(f"{r['median']:.2e} / {r['p95']:.2e} (n={r['n']})" for r in rows)
                 lines.append(f"| {method} | {cells} |")
             lines.append("")
-        lines += ["Ratio frame-based / frame-free within 5° of its own singular set:", ""]
+        lines += [
+            "Ratio frame-based / frame-free within 5° of its own singular set (all queries, and "
+            f"the lit ones: exact ‖M‖_F ≥ {LIT_SHARE:g} × the largest node norm):",
+            "",
+        ]
         for ratios in tab["ratio_within_5deg"].values():
             for key, r in ratios.items():
                 lines.append(
@@ -438,12 +488,13 @@ def _local_angles(d: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
 
 def plot_study(results: dict[str, SetupResult], spec: StudySpec, label: str):  # -> Figure
     """Error maps over the ω_o hemisphere (set-up i) per method with the singular curves, and
-    median error against distance from each singular set (both set-ups)."""
+    the 95th percentile of the error against distance from each singular set (both set-ups:
+    a frame's seam corrupts the cells it crosses, a tail that medians over a whole bin hide)."""
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(15, 7.4))
-    gs = fig.add_gridspec(2, 4, height_ratios=[1.0, 1.0])
+    fig = Figure(figsize=(15, 8.2))
+    gs = fig.add_gridspec(2, 4, height_ratios=[1.0, 1.0], hspace=0.42)
     res = results["i"]
     assert res.map_shape is not None
     n_t, n_p = res.map_shape
@@ -483,12 +534,12 @@ def plot_study(results: dict[str, SetupResult], spec: StudySpec, label: str):  #
         r = results[setup]
         dist = r.dist_theta_phi if set_name == "theta_phi" else r.dist_duff
         for method, e in r.errors.items():
-            med = [row["median"] for row in _bin_stats(e, dist)]
-            ax.plot(centers, med, "o-", label=method, lw=1.3, ms=4)
+            p95 = [row["p95"] for row in _bin_stats(e, dist)]
+            ax.plot(centers, p95, "o-", label=method, lw=1.3, ms=4)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(f"distance from {set_name} singular set (deg)")
-        ax.set_title(f"set-up ({setup}): median error per bin", fontsize=9)
+        ax.set_title(f"set-up ({setup}): 95th percentile of the error per bin", fontsize=9)
         ax.grid(alpha=0.3, which="both")
         if col == 0:
             ax.set_ylabel("relative Frobenius error")

@@ -8,6 +8,7 @@ and the outputs are written atomically as JSON + markdown + figure.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
 import pytest
@@ -16,7 +17,9 @@ import torch
 from nesp_s2l2.experiments.mueller_interp import (
     StudySpec,
     binned_table,
+    incident_direction,
     run_setup,
+    singular_distances,
     write_study,
 )
 from nesp_s2l2.mueller_table import analytic_pbrdf
@@ -29,7 +32,7 @@ def test_frame_free_beats_theta_phi_frames_near_the_pole_and_is_field_independen
     # measured in local instead of world coordinates (no queries in the 0-5° bins).
     res = run_setup(analytic_pbrdf, TINY, "i")
     tab = binned_table(res)
-    ratio = tab["ratio_within_5deg"]["theta_phi"]["theta_phi/frame_free"]
+    ratio = tab["ratio_within_5deg"]["theta_phi"]["theta_phi/frame_free (all)"]
     assert ratio["n"] > 60
     assert ratio["median_ratio"] >= 10.0, ratio
     assert res.invariance < 1e-12
@@ -57,3 +60,33 @@ def test_study_writes_json_markdown_and_figure(tmp_path):
     assert set(data["setups"]) == {"i", "ii"}
     assert "0-1°" in paths["markdown"].read_text()
     assert paths["figure"].stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("mode", ["pole", "plane"])
+def test_the_incident_direction_puts_the_specular_lobe_on_the_singular_set(mode):
+    spec = StudySpec(wi_mode=mode)
+    wi = incident_direction(spec)
+    mirror = torch.stack((-wi[0], -wi[1], wi[2]))
+    assert float(wi[2]) > 0.3 and abs(float(wi.norm()) - 1) < 1e-12
+    dist_tp, dist_duff = singular_distances(mirror[None], spec.to_world)
+    assert float((dist_tp if mode == "pole" else dist_duff)[0]) < 1e-5
+    if mode == "plane":
+        world = spec.to_world @ mirror
+        azimuth = math.degrees(math.atan2(float(world[1]), float(world[0]))) % 90.0
+        assert abs(azimuth - 45.0) < 1e-9
+
+
+def test_the_duff_seam_flips_linear_polarization_at_45_degrees_and_vanishes_at_0():
+    """The claim behind wi_mode="plane": across the world xy-plane at azimuth a the Duff
+    frames turn Stokes vectors by 4a (an independent check with rotate_stokes)."""
+    from nesp_s2l2.frames import duff_frame, rotate_stokes
+
+    s = torch.tensor([1.0, 0.6, 0.3, 0.1], dtype=torch.float64)
+    for a_deg, expected in ((45.0, torch.tensor([1.0, -0.6, -0.3, 0.1])), (0.0, s), (90.0, s)):
+        a = math.radians(a_deg)
+        eps = 1e-9
+        above = torch.tensor([math.cos(a), math.sin(a), eps], dtype=torch.float64)
+        below = torch.tensor([math.cos(a), math.sin(a), -eps], dtype=torch.float64)
+        # The same light (z within 1e-9) written in the frame just above, then just below.
+        out = rotate_stokes(s, duff_frame(above), duff_frame(below), validate=False)
+        torch.testing.assert_close(out, expected.double(), atol=1e-7, rtol=0)
