@@ -9,8 +9,11 @@ With A(F) the ``(12, 4)`` matrix of S2L2 (paper Eq. 13, ``r = A(F) s``; it is
 ``nesp_s2l2.s2l2.to_s2l2`` applied to the unit Stokes vectors, so the PSH coefficient
 convention lives in one place), S2L2Inv is its transpose (Eq. 14) and
 
-    M̃ = A(F_o) · M · A(F_i)ᵀ                                   (frame-free form)
-    M  = A(F_o)ᵀ · M̃ · A(F_i)                                  (back; AᵀA = I₄)
+    M̃ = A(F_o) · M · A(F_i)ᵀ        to_s2l2_mueller(M, F_i, F_o)   (frame-free form)
+    M  = A(F_o)ᵀ · M̃ · A(F_i)       from_s2l2_mueller(M̃, F_i, F_o) (back; AᵀA = I₄)
+
+(names, argument order and shapes are the public contract of docs/interfaces.md: the
+incident frame first, as the light goes).
 
 M̃ does not change when either frame turns about its z (with M changed to match), acts on
 S2L2 vectors as M̃ · S2L2(s) = S2L2(M s), and under a global rotation R of both directions
@@ -39,8 +42,8 @@ from nesp_s2l2.s2l2 import NUM_S2L2, from_s2l2, to_s2l2
 
 __all__ = [
     "s2l2_matrix",
-    "to_frame_free",
-    "from_frame_free",
+    "to_s2l2_mueller",
+    "from_s2l2_mueller",
     "apply_frame_free",
     "apply_compact",
     "rotation_action",
@@ -81,10 +84,10 @@ def s2l2_matrix(frame: torch.Tensor, *, validate: bool = True) -> torch.Tensor:
 
 
 @array_function
-def to_frame_free(
+def to_s2l2_mueller(
     mueller: torch.Tensor,
-    frame_out: torch.Tensor,
     frame_in: torch.Tensor,
+    frame_out: torch.Tensor,
     *,
     validate: bool = True,
 ) -> torch.Tensor:
@@ -93,9 +96,10 @@ def to_frame_free(
     Args:
         mueller: ``(..., 4, 4)`` Mueller matrices from Stokes vectors in ``frame_in`` to
             Stokes vectors in ``frame_out``.
-        frame_out: ``(..., 3, 3)`` outgoing frames (z: the outgoing light's direction of travel).
         frame_in: ``(..., 3, 3)`` incident frames (z: the incident light's direction of
-            travel, −ω_i in BSDF terms). Batch shapes of all three broadcast.
+            travel, −ω_i in BSDF terms).
+        frame_out: ``(..., 3, 3)`` outgoing frames (z: the outgoing light's direction of
+            travel). Batch shapes of all three broadcast.
         validate: check values (finite matrices, orthonormal right-handed frames).
 
     Returns:
@@ -113,22 +117,22 @@ def to_frame_free(
 
 
 @array_function
-def from_frame_free(
+def from_s2l2_mueller(
     mueller_ff: torch.Tensor,
-    frame_out: torch.Tensor,
     frame_in: torch.Tensor,
+    frame_out: torch.Tensor,
     *,
     validate: bool = True,
 ) -> torch.Tensor:
     """M = A(F_o)ᵀ M̃ A(F_i): read a frame-free matrix out in any pair of frames.
 
-    Exact inverse of :func:`to_frame_free` when the frames' z are the directions M̃ was
+    Exact inverse of :func:`to_s2l2_mueller` when the frames' z are the directions M̃ was
     built at; elsewhere (an interpolated M̃) it is the orthogonal projection onto the
     Mueller matrices between those two directions.
 
     Args:
         mueller_ff: ``(..., 12, 12)`` frame-free matrices.
-        frame_out, frame_in: ``(..., 3, 3)`` frames to express the result in.
+        frame_in, frame_out: ``(..., 3, 3)`` frames to express the result in.
 
     Returns:
         ``(..., 4, 4)`` Mueller matrices from ``frame_in`` Stokes to ``frame_out`` Stokes.
@@ -170,8 +174,8 @@ def apply_frame_free(
 @array_function
 def apply_compact(
     mueller: torch.Tensor,
-    frame_out: torch.Tensor,
     frame_in: torch.Tensor,
+    frame_out: torch.Tensor,
     r: torch.Tensor,
     *,
     validate: bool = True,
@@ -180,10 +184,10 @@ def apply_compact(
 
     The compact storage of a frame-free matrix is the 4 × 4 M in frames that the table's
     directions define (16 numbers a direction pair, no frame stored); this applies it.
-    Equal to ``apply_frame_free(to_frame_free(M, F_o, F_i), r)``.
+    Equal to ``apply_frame_free(to_s2l2_mueller(M, F_i, F_o), r)``.
 
     Args:
-        mueller: ``(..., 4, 4)``; frame_out, frame_in: ``(..., 3, 3)``; r: ``(..., 12)``.
+        mueller: ``(..., 4, 4)``; frame_in, frame_out: ``(..., 3, 3)``; r: ``(..., 12)``.
 
     Returns:
         ``(..., 12)``.

@@ -21,7 +21,7 @@ Three lookups, all with the same bilinear weights in (θ, φ) of ω_i and of ω_
   the nodes) and declare the result to be in the storage frame field at the query — the usual
   practice, wrong wherever the frame field turns fast between nodes;
 - ``method="frame_free"``: interpolate M̃ = A(F_o) M A(F_i)ᵀ (:func:`nesp_s2l2.mueller.
-  to_frame_free`) and read it out with :func:`nesp_s2l2.mueller.from_frame_free` in the
+  to_s2l2_mueller`) and read it out with :func:`nesp_s2l2.mueller.from_s2l2_mueller` in the
   requested frames; the result does not depend on the storage frame field;
 - ``method="frame_free", renormalize=True``: the same with the spin-2 rows of M̃ divided by
   λ_o = |Σ_b w_b ω_o,b| and its spin-2 columns by λ_i = |Σ_a w_a ω_i,a| (the paper's

@@ -26,7 +26,7 @@ from typing import Any
 import torch
 
 from nesp_s2l2.frames import rotate_stokes, theta_phi_frame
-from nesp_s2l2.mueller import apply_compact, apply_frame_free, to_frame_free
+from nesp_s2l2.mueller import apply_compact, apply_frame_free, to_s2l2_mueller
 from nesp_s2l2.rotations import random_rotations
 from nesp_s2l2.s2l2 import to_s2l2
 
@@ -82,7 +82,7 @@ def cost_study(
     field_out = theta_phi_frame(frame_out[..., :, 2])
     stokes_field = rotate_stokes(stokes_in, frame_in, field_in)
     r_in = to_s2l2(stokes_in, frame_in)
-    mueller_ff = to_frame_free(mueller, frame_out, frame_in)
+    mueller_ff = to_s2l2_mueller(mueller, frame_in, frame_out)
 
     def cast(t: torch.Tensor) -> torch.Tensor:
         return t.to(device=device, dtype=dtype).contiguous()
@@ -99,7 +99,7 @@ def cost_study(
 
     ways: dict[str, Callable[[], torch.Tensor]] = {
         "frame_free": lambda: apply_frame_free(mff, r, validate=False),
-        "compact": lambda: apply_compact(m, fo, fi, r, validate=False),
+        "compact": lambda: apply_compact(m, fi, fo, r, validate=False),
         "frame_based": frame_based,
     }
     with torch.no_grad():

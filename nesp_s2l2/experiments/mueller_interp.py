@@ -6,7 +6,7 @@ directions, normal +z, frame_in z = −ω_i, frame_out z = ω_o) is tabulated on
 
 - ``theta_phi``: 4 × 4 entries interpolated in θφ frames (singular at the world poles ±ẑ);
 - ``duff``: the same in Duff frames (singular across the world xy-plane);
-- ``frame_free``: M̃ = A(F_o) M A(F_i)ᵀ interpolated, read out with from_frame_free;
+- ``frame_free``: M̃ = A(F_o) M A(F_i)ᵀ interpolated, read out with from_s2l2_mueller;
 - ``frame_free_renorm``: the same with the spin-2 rows/columns renormalized.
 
 Error: ‖M_interp − M_exact‖_F with both in the SAME pair of frames (the lookup's output frames;

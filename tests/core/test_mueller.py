@@ -83,7 +83,7 @@ def test_s2l2_matrix_is_eq13_column_by_column_and_its_transpose_is_the_inverse(c
 
 def test_frame_free_form_acts_as_stokes_pushed_through_explicit_frames(case):
     """M̃ · S2L2(s; F_i) = S2L2(M s; F_o), S2L2 from the independent closed form."""
-    mt = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
+    mt = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
     assert mt.shape == (16, 12, 12)
     lhs = mu.apply_frame_free(mt, oracle_s2l2(case["s"], case["Fi"]))
     rhs = oracle_s2l2((case["M"] @ case["s"][..., None])[..., 0], case["Fo"])
@@ -91,13 +91,13 @@ def test_frame_free_form_acts_as_stokes_pushed_through_explicit_frames(case):
 
 
 def test_action_on_any_other_vector_projects_it_first(case):
-    mt = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
+    mt = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
     inner = (case["M"] @ from_s2l2(case["r"], case["Fi"])[..., None])[..., 0]
     np.testing.assert_allclose(
         mu.apply_frame_free(mt, case["r"]), to_s2l2(inner, case["Fo"]), atol=TOL
     )
     np.testing.assert_allclose(
-        mu.apply_compact(case["M"], case["Fo"], case["Fi"], case["r"]),
+        mu.apply_compact(case["M"], case["Fi"], case["Fo"], case["r"]),
         mu.apply_frame_free(mt, case["r"]),
         atol=TOL,
     )
@@ -111,13 +111,17 @@ def test_frame_invariance_under_turns_about_either_z(frame_in, frame_out, psi_in
     g_in, g_out = frame_in @ rz(psi_in), frame_out @ rz(psi_out)
     m_turned = turn_matrix(psi_out) @ m @ turn_matrix(psi_in).T
     np.testing.assert_allclose(
-        mu.to_frame_free(m_turned, g_out, g_in), mu.to_frame_free(m, frame_out, frame_in), atol=TOL
+        mu.to_s2l2_mueller(m_turned, g_in, g_out),
+        mu.to_s2l2_mueller(m, frame_in, frame_out),
+        atol=TOL,
     )
 
 
 def test_round_trip_rank_and_norm(case):
-    mt = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
-    np.testing.assert_allclose(mu.from_frame_free(mt, case["Fo"], case["Fi"]), case["M"], atol=TOL)
+    mt = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
+    np.testing.assert_allclose(
+        mu.from_s2l2_mueller(mt, case["Fi"], case["Fo"]), case["M"], atol=TOL
+    )
     assert (np.linalg.matrix_rank(mt, tol=1e-9) <= 4).all()
     np.testing.assert_allclose(
         np.linalg.norm(mt, axis=(-2, -1)), np.linalg.norm(case["M"], axis=(-2, -1)), rtol=TOL
@@ -134,27 +138,27 @@ def test_composition_holds_exactly_when_the_intermediate_direction_is_shared(cas
     psi = 0.9
     f_mid_turned = f_mid @ rz(psi)  # same direction, another frame
     m1, m2 = case["M"], rng.normal(size=(16, 4, 4))
-    m1t = mu.to_frame_free(m1, f_mid, case["Fi"])
-    m2t = mu.to_frame_free(m2, case["Fo"], f_mid_turned)
+    m1t = mu.to_s2l2_mueller(m1, case["Fi"], f_mid)
+    m2t = mu.to_s2l2_mueller(m2, f_mid_turned, case["Fo"])
     physical = m2 @ turn_matrix(psi) @ m1
     np.testing.assert_allclose(
-        m2t @ m1t, mu.to_frame_free(physical, case["Fo"], case["Fi"]), atol=TOL
+        m2t @ m1t, mu.to_s2l2_mueller(physical, case["Fi"], case["Fo"]), atol=TOL
     )
     # An intermediate direction that is not shared: M̃₂ M̃₁ is not the composite of anything
     # the two matrices describe (the Gram factor of docs/conventions.md enters).
     other = random_rotations(rng, 16)
-    m2t_elsewhere = mu.to_frame_free(m2, case["Fo"], other)
+    m2t_elsewhere = mu.to_s2l2_mueller(m2, other, case["Fo"])
     gap = np.linalg.norm(
-        m2t_elsewhere @ m1t - mu.to_frame_free(m2 @ m1, case["Fo"], case["Fi"]), axis=(-2, -1)
+        m2t_elsewhere @ m1t - mu.to_s2l2_mueller(m2 @ m1, case["Fi"], case["Fo"]), axis=(-2, -1)
     )
     assert (gap > 1e-3).all()
 
 
 def test_pseudo_inverse_swaps_the_frames(case):
-    mt = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
+    mt = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
     np.testing.assert_allclose(
         np.linalg.pinv(mt),
-        mu.to_frame_free(np.linalg.pinv(case["M"]), case["Fi"], case["Fo"]),
+        mu.to_s2l2_mueller(np.linalg.pinv(case["M"]), case["Fo"], case["Fi"]),
         atol=1e-10,
     )
 
@@ -168,8 +172,8 @@ def test_a_global_rotation_acts_by_one_orthogonal_matrix(case):
     np.testing.assert_allclose(q[:, 0, 0], 1, atol=TOL)
     np.testing.assert_allclose(q[:, 11, 11], 1, atol=TOL)
     np.testing.assert_allclose(q[:, 1:11, [0, 11]], 0, atol=TOL)
-    mt = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
-    rotated = mu.to_frame_free(case["M"], rot @ case["Fo"], rot @ case["Fi"])
+    mt = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
+    rotated = mu.to_s2l2_mueller(case["M"], rot @ case["Fi"], rot @ case["Fo"])
     np.testing.assert_allclose(rotated, q @ mt @ np.swapaxes(q, -1, -2), atol=TOL)
     # A representation: Q(R₁R₂) = Q(R₁)Q(R₂).
     np.testing.assert_allclose(mu.rotation_action(rot[:8] @ rot[8:]), q[:8] @ q[8:], atol=TOL)
@@ -229,7 +233,7 @@ def test_reflection_at_brewster_leaves_only_the_s_wave_in_world_terms():
     theta_b = math.atan(eta)
     _, d_in, d_out, frame_in, frame_out = _reflection_geometry(theta_b)
     m = mu.fresnel_reflection(np.array([math.cos(theta_b)]), eta)[0]
-    mt = mu.to_frame_free(m, frame_out, frame_in)
+    mt = mu.to_s2l2_mueller(m, frame_in, frame_out)
     unpolarized = np.array([1.0, 0, 0, 0])
     r_out = mu.apply_frame_free(mt, oracle_s2l2(unpolarized, frame_in))
     x = unit(np.cross(d_out, [0.3, 1.0, 0.2]))
@@ -276,12 +280,12 @@ def test_fresnel_rejects_a_cosine_outside_the_unit_interval():
 
 
 def test_float32_agrees_with_float64_and_numpy_in_gives_numpy_out(case):
-    mt64 = mu.to_frame_free(case["M"], case["Fo"], case["Fi"])
+    mt64 = mu.to_s2l2_mueller(case["M"], case["Fi"], case["Fo"])
     assert isinstance(mt64, np.ndarray)
-    mt32 = mu.to_frame_free(
+    mt32 = mu.to_s2l2_mueller(
         torch.tensor(case["M"], dtype=torch.float32),
-        torch.tensor(case["Fo"], dtype=torch.float32),
         torch.tensor(case["Fi"], dtype=torch.float32),
+        torch.tensor(case["Fo"], dtype=torch.float32),
     )
     assert mt32.dtype == torch.float32
     np.testing.assert_allclose(mt32.numpy(), mt64, atol=1e-5)
@@ -292,14 +296,14 @@ def test_gradients_flow_to_the_matrix_and_the_frames(case):
     fo = torch.tensor(case["Fo"][:1], requires_grad=True)
     fi = torch.tensor(case["Fi"][:1], requires_grad=True)
     torch.autograd.gradcheck(
-        lambda a, b, c: mu.to_frame_free(a, b, c, validate=False),
+        lambda a, b, c: mu.to_s2l2_mueller(a, c, b, validate=False),
         (m, fo, fi),
         eps=1e-6,
         fast_mode=True,
     )
-    mt = mu.to_frame_free(m, fo, fi).detach().requires_grad_(True)
+    mt = mu.to_s2l2_mueller(m, fi, fo).detach().requires_grad_(True)
     torch.autograd.gradcheck(
-        lambda a, b, c: mu.from_frame_free(a, b, c, validate=False),
+        lambda a, b, c: mu.from_s2l2_mueller(a, c, b, validate=False),
         (mt, fo, fi),
         eps=1e-6,
         fast_mode=True,
@@ -307,14 +311,14 @@ def test_gradients_flow_to_the_matrix_and_the_frames(case):
 
 
 def test_batch_shapes_broadcast_and_bad_shapes_name_the_argument(case):
-    mt = mu.to_frame_free(case["M"][0], case["Fo"][:, None], case["Fi"][None, :3])
+    mt = mu.to_s2l2_mueller(case["M"][0], case["Fi"][None, :3], case["Fo"][:, None])
     assert mt.shape == (16, 3, 12, 12)
     with pytest.raises(ValueError, match="mueller"):
-        mu.to_frame_free(np.zeros((3, 3)), case["Fo"][0], case["Fi"][0])
+        mu.to_s2l2_mueller(np.zeros((3, 3)), case["Fi"][0], case["Fo"][0])
     with pytest.raises(ValueError, match="mueller_ff"):
-        mu.from_frame_free(np.zeros((4, 4)), case["Fo"][0], case["Fi"][0])
+        mu.from_s2l2_mueller(np.zeros((4, 4)), case["Fi"][0], case["Fo"][0])
     with pytest.raises(ValueError, match="frame_in"):
-        mu.to_frame_free(case["M"][0], case["Fo"][0], np.diag([1.0, 1.0, -1.0]))
+        mu.to_s2l2_mueller(case["M"][0], np.diag([1.0, 1.0, -1.0]), case["Fo"][0])
 
 
 def test_every_test_that_docs_mueller_names_exists():

@@ -143,7 +143,7 @@ EVAL_BSDFS = {
 
 
 def _frame_free(m, f_out, f_in) -> np.ndarray:
-    return np.asarray(nm.to_frame_free(m, f_out, f_in))
+    return np.asarray(nm.to_s2l2_mueller(m, f_in, f_out))
 
 
 def _assert_same_frame_free(a: np.ndarray, b: np.ndarray, scale: float) -> None:

@@ -15,7 +15,7 @@ import torch
 
 from nesp_s2l2.experiments import mueller_render as mr
 from nesp_s2l2.frames import duff_frame, theta_phi_frame
-from nesp_s2l2.mueller import to_frame_free
+from nesp_s2l2.mueller import to_s2l2_mueller
 from nesp_s2l2.mueller_table import DirectionGrid, MuellerTable
 
 VIEW = mr.SphereView(width=8, height=8, supersample=1)
@@ -63,7 +63,7 @@ def test_lambert_constant_and_linear_environment_closed_forms():
 def _ff_exact(fn):
     def ff(wi, wo):
         f_in, f_out = theta_phi_frame(-wi), theta_phi_frame(wo)
-        return to_frame_free(fn(wi, wo, f_in, f_out), f_out, f_in)
+        return to_s2l2_mueller(fn(wi, wo, f_in, f_out), f_in, f_out)
 
     return ff
 
