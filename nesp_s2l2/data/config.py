@@ -10,9 +10,9 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, Field, model_validator
 
 from nesp_s2l2.data.dofp import PATTERNS
-from nesp_s2l2.data.formats import DETECT_ORDER
-from nesp_s2l2.data.loaders import IMAGE_KEYS
+from nesp_s2l2.data.formats import DETECT_ORDER, reader_options
 from nesp_s2l2.data.spectral import check_wavelengths_nm
+from nesp_s2l2.data.types import IMAGE_KEYS
 from nesp_s2l2.io.config import Schema, config_problem
 
 __all__ = ["DataConfig", "WavelengthsNm"]
@@ -42,6 +42,7 @@ class DataConfig(Schema):
     # Options of that format's reader (docs/formats.md), e.g. {normalize: false}: an IDR-style
     # (pandora, nersp, pisr) or NeISF copy in the world it was exported from, not the format's
     # normalized one; {mask_background: true}: object masks only (pandora, nersp, pisr).
+    # Checked by that format's Options schema: here, or at load time when data.format is auto.
     format_options: dict[str, bool | int | float | str] = {}
     sensor: Literal[PATTERNS] | None = None  # DoFP sensor of raw mosaics (None: the file's)
     # Colour channels to train on (None: the images' own); [mono] gives clean R, G, B Stokes
@@ -56,4 +57,9 @@ class DataConfig(Schema):
     def _channels_or_bands(self) -> DataConfig:
         if self.bands_nm is not None and self.channels is not None:
             raise config_problem("bands_nm", "give data.channels or data.bands_nm, not both")
+        if self.format != "auto":
+            try:
+                reader_options(self.format, self.format_options)
+            except ValueError as exc:
+                raise config_problem("format_options", str(exc)) from None
         return self

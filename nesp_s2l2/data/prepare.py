@@ -1,4 +1,4 @@
-"""Making or checking a run's dataset: load ``data.root``, generating it first with
+"""Making or checking a run's dataset, then loading it: ``data.root``, generated first with
 ``nesp-datagen`` (a subprocess: the library never imports Mitsuba) when it is missing and
 ``data.generate`` names a dataset config. A folder nesp-datagen made from another version of
 that config is refused: its manifest (:data:`nesp_s2l2.io.manifest.DATASET_MANIFEST`) records
@@ -10,16 +10,18 @@ from __future__ import annotations
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import torch
 
 from nesp_s2l2.data.config import DataConfig
-from nesp_s2l2.data.training_set import load_training_dataset
+from nesp_s2l2.data.formats import AUTO, READERS, detect_format, load_dataset
+from nesp_s2l2.data.training_set import as_training_set
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.io.manifest import DATASET_MANIFEST, mismatch, source_fingerprint
 
-__all__ = ["prepare_dataset", "stale_dataset_reason"]
+__all__ = ["prepare_dataset", "reader_options_of", "stale_dataset_reason"]
 
 # torchrun's variables: nesp-datagen would render only its shard of the views under them
 _DIST_VARS = (
@@ -62,29 +64,37 @@ def _generate(root: Path, generate: str) -> None:
         )
 
 
-def _holds_other_format(root: Path, format: str) -> bool:
-    """``root`` holds a dataset of another project's layout (``format``, or any when "auto")."""
-    from nesp_s2l2.data import formats
-
-    if formats.check_format(format) == formats.AUTO:
-        try:
-            format = formats.detect_format(root)
-        except FileNotFoundError:
-            return False
-    return format != "nesp" and formats.detects(format, root)
+def reader_options_of(data: DataConfig) -> dict[str, Any]:
+    """The reader options of ``data`` (``data.format_options`` and, where they are not the
+    defaults, the transforms-JSON keys ``image_key``, ``eval_image_key``, ``sensor``)."""
+    options: dict[str, Any] = dict(data.format_options)
+    if data.image_key != "file_path":
+        options["image_key"] = data.image_key
+    if data.eval_image_key not in (None, data.image_key):
+        options.update(eval_image_key=data.eval_image_key, train_split=data.train_split)
+    if data.sensor is not None:
+        options["raw_pattern"] = data.sensor
+    return options
 
 
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
-    """Load ``data.root`` (:func:`nesp_s2l2.data.load_training_dataset`: the training split
-    from ``data.image_key``, the others from ``data.eval_image_key``); when it is missing and
-    ``data.generate`` names a dataset config, create it first with ``nesp-datagen`` (a
-    subprocess: this package never imports Mitsuba). A folder that nesp-datagen made from
-    another version of ``data.generate`` is refused (:func:`stale_dataset_reason`)."""
+    """The dataset a run trains on: ``data.root`` read once (:func:`nesp_s2l2.data.load_dataset`
+    with :func:`reader_options_of`) as a training set (:func:`as_training_set`). A declared
+    ``data.format`` that the folder does not hold is refused first; a folder with no dataset is
+    made with ``nesp-datagen`` from ``data.generate`` (a subprocess: no Mitsuba here), one made
+    from another version of it refused (:func:`stale_dataset_reason`)."""
     root = Path(data.root)
-    has_data = root.is_dir() and (
-        any(root.glob("transforms*.json")) or _holds_other_format(root, data.format)
-    )
-    if has_data and data.generate is not None:
+    try:
+        detected: str | None = detect_format(root)
+    except FileNotFoundError:  # no folder, or no dataset in it
+        detected = None
+    if detected is not None and data.format not in (AUTO, detected):
+        if not READERS[data.format].detect(root):
+            raise ValueError(
+                f"data.format = {data.format!r} does not match data.root = {str(root)!r}: the "
+                f"folder holds no {data.format} layout (it holds {detected!r}; docs/formats.md)"
+            )
+    if detected is not None and data.generate is not None:
         reason = stale_dataset_reason(root, data.generate)
         if reason is not None:
             raise ValueError(
@@ -92,7 +102,7 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
                 f"{reason}. Delete {root} to generate it again, or set data.root to another "
                 "folder"
             )
-    if not has_data:
+    if detected is None:
         if data.generate is None:
             raise FileNotFoundError(
                 f"data.root = {data.root!r}: no dataset there (no transforms*.json) and no "
@@ -107,13 +117,5 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
             _generate(root, data.generate)
         if torch.distributed.is_available() and torch.distributed.is_initialized():
             torch.distributed.barrier()
-    return load_training_dataset(
-        root,
-        train_split=data.train_split,
-        image_key=data.image_key,
-        eval_image_key=data.eval_image_key,
-        raw_pattern=data.sensor,
-        channels=data.channels,
-        format=data.format,
-        format_options=dict(data.format_options),
-    )
+    dataset = load_dataset(root, data.format, **reader_options_of(data))
+    return as_training_set(dataset, data.train_split, data.channels)

@@ -1,26 +1,23 @@
-"""The dataset a model is fitted to and scored on: any layout read by
-:func:`nesp_s2l2.data.loaders.load_dataset`, then put in the training split's colour channels,
-with the Stokes components no training view observes masked out of every split."""
+"""The dataset a model is fitted to and scored on (:func:`as_training_set`): a dataset read by
+:func:`nesp_s2l2.data.load_dataset`, put in the training channels, with the Stokes components no
+training view observes masked out of every split; and the channel conversions the readers share."""
 
 from __future__ import annotations
 
 import dataclasses
-import os
-from typing import Any
 
 import torch
 
 from nesp_s2l2.data.dofp import mono_stokes
-from nesp_s2l2.data.loaders import IMAGE_KEYS, MONO, load_dataset
 from nesp_s2l2.data.spectral import channel_wavelengths
-from nesp_s2l2.data.types import PolarDataset, View
+from nesp_s2l2.data.types import MONO, PolarDataset, View
 
 __all__ = [
     "in_channels",
     "view_in_channels",
     "mask_components",
     "observed_components",
-    "load_training_dataset",
+    "as_training_set",
 ]
 
 
@@ -54,35 +51,14 @@ def observed_components(views: list[View]) -> torch.Tensor:
     return seen
 
 
-def load_training_dataset(
-    root: str | os.PathLike,
-    *,
-    train_split: str = "train",
-    image_key: str = "file_path",
-    eval_image_key: str | None = None,
-    raw_pattern: str | None = None,
-    channels: list[str] | None = None,
-    format: str = "auto",
-    format_options: dict[str, Any] | None = None,
+def as_training_set(
+    dataset: PolarDataset, train_split: str = "train", channels: list[str] | None = None
 ) -> PolarDataset:
-    """The dataset a model is fitted to and scored on (``root`` read in ``format``, with that
-    format's reader options ``format_options``: :func:`load_dataset`).
-
-    ``train_split`` is read from each frame's ``image_key`` (:data:`IMAGE_KEYS`), the other
-    splits from ``eval_image_key`` (default: the same), converted to the training split's
-    colour channels (:func:`in_channels`; a mono sensor's clean reference is the mean of
-    R, G, B). Stokes components that no training view observes (s3 of a DoFP camera) are
-    masked out of every other split too: a model is not scored on what it never saw (the
-    metrics report them as not observed). ``channels`` converts every split to those
-    channels first (e.g. ``["mono"]``: clean R, G, B Stokes as a mono sensor would see them).
-    """
-    for key in (image_key, eval_image_key):
-        if key is not None and key not in IMAGE_KEYS:
-            raise ValueError(f"image_key: expected one of {IMAGE_KEYS}, got {key!r}")
-    options = dict(format_options or {})
-    dataset = load_dataset(
-        root, image_key=image_key, raw_pattern=raw_pattern, format=format, **options
-    )
+    """``dataset`` as a model is fitted to and scored on it: with ``channels`` every split is
+    converted to those channels (:func:`view_in_channels`, e.g. ``["mono"]``: clean R, G, B
+    Stokes as a mono sensor would see them); Stokes components that no view of ``train_split``
+    observes (s3 of a DoFP camera) are masked out of every other split too: a model is not
+    scored on what it never saw (the metrics report them as not observed)."""
     if channels is not None and list(channels) != dataset.channels:
         for split, views in dataset.splits.items():
             dataset.splits[split] = [
@@ -92,20 +68,9 @@ def load_training_dataset(
         dataset = dataclasses.replace(
             dataset,
             channels=list(channels),
-            wavelengths_nm=channel_wavelengths(list(channels), f"{root}: channels"),
+            wavelengths_nm=channel_wavelengths(list(channels), f"{dataset.root}: channels"),
         )
     train = dataset.splits.get(train_split) or []
-    if eval_image_key not in (None, image_key):
-        other = load_dataset(
-            root, image_key=eval_image_key, raw_pattern=raw_pattern, format=format, **options
-        )
-        for split, views in other.splits.items():
-            if split == train_split:
-                continue
-            dataset.splits[split] = [
-                view_in_channels(v, other.channels, dataset.channels, f"{dataset.root}: {v.name}")
-                for v in views
-            ]
     seen = observed_components(train)
     if train and not bool(seen.all()):
         for split, views in dataset.splits.items():

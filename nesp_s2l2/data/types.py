@@ -19,6 +19,13 @@ from dataclasses import dataclass, field
 
 import torch
 
+SPLITS = ("train", "val", "test")
+STOKES_FRAME = "mitsuba_camera"  # the Stokes frame of every dataset's images
+MONO = "mono"  # channel name of one-colour files (s0..s3 without a colour suffix)
+# Frame keys naming a view's image: file_path (every layout), raw_file_path (the simulated
+# raw mosaic that nesp-datagen writes next to the clean EXR with capture.kind: dofp).
+IMAGE_KEYS = ("file_path", "raw_file_path")
+
 
 @dataclass
 class RayBundle:

@@ -24,16 +24,15 @@ from nesp_s2l2.data.rays import (
 from nesp_s2l2.data.types import Intrinsics, View
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.io.raw import write_raw_png
+from tests.core.core_helpers import random_rotations
 
 COEFFS = (-0.21, 0.05, 0.004, 0.0013, -0.0021)  # k1, k2, k3, p1, p2: a real-lens magnitude
 
 
 def _pose(seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    q *= np.sign(np.linalg.det(q))
     c2w = np.eye(4)
-    c2w[:3, :3], c2w[:3, 3] = q, rng.normal(size=3)
+    c2w[:3, :3], c2w[:3, 3] = random_rotations(rng, 1)[0], rng.normal(size=3)
     return c2w
 
 

@@ -59,7 +59,8 @@ def test_prepare_dataset_refuses_a_stale_datagen_folder_without_a_subprocess(tmp
         raise AssertionError(f"a subprocess was started: {args}")
 
     monkeypatch.setattr(subprocess, "run", no_subprocess)
-    monkeypatch.setattr(prepare, "load_training_dataset", lambda root, **kw: ("loaded", root))
+    monkeypatch.setattr(prepare, "load_dataset", lambda root, *a, **kw: ("loaded", root))
+    monkeypatch.setattr(prepare, "as_training_set", lambda dataset, *a: dataset)
     yaml_path, root = tmp_path / "scene.yaml", tmp_path / "ds"
     yaml_path.write_text("render:\n  spp: 4\n")
     root.mkdir()

@@ -1,15 +1,16 @@
-"""Other projects' multi-view polarimetric datasets, read as they are and written back.
+"""Other projects' multi-view polarimetric datasets, read as they are and written back, and
+:func:`load_dataset`, the one way in for every dataset folder.
 
 One module per format and direction, each following that project's own code:
 
-- ``<name>.py`` reads: ``detect(root: Path) -> bool`` (does this folder hold that layout?) and
-  ``read(root: Path, *, channels=None, load_images=True, dtype=torch.float32, scene_bbox=None,
-  **format_options) -> PolarDataset``;
+- ``<name>.py`` reads: its :class:`~nesp_s2l2.data.formats.common.Reader` class (``name``,
+  typed ``Options``, ``detect(root)``, ``read(root, *, channels, load_images, scene_bbox,
+  dtype, **options)``), registered in :data:`READERS`;
 - ``<name>_export.py`` writes: ``export(dataset: PolarDataset, out: Path) -> None`` (``out`` is
   an empty folder that the caller, :mod:`nesp_s2l2.cli.export`, creates and swaps in
-  atomically).
+  atomically), found by :func:`export_dataset`.
 
-Whatever the format, the dataset a reader returns follows INTERFACES.md and
+Whatever the format, the dataset a reader returns follows docs/interfaces.md and
 docs/conventions.md: ``View.c2w`` is an OpenGL camera-to-world, ``View.intrinsics`` holds the
 camera model with pixel centres at (col + 0.5, row + 0.5) even where the peer's loader uses
 integer pixels, ``View.stokes`` is ``(H, W, C, 4)`` in the Mitsuba camera frame of each pixel
@@ -33,47 +34,57 @@ Splits. The peers' layouts have no train / test split; a reader takes the split 
 (:func:`nesp_s2l2.data.formats.common.write_export_record`; the peers' own code ignores it),
 else holds out every 8th view as ``test`` (LLFF's ``llffhold = 8``) and trains on the rest
 (:func:`nesp_s2l2.data.formats.common.assign_splits`). Reader options beyond the common ones
-(e.g. ``normalize``, ``mask_background``) are checked against the reader's signature: an
-unknown one is a one-line ValueError listing those it takes.
+(e.g. ``normalize``, ``mask_background``) are validated by the format's ``Options`` schema
+(:func:`reader_options`): an unknown key or a bad value is a one-line ValueError naming it and
+the format.
 
-Dispatch: :func:`load_dataset` (and ``nesp_s2l2.data.load_dataset(root, format=...)``, the
-experiment config key ``data.format``) takes a name of :data:`FORMATS` or ``"auto"``
-(:func:`detect_format`: the first format of :data:`DETECT_ORDER` whose ``detect`` accepts the
-folder). ``"nesp"`` is our ``transforms.json`` layout (:mod:`nesp_s2l2.data.loaders`);
-``"nespof"`` is NeSpoF's synthetic layout (per-split transforms JSONs, also read by the
-``nesp`` reader) and its real one (``poses_bounds.npy``, ``exr/<view>/<λ>.exr``).
+Dispatch: :func:`load_dataset` (``nesp_s2l2.data.load_dataset``, the config key ``data.format``)
+takes a name of :data:`FORMATS` or ``"auto"`` (:func:`detect_format`: the first format of
+:data:`DETECT_ORDER` whose ``detect`` accepts the folder; ``"nesp"`` is ours).
 """
 
 from __future__ import annotations
 
 import importlib
-import inspect
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
+from pydantic import ValidationError
 
+from nesp_s2l2.data.formats import neisf, nersp, nesp, nespof, pandora, pisr
+from nesp_s2l2.data.formats.common import Reader, ReaderOptions
 from nesp_s2l2.data.types import PolarDataset
 
 __all__ = [
+    "READERS",
     "FORMATS",
     "DETECT_ORDER",
     "AUTO",
     "check_format",
     "detect_format",
-    "detects",
+    "reader_options",
     "load_dataset",
     "export_dataset",
 ]
 
-FORMATS = frozenset({"nesp", "nespof", "pandora", "nersp", "neisf", "pisr"})
-AUTO = "auto"
 # Most specific first: nespof's real layout and neisf both hold poses_bounds.npy; nesp last
 # (it accepts any transforms*.json, which NeSpoF's synthetic layout also is).
-DETECT_ORDER = ("pandora", "nersp", "pisr", "neisf", "nespof", "nesp")
-# Options only our transforms.json reader understands (nesp_s2l2.data.loaders.load_dataset).
-TRANSFORMS_OPTIONS = ("image_key", "raw_pattern")
+READERS: dict[str, type[Reader]] = {
+    r.name: r
+    for r in (
+        pandora.PandoraReader,
+        nersp.NerspReader,
+        pisr.PisrReader,
+        neisf.NeisfReader,
+        nespof.NespofReader,
+        nesp.NespReader,
+    )
+}
+DETECT_ORDER = tuple(READERS)
+FORMATS = frozenset(READERS)
+AUTO = "auto"
 
 
 def check_format(format: str) -> str:
@@ -85,55 +96,39 @@ def check_format(format: str) -> str:
     return format
 
 
-def _module(name: str, suffix: str = "") -> Any:
-    """The reader (or, with ``suffix="_export"``, writer) module of format ``name``; None when
-    this installation has none (each format's modules are developed and merged on their own)."""
-    try:
-        return importlib.import_module(f"nesp_s2l2.data.formats.{name}{suffix}")
-    except ModuleNotFoundError as exc:
-        if exc.name != f"nesp_s2l2.data.formats.{name}{suffix}":
-            raise
-        return None
-
-
-def _reader(name: str) -> Any:
-    module = _module(name)
-    if module is None:
-        raise ValueError(f"format: no reader for {name!r} in this installation")
-    return module
-
-
-def _check_options(name: str, read: Any, options: dict[str, Any]) -> None:
-    """A one-line ValueError naming the options of ``options`` that format ``name``'s reader
-    ``read`` does not take, and those it does."""
-    params = inspect.signature(read).parameters
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        return
-    common = {"root", "channels", "load_images", "scene_bbox", "dtype"}
-    known = sorted(k for k in params if k not in common)
-    unknown = sorted(k for k in options if k not in params or k in common)
+def reader_options(name: str, options: dict[str, Any]) -> ReaderOptions:
+    """``options`` validated by format ``name``'s ``Options`` schema; a one-line ValueError
+    naming the format and the unknown keys (and those it takes) or the bad value."""
+    schema = READERS[check_format(name)].Options
+    unknown = sorted(k for k in options if k not in schema.model_fields)
     if unknown:
+        known = ", ".join(schema.model_fields) or "none"
+        raise ValueError(f"format {name!r}: unknown options {unknown} (known: {known})")
+    try:
+        return schema(**options)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(k) for k in err["loc"])
         raise ValueError(
-            f"format {name!r}: unknown options {unknown} (known: {', '.join(known) or 'none'})"
-        )
+            f"format {name!r}: option {key} = {err['input']!r}: {err['msg']}"
+        ) from None
 
 
-def detects(name: str, root: Path) -> bool:
-    """Whether format ``name``'s reader recognises the folder ``root``."""
-    module = _module(check_format(name))
-    return module is not None and bool(module.detect(Path(root)))
-
-
-def detect_format(root: str | os.PathLike) -> str:
-    """The format of the dataset folder ``root`` (the first of :data:`DETECT_ORDER` whose
-    reader's ``detect`` accepts it); FileNotFoundError (one line) when none does."""
+def _folder(root: str | os.PathLike) -> Path:
     root = Path(root)
     if root.is_file() and root.suffix == ".json":
         root = root.parent
     if not root.is_dir():
         raise FileNotFoundError(f"dataset folder not found: {root}")
-    for name in DETECT_ORDER:
-        if detects(name, root):
+    return root
+
+
+def detect_format(root: str | os.PathLike) -> str:
+    """The format of the dataset folder ``root`` (the first of :data:`DETECT_ORDER` whose
+    reader's ``detect`` accepts it); FileNotFoundError (one line) when none does."""
+    root = _folder(root)
+    for name, reader in READERS.items():
+        if reader.detect(root):
             return name
     raise FileNotFoundError(
         f"{root}: no transforms.json or transforms_{{train,val,test}}.json, nor another "
@@ -149,30 +144,25 @@ def load_dataset(
     load_images: bool = True,
     scene_bbox: Any = None,
     dtype: torch.dtype = torch.float32,
-    **format_options: Any,
+    **options: Any,
 ) -> PolarDataset:
-    """Read the dataset folder ``root`` in ``format`` (``"auto"``: :func:`detect_format`).
-
-    ``format_options`` go to that format's reader (``image_key`` / ``raw_pattern`` only to the
-    transforms-JSON readers ``nesp`` and ``nespof``'s synthetic layout); the result follows
-    INTERFACES.md whatever the format (module docstring)."""
+    """Read the dataset folder ``root`` (or the path of its ``transforms.json``) once, in
+    ``format`` (``"auto"``: :func:`detect_format`), with that format's reader ``options``
+    (:func:`reader_options`, e.g. ``image_key="raw_file_path"``, ``normalize=False``): the
+    colour ``channels`` (default: all), images or cameras only (``load_images``), a ``(2, 3)``
+    ``scene_bbox`` override, the ``dtype`` of the images (poses are float64)."""
     name = check_format(format)
+    root = _folder(root)
     if name == AUTO:
         name = detect_format(root)
-    extra = sorted(set(format_options) & set(TRANSFORMS_OPTIONS))
-    if extra and name not in ("nesp", "nespof"):
-        raise ValueError(
-            f"format {name!r}: {', '.join(extra)} applies to transforms JSON layouts only"
-        )
-    reader = _reader(name)
-    _check_options(name, reader.read, format_options)
-    return reader.read(
-        Path(root),
+    valid = reader_options(name, options)
+    return READERS[name].read(
+        root,
         channels=channels,
         load_images=load_images,
         scene_bbox=scene_bbox,
         dtype=dtype,
-        **format_options,
+        **valid.model_dump(exclude_defaults=True),
     )
 
 
@@ -181,7 +171,4 @@ def export_dataset(dataset: PolarDataset, format: str, out: str | os.PathLike) -
     name = check_format(format)
     if name == AUTO:
         raise ValueError("format: name the layout to write ('auto' only reads)")
-    writer = _module(name, "_export")
-    if writer is None:
-        raise ValueError(f"format: no writer for {name!r} in this installation")
-    writer.export(dataset, Path(out))
+    importlib.import_module(f"nesp_s2l2.data.formats.{name}_export").export(dataset, Path(out))

@@ -4,7 +4,8 @@ Nothing here knows a Stokes scale, a Stokes frame or a peer's camera axes: those
 format's own module. What is here: ``.npz`` keys with one-line errors naming the file and key,
 OpenCV's ``K`` ↔ :class:`~nesp_s2l2.data.types.Intrinsics`, IDR's projection-matrix
 decomposition (``world_mat_i @ scale_mat_i`` → ``K`` and an OpenCV camera-to-world), view
-counts, splits, and the PolarDataset assembly.
+counts, splits, the PolarDataset assembly, and :class:`Reader`, the base of each format's reader
+class with its typed :class:`ReaderOptions`.
 """
 
 from __future__ import annotations
@@ -15,21 +16,23 @@ import struct
 import zlib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
+from pydantic import BaseModel, ConfigDict
 
 from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
 from nesp_s2l2.io.atomic import atomic_path, write_json_atomic
 
 __all__ = [
+    "Reader",
+    "ReaderOptions",
     "LLFF_HOLDOUT",
     "EXPORT_RECORD",
     "load_npz",
     "npz_array",
     "intrinsics_from_K",
-    "K_from_intrinsics",
     "decompose_projection",
     "idr_projection",
     "box_through",
@@ -51,6 +54,22 @@ LLFF_HOLDOUT = 8  # every 8th view is a test view when the folder names no split
 # What nesp-export adds to a folder it writes (the peers' own code ignores it): the split of each
 # view, the radiance that one stored Stokes unit stands for, the scene box in the format's world.
 EXPORT_RECORD = "nesp_export.json"
+
+
+class ReaderOptions(BaseModel):
+    """A format's reader options (``load_dataset(root, format, **options)``, the config key
+    ``data.format_options``): typed fields with defaults; no other key is accepted."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class Reader:
+    """A dataset layout: ``name`` (``data.format``), typed ``Options``, ``detect(root) -> bool``
+    and ``read(root, *, channels, load_images, scene_bbox, dtype, **options) -> PolarDataset``
+    (``options``: the fields of ``Options``, validated first by ``formats.load_dataset``)."""
+
+    name: ClassVar[str]
+    Options: ClassVar[type[ReaderOptions]] = ReaderOptions
 
 
 def load_npz(path: Path) -> dict[str, np.ndarray]:
@@ -116,13 +135,6 @@ def intrinsics_from_K(
         for name, value in zip(("k1", "k2", "p1", "p2", "k3"), d[:5], strict=False):
             coeffs[name] = float(value)
     return Intrinsics(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), **coeffs)
-
-
-def K_from_intrinsics(intr: Intrinsics) -> np.ndarray:
-    """``(3, 3)`` OpenCV camera matrix of ``intr`` (``cx, cy`` unchanged, module docstring)."""
-    return np.array(
-        [[intr.fl_x, 0.0, intr.cx], [0.0, intr.fl_y, intr.cy], [0.0, 0.0, 1.0]], np.float64
-    )
 
 
 def decompose_projection(P: np.ndarray, source: str) -> tuple[np.ndarray, np.ndarray]:

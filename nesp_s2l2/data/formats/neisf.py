@@ -50,7 +50,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from nesp_s2l2.data.formats.common import make_dataset, read_export_record
+from nesp_s2l2.data.formats.common import (
+    Reader,
+    ReaderOptions,
+    make_dataset,
+    read_export_record,
+)
 from nesp_s2l2.data.formats.llff import POSES_BOUNDS, read_poses_bounds
 from nesp_s2l2.data.training_set import view_in_channels
 from nesp_s2l2.data.types import Intrinsics, PolarDataset, View
@@ -190,3 +195,11 @@ def read(
     if unscale != 1.0:
         meta["world_from_format"] = np.diag([world_scale] * 3 + [1.0]).tolist()
     return make_dataset(root, views, list(channels or _RGB), scene_bbox, meta)
+
+
+class NeisfReader(Reader):
+    class Options(ReaderOptions):
+        normalize: bool = True  # NeISF's world as stored (False: the world it was exported from)
+
+    name = "neisf"
+    detect, read = staticmethod(detect), staticmethod(read)

@@ -25,7 +25,7 @@ Follows ``OurDataloader.__init__`` and ``OurDataloader.poses_from_colmap`` in
   decomposed from its own P (OpenCV camera-to-world, the normalized world, objects inside
   the unit sphere; NeRSP's object box ±1.01);
 - **pixels.** NeRSP's rays go through integer pixel coordinates (``meshgrid(range(W), ...)``);
-  this reader traces col + 0.5 with K's cx, cy unchanged (INTERFACES.md): half a pixel apart.
+  this reader traces col + 0.5 with K's cx, cy unchanged (docs/interfaces.md): half a pixel apart.
 
 NeRSP's own ``data_type = 'pandora'`` branch reads ``images_stokes/{i:02d}_s0.hdr`` for
 i = 1..N next to 0-based ``world_mat_{i-1}``, while PANDORA names both by the same number: a
@@ -43,6 +43,8 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    Reader,
+    ReaderOptions,
     box_through,
     check_view_count,
     decompose_projection,
@@ -181,3 +183,12 @@ def read(
     if normalize:
         meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)
+
+
+class NerspReader(Reader):
+    class Options(ReaderOptions):
+        mask_background: bool = False  # pixels outside the object masks unobserved
+        normalize: bool = True  # IDR's unit-sphere world (False: the world of world_mat)
+
+    name = "nersp"
+    detect, read = staticmethod(detect), staticmethod(read)

@@ -1,5 +1,5 @@
 """Write a :class:`PolarDataset` in our own layout (read back by
-:func:`nesp_s2l2.data.loaders.load_dataset`): one ``transforms.json`` whose frames carry their
+:func:`nesp_s2l2.data.formats.nesp.read`): one ``transforms.json`` whose frames carry their
 split, OpenGL ``transform_matrix``, ``fl_x, fl_y, cx, cy, w, h`` (and ``camera_model: OPENCV``
 with k1, k2, k3, p1, p2 when distorted), ``<split>/<name>.exr`` Stokes images (channels
 ``S0.<colour>`` … ``S3.<colour>``, the Mitsuba camera frame) and, for views with a mask,
@@ -15,8 +15,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from nesp_s2l2.data.loaders import STOKES_FRAME
-from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.data.types import STOKES_FRAME, PolarDataset
 from nesp_s2l2.io.exr import write_stokes_exr
 
 __all__ = ["export"]

@@ -1,8 +1,7 @@
 """NeSpoF's layouts (Kim et al., CVPR 2023; github.com/youngchan-k/NeSpoF) → :class:`PolarDataset`.
 
-**Synthetic** (``transforms_{train,val,test}.json``, ``<λ>/<split>/r_N.exr``): read by
-:func:`nesp_s2l2.data.loaders.load_dataset`, which already knows that layout; :func:`read`
-calls it.
+**Synthetic** (``transforms_{train,val,test}.json``, ``<λ>/<split>/r_N.exr``): a transforms-JSON
+layout, read by :func:`nesp_s2l2.data.formats.nesp.read` (which knows wavelength folders).
 
 **Real** (follows ``data/load_real.py``, ``_load_data`` and ``load_real_data``)::
 
@@ -57,7 +56,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from nesp_s2l2.data.formats.common import make_dataset, read_export_record
+from nesp_s2l2.data.formats import nesp
+from nesp_s2l2.data.formats.common import Reader, make_dataset, read_export_record
 from nesp_s2l2.data.formats.llff import POSES_BOUNDS, frustum_bbox, read_poses_bounds
 from nesp_s2l2.data.rays import pixel_directions
 from nesp_s2l2.data.spectral import band_name, check_wavelengths_nm
@@ -168,7 +168,7 @@ def read(
     Args:
         root: the dataset folder.
         channels: wavelength channels to keep, in order (default all); the synthetic layout
-            passes it, and ``options`` (``image_key``, ``raw_pattern``), to ``load_dataset``.
+            passes it, and ``options`` (``image_key``, ``raw_pattern``), to ``nesp.read``.
         load_images: read the images (False: cameras only).
         scene_bbox: ``(2, 3)`` world box; default the export record's, else the views' frusta
             between their near and far bounds.
@@ -177,11 +177,8 @@ def read(
     """
     root = Path(root)
     if not is_real(root):
-        from nesp_s2l2.data.loaders import load_dataset
-
-        return load_dataset(
+        return nesp.read(
             root,
-            format="nesp",
             channels=channels,
             load_images=load_images,
             scene_bbox=scene_bbox,
@@ -257,3 +254,13 @@ def read(
     }
     bands = [all_bands[k] for k in pick]
     return make_dataset(root, views, wanted, scene_bbox, meta, wavelengths_nm=bands)
+
+
+class NespofReader(Reader):
+    class Options(nesp.NespReader.Options):
+        # the real layout: the stored values are multiplied by it (NeSpoF's scale_factor); the
+        # synthetic layout takes the transforms-JSON options (image_key, ...) instead
+        scale_factor: float = 1.0
+
+    name = "nespof"
+    detect, read = staticmethod(detect), staticmethod(read)

@@ -27,7 +27,7 @@ Follows ``SceneDataset.__init__`` in ``dataio/Ours.py`` (``processed=True``), wi
   from the ``images/`` PNG to the HDRs' height as PANDORA's ``scale_int`` does (its loader
   hard-codes the HDR size 2048 × 2448, ``raw_H, raw_W``; this reader uses the files' size);
 - **pixels.** PANDORA's ``get_rays`` traces pixel col through x = col (``linspace(0, W-1, W)``);
-  this reader keeps K's cx, cy and traces col + 0.5 (INTERFACES.md): half a pixel from PANDORA.
+  this reader keeps K's cx, cy and traces col + 0.5 (docs/interfaces.md): half a pixel from PANDORA.
 
 ``meta["world_from_format"]`` is the first view's ``scale_mat`` (normalized → original world).
 ``normalize=False`` keeps the original world instead: each camera from ``world_mat`` alone and
@@ -47,6 +47,8 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    Reader,
+    ReaderOptions,
     box_through,
     check_view_count,
     decompose_projection,
@@ -201,3 +203,12 @@ def read(
     if normalize:
         meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)
+
+
+class PandoraReader(Reader):
+    class Options(ReaderOptions):
+        mask_background: bool = False  # pixels outside the object masks unobserved
+        normalize: bool = True  # IDR's unit-sphere world (False: the world of world_mat)
+
+    name = "pandora"
+    detect, read = staticmethod(detect), staticmethod(read)

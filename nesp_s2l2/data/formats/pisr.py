@@ -39,6 +39,8 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    Reader,
+    ReaderOptions,
     box_through,
     check_view_count,
     decompose_projection,
@@ -192,3 +194,14 @@ def read(
     if normalize:
         meta["world_from_format"] = scale_mats[0].tolist()
     return make_dataset(root, views, list(channels or CHANNELS), scene_bbox, meta)
+
+
+class PisrReader(Reader):
+    class Options(ReaderOptions):
+        cameras_file: str = "cameras_sphere.npz"  # the IDR cameras file in the folder
+        scale_factor: float = 1.0  # PISR's dataset.scale_factor (scale_mat[:3, :3] *= it)
+        mask_background: bool = False  # pixels outside mask/ unobserved
+        normalize: bool = True  # IDR's unit-sphere world (False: the world of world_mat)
+
+    name = "pisr"
+    detect, read = staticmethod(detect), staticmethod(read)

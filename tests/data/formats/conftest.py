@@ -18,6 +18,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tests.core.core_helpers import random_rotations
+
 
 def camera_scene(
     roll_deg: float = 0.0,
@@ -25,13 +27,18 @@ def camera_scene(
     axis: tuple[float, float, float] | None = None,
     size: int = 16,
     fov_deg: float = 6.0,
+    rotation: np.ndarray | None = None,
 ) -> SimpleNamespace:
+    """The camera and what it sees; ``rotation`` turns the whole world (camera and the default
+    polarizer axis, world x) by a ``(3, 3)`` rotation: a world neither z- nor y-up."""
     if world_up == "z":
         forward, up0 = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
     elif world_up == "y":
         forward, up0 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
     else:
         raise ValueError(world_up)
+    if rotation is not None:
+        forward, up0 = rotation @ forward, rotation @ up0
     right0 = np.cross(forward, up0)
     psi = math.radians(roll_deg)
     right = math.cos(psi) * right0 + math.sin(psi) * up0
@@ -82,6 +89,11 @@ def world_mat(scene: SimpleNamespace, scale: float = 1.0) -> np.ndarray:
     return K @ np.linalg.inv(c2w_cv)
 
 
+def world_rotation(seed: int) -> np.ndarray:
+    """A random ``(3, 3)`` rotation of the world (tests/core/core_helpers.random_rotations)."""
+    return random_rotations(np.random.default_rng(seed), 1)[0]
+
+
 def aolp_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """|a − b| modulo π (AoLP is an axis), radians."""
     return np.abs((a - b + np.pi / 2) % np.pi - np.pi / 2)
@@ -94,4 +106,5 @@ def scene_tools() -> SimpleNamespace:
         intensities=intensities,
         world_mat=world_mat,
         aolp_difference=aolp_difference,
+        world_rotation=world_rotation,
     )

@@ -1,5 +1,5 @@
 """nesp-export (atomic output folder, --overwrite, one-line errors), our own layout's writer,
-and data.format through prepare_dataset / load_training_dataset."""
+and data.format through prepare_dataset."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from nesp_s2l2.cli.export import main
-from nesp_s2l2.data import load_dataset, load_training_dataset, view_rays
+from nesp_s2l2.data import load_dataset, view_rays
 from nesp_s2l2.data.config import DataConfig
 from nesp_s2l2.data.formats import export_dataset
 from nesp_s2l2.data.prepare import prepare_dataset
@@ -95,4 +95,4 @@ def test_data_format_reaches_the_training_dataset(ours, tmp_path):
         assert len(dataset.splits["train"]) == len(source.splits["train"]) == 8
         assert not dataset.splits["test"][0].mask[..., 3].any()  # s3 unobserved everywhere
     with pytest.raises(ValueError, match=r"^format: unknown dataset format 'PANDORA'"):
-        load_training_dataset(out, format="PANDORA")
+        load_dataset(out, format="PANDORA")

@@ -12,14 +12,9 @@ from nesp_s2l2.data import load_dataset
 from nesp_s2l2.data.formats import FORMATS, check_format, detect_format
 from nesp_s2l2.data.formats.common import decompose_projection, intrinsics_from_K, write_png16
 from nesp_s2l2.data.formats.radiance_hdr import hdr_size, read_hdr, write_hdr
+from tests.core.core_helpers import random_rotations
 
 cv2 = pytest.importorskip("cv2", reason="needs the [dofp] extra (OpenCV)")
-
-
-def _random_rotation(rng: np.random.Generator) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q @ np.diag(np.sign(np.diag(r)))
-    return q if np.linalg.det(q) > 0 else -q
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
@@ -35,7 +30,7 @@ def test_decompose_projection_matches_idr_load_K_Rt_from_P(sign):
                 [0, 0, 1.0],
             ]
         )
-        R = _random_rotation(rng)
+        R = random_rotations(rng, 1)[0]
         centre = rng.normal(size=3) * 3
         P = sign * 0.37 * K @ np.hstack([R, -R @ centre[:, None]])
         out = cv2.decomposeProjectionMatrix(sign * P)  # IDR works on the positive-scale P
@@ -126,5 +121,5 @@ def test_folder_of_no_known_layout(tmp_path):
 def test_transforms_options_are_refused_by_other_formats(tmp_path):
     from nesp_s2l2.data.formats import load_dataset as load_format
 
-    with pytest.raises(ValueError, match="image_key applies to transforms JSON layouts only"):
+    with pytest.raises(ValueError, match=r"^format 'pandora': unknown options \['image_key'\]"):
         load_format(tmp_path, "pandora", image_key="raw_file_path", dtype=torch.float32)

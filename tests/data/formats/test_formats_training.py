@@ -90,6 +90,8 @@ def test_nesp_train_on_pandora_and_neisf_copies_matches_our_layout(copies, tmp_p
         assert got["s0_psnr"] == pytest.approx(ours["s0_psnr"], abs=0.3), fmt
         assert got["s1_rmse"] == pytest.approx(ours["s1_rmse"], rel=0.1, abs=0.01), fmt
         assert got["s3_rmse"] is None and ours["s3_rmse"] is not None  # no s3 in the copy
-    # the normalized PANDORA world trains too (its metrics differ: world-unit settings)
+    # the normalized PANDORA world trains too (world-unit settings: its metrics differ a little).
+    # Measured (2-core CPU, seed 0): 12.99 dB (seeds 1, 2: 13.10, 13.09), ours 13.25; one step
+    # gives 8.4 dB: the bound says it learned.
     got = _train(tmp_path / "pandora_unit", roots["pandora"], "data.format=pandora")
-    assert got["s0_psnr"] > 0
+    assert got["s0_psnr"] > 12.5 and got["s0_psnr"] == pytest.approx(ours["s0_psnr"], abs=1.0)

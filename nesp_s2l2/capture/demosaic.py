@@ -1,4 +1,4 @@
-"""The second stage of ``nesp-capture`` (:mod:`nesp_s2l2.data.capture`): each raw frame
+"""The second stage of ``nesp-capture`` (:mod:`nesp_s2l2.capture.pipeline`): each raw frame
 demosaiced into camera-frame Stokes and its observed mask, and the s0 image that SfM needs.
 
 :func:`demosaic_frames` writes, per frame, ``images/<name>.exr`` (Stokes ``(H, W, C, 4)``, s3 =
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from nesp_s2l2.capture.raw_folder import CaptureError, RawFrame
 from nesp_s2l2.data.dofp import pattern_channels, raw_image_to_stokes
-from nesp_s2l2.data.loaders import MONO
-from nesp_s2l2.data.raw_folder import CaptureError, RawFrame
+from nesp_s2l2.data.types import MONO
 from nesp_s2l2.io.atomic import atomic_path
 from nesp_s2l2.io.exr import write_stokes_exr
 

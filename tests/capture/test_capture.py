@@ -19,14 +19,14 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from nesp_s2l2.capture.pipeline import CaptureError, CaptureSettings, dataset_from_raw
+from nesp_s2l2.capture.sfm import SfmSettings
 from nesp_s2l2.cli import capture as capture_cli
 from nesp_s2l2.data import load_dataset
-from nesp_s2l2.data.capture import CaptureError, CaptureSettings, capture_dataset
 from nesp_s2l2.data.dofp import raw_image_to_stokes
-from nesp_s2l2.data.sfm import SfmSettings
-from nesp_s2l2.eval.poses import pose_errors
+from nesp_s2l2.eval.pose_errors import pose_errors
 from nesp_s2l2.io.raw import write_raw_png
-from tests.data.capture_helpers import render_raw_folder
+from tests.capture.capture_helpers import render_raw_folder
 
 REPO = Path(__file__).resolve().parents[2]
 GUIDE = REPO / "docs" / "cameras.md"
@@ -54,6 +54,19 @@ def _assert_one_line_error(code: int, err: str, *needles: str) -> None:
         assert needle in lines[0], lines[0]
 
 
+def _refused(tmp_path: Path, capsys, *needles: str, sensor: str = "IMX250MZR") -> None:
+    """``nesp-capture --raw tmp_path/raw``: one line naming ``needles``, no output folder."""
+    out = tmp_path / "out"
+    argv = ["--raw", str(tmp_path / "raw"), "--sensor", sensor, "--out", str(out)]
+    _assert_one_line_error(*_run_cli(argv, capsys), *needles)
+    assert not out.exists()
+
+
+def _raw_dir(tmp_path: Path) -> Path:
+    (tmp_path / "raw").mkdir()
+    return tmp_path / "raw"
+
+
 def _raw(folder: Path, name: str, shape=(16, 16), seed=0) -> Path:
     values = np.random.default_rng(seed).integers(0, 4096, shape)
     return write_raw_png(folder / name, values, bits=12)
@@ -61,74 +74,43 @@ def _raw(folder: Path, name: str, shape=(16, 16), seed=0) -> Path:
 
 # ---------------------------------------------------------------------- bad input
 def test_empty_folder(tmp_path, capsys):
-    (tmp_path / "raw").mkdir()
-    code, err = _run_cli(
-        ["--raw", str(tmp_path / "raw"), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")],
-        capsys,
-    )
-    _assert_one_line_error(code, err, "holds no raw frames")
-    assert not (tmp_path / "out").exists()
+    _raw_dir(tmp_path)
+    _refused(tmp_path, capsys, "holds no raw frames")
 
 
 def test_jpegs_are_not_raw_frames(tmp_path, capsys):
-    raw = tmp_path / "raw"
-    raw.mkdir()
+    raw = _raw_dir(tmp_path)
     for i in range(3):
         iio.imwrite(raw / f"img_{i}.jpg", np.zeros((16, 16, 3), np.uint8))
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "no raw frames but 3 other images", "img_0.jpg")
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capsys, "no raw frames but 3 other images", "img_0.jpg")
 
 
 @pytest.mark.parametrize("channels", [3, 4])
 def test_colour_pngs_are_not_raw_mosaics(tmp_path, capsys, channels):
     """8-bit RGB(A) PNGs next to a valid raw frame: refused naming the first colour file."""
-    raw = tmp_path / "raw"
-    raw.mkdir()
+    raw = _raw_dir(tmp_path)
     _raw(raw, "a_raw.png")
     iio.imwrite(raw / "b_colour.png", np.zeros((16, 16, channels), np.uint8))
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")], capsys
-    )
     kind = "RGB" if channels == 3 else "RGBA"
-    _assert_one_line_error(code, err, "b_colour.png", f"not a raw mosaic but a {kind} image")
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capsys, "b_colour.png", f"not a raw mosaic but a {kind} image")
 
 
 def test_frames_of_mixed_size(tmp_path, capsys):
-    raw = tmp_path / "raw"
-    raw.mkdir()
+    raw = _raw_dir(tmp_path)
     for i in range(3):
         _raw(raw, f"f{i}.png")
     _raw(raw, "odd_one.png", shape=(16, 24))
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "mixed size", "3 of 16x16", "1 of 24x16 (odd_one.png)")
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capsys, "mixed size", "3 of 16x16", "1 of 24x16 (odd_one.png)")
 
 
 def test_unknown_sensor(tmp_path, capsys):
-    raw = tmp_path / "raw"
-    raw.mkdir()
-    _raw(raw, "f.png")
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX999", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "unknown DoFP sensor 'IMX999'", "IMX250MZR")
-    assert not (tmp_path / "out").exists()
+    _raw(_raw_dir(tmp_path), "f.png")
+    _refused(tmp_path, capsys, "unknown DoFP sensor 'IMX999'", "IMX250MZR", sensor="IMX999")
 
 
 def test_odd_mosaic_for_the_colour_sensor(tmp_path, capsys):
-    raw = tmp_path / "raw"
-    raw.mkdir()
-    _raw(raw, "f.png", shape=(18, 18))
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MYR", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "multiples of 4")
+    _raw(_raw_dir(tmp_path), "f.png", shape=(18, 18))
+    _refused(tmp_path, capsys, "multiples of 4", sensor="IMX250MYR")
 
 
 def test_missing_pycolmap_says_how_to_install(tmp_path, capsys, monkeypatch):
@@ -138,18 +120,12 @@ def test_missing_pycolmap_says_how_to_install(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(
         importlib.util, "find_spec", lambda name, *a: None if name == "pycolmap" else real(name, *a)
     )
-    raw = tmp_path / "raw"
-    raw.mkdir()
-    _raw(raw, "f.png")
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "pip install 'nesp_s2l2[capture]'")
+    _raw(_raw_dir(tmp_path), "f.png")
+    _refused(tmp_path, capsys, "pip install 'nesp_s2l2[capture]'")
 
 
 def test_output_folder_of_other_content_is_refused(tmp_path, capsys):
-    raw, out = tmp_path / "raw", tmp_path / "out"
-    raw.mkdir()
+    raw, out = _raw_dir(tmp_path), tmp_path / "out"
     out.mkdir()
     _raw(raw, "f.png")
     (out / "notes.txt").write_text("mine")
@@ -162,15 +138,10 @@ def test_output_folder_of_other_content_is_refused(tmp_path, capsys):
 def test_sfm_registering_too_few_frames(tmp_path, capsys):
     """Frames of pure noise: COLMAP registers none; the error counts and names them and the
     output folder is gone (SfM ran in its hidden staging folder)."""
-    raw = tmp_path / "raw"
-    raw.mkdir()
+    raw = _raw_dir(tmp_path)
     for i in range(4):
         _raw(raw, f"noise_{i}.png", shape=(64, 64), seed=i)
-    code, err = _run_cli(
-        ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(tmp_path / "out")], capsys
-    )
-    _assert_one_line_error(code, err, "registered 0 of 4 frames", "noise_0.png", "noise_3.png")
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capsys, "registered 0 of 4 frames", "noise_0.png", "noise_3.png")
 
 
 # ---------------------------------------------------------------------- the stages join up
@@ -195,7 +166,7 @@ def test_numpy_capture_poses_splits_and_resume(numpy_capture, tmp_path):
     raw, true_c2w, focal = numpy_capture
     out = tmp_path / "out"
     settings = CaptureSettings(sfm=SfmSettings(init_min_inliers=30))
-    summary = capture_dataset(raw, out, settings, progress=False)
+    summary = dataset_from_raw(raw, out, settings, progress=False)
     assert summary["registered"] == 24 and not summary["sfm_reused"]
     assert set(summary["timings_s"]) == {
         "scan",
@@ -221,7 +192,7 @@ def test_numpy_capture_poses_splits_and_resume(numpy_capture, tmp_path):
     np.testing.assert_allclose(up / np.linalg.norm(up), [0, 0, 1], atol=1e-9)
     assert not any(p.name.startswith(".") for p in out.iterdir())
 
-    again = capture_dataset(raw, out, CaptureSettings(up="none", sfm=settings.sfm), progress=False)
+    again = dataset_from_raw(raw, out, CaptureSettings(up="none", sfm=settings.sfm), progress=False)
     assert again["sfm_reused"] and "features" not in again["timings_s"]
     doc2, frames2 = _frames(out)
     assert doc2["world"]["up"] == "none" and doc2["world"]["from_sfm"] == np.eye(4).tolist()
@@ -234,7 +205,7 @@ def test_unknown_holdout_name_is_refused(tmp_path):
     raw.mkdir()
     _raw(raw, "a.png")
     with pytest.raises(CaptureError, match="--holdout: no such frames: zz"):
-        capture_dataset(raw, tmp_path / "out", CaptureSettings(holdout=("zz.png",)))
+        dataset_from_raw(raw, tmp_path / "out", CaptureSettings(holdout=("zz.png",)))
     assert not (tmp_path / "out").exists()
 
 

@@ -1,10 +1,10 @@
-"""The last stage of ``nesp-capture`` (:mod:`nesp_s2l2.data.capture`): the dataset's
+"""The last stage of ``nesp-capture`` (:mod:`nesp_s2l2.capture.pipeline`): the dataset's
 ``transforms.json`` from the SfM result.
 
 :func:`check_registered` refuses SfM that registered fewer than half the frames (naming the
 ones left out). :func:`capture_transforms` levels the world
-(:func:`nesp_s2l2.data.world.world_transform`), takes the scene box from the sparse points
-(:func:`nesp_s2l2.data.world.scene_box`) and writes nerfstudio-style intrinsics (``fl_x, fl_y,
+(:func:`nesp_s2l2.capture.world.world_transform`), takes the scene box from the sparse points
+(:func:`nesp_s2l2.capture.world.scene_box`) and writes nerfstudio-style intrinsics (``fl_x, fl_y,
 cx, cy, w, h``, ``camera_model: OPENCV``, ``k1, k2, p1, p2``; at the top level when every frame
 shares one camera, else per frame) and per frame ``file_path``, ``mask_path``,
 ``transform_matrix`` (OpenGL camera-to-world) and ``split``.
@@ -18,12 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from nesp_s2l2.capture.raw_folder import CaptureError, RawFrame, listing
+from nesp_s2l2.capture.sfm import SfmResult, SfmSettings
+from nesp_s2l2.capture.world import scene_box, transform_c2w, world_transform
 from nesp_s2l2.data.dofp import pattern_channels
-from nesp_s2l2.data.loaders import STOKES_FRAME
-from nesp_s2l2.data.raw_folder import CaptureError, RawFrame, listing
-from nesp_s2l2.data.sfm import SfmResult, SfmSettings
-from nesp_s2l2.data.types import Intrinsics
-from nesp_s2l2.data.world import scene_box, transform_c2w, world_transform
+from nesp_s2l2.data.types import STOKES_FRAME, Intrinsics
 
 __all__ = ["GENERATOR", "check_registered", "capture_transforms"]
 
@@ -32,18 +31,13 @@ GENERATOR = "nesp-capture"
 
 
 def _intrinsics_keys(intr: Intrinsics, width: int, height: int) -> dict[str, Any]:
+    pinhole, lens = ("fl_x", "fl_y", "cx", "cy"), ("k1", "k2", "p1", "p2")
     return {
         "camera_model": "OPENCV",
-        "fl_x": intr.fl_x,
-        "fl_y": intr.fl_y,
-        "cx": intr.cx,
-        "cy": intr.cy,
+        **{k: getattr(intr, k) for k in pinhole},
         "w": width,
         "h": height,
-        "k1": intr.k1,
-        "k2": intr.k2,
-        "p1": intr.p1,
-        "p2": intr.p2,
+        **{k: getattr(intr, k) for k in lens},
     }
 
 
@@ -72,7 +66,7 @@ def capture_transforms(
     left_out: list[str],
 ) -> dict[str, Any]:
     """The transforms.json document of a capture: the frames SfM registered, in the world
-    levelled by ``up`` (:data:`nesp_s2l2.data.world.UP_CHOICES`), the stems in ``held`` as
+    levelled by ``up`` (:data:`nesp_s2l2.capture.world.UP_CHOICES`), the stems in ``held`` as
     ``split: test``; ``sensor``, ``white`` (level), ``sfm`` (settings), ``raw_dir`` and
     ``left_out`` are recorded. CaptureError when every registered frame is held out."""
     by_stem = {Path(n).stem: cam for n, cam in result.cameras.items()}

@@ -64,25 +64,18 @@ def test_stored_values_are_in_nespofs_basis_not_ours(tmp_path: Path) -> None:
 # --- physics ---------------------------------------------------------------------------------
 
 
-def _world_rotation(seed: int) -> np.ndarray:
-    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    return q * np.sign(np.linalg.det(q))
-
-
 @pytest.mark.parametrize("roll_deg", [30.0, -30.0])
 @pytest.mark.parametrize("world", ["z_up", "rotated"])
-def test_rolled_camera_sees_the_polarizer_axis_at_minus_roll(
-    tmp_path: Path, roll_deg: float, world: str
+def test_nespof_rolled_camera_reads_plus_roll_in_its_basis_minus_roll_in_ours(
+    tmp_path: Path, scene_tools, roll_deg: float, world: str
 ) -> None:
     """A source polarized along world x seen by a camera looking along +y, rolled by ψ.
     NeSpoF's basis measures the AoLP from image right towards image DOWN: +ψ in the file;
     ours, from right towards up: −ψ."""
-    rot = np.eye(3) if world == "z_up" else _world_rotation(5)
+    rot = None if world == "z_up" else scene_tools.world_rotation(5)
+    scene = scene_tools.camera_scene(roll_deg, rotation=rot)
     psi = math.radians(roll_deg)
-    forward, right0, up0 = np.array([0.0, 1, 0]), np.array([1.0, 0, 0]), np.array([0.0, 0, 1])
-    right = math.cos(psi) * right0 + math.sin(psi) * up0
-    up = -math.sin(psi) * right0 + math.cos(psi) * up0
-    right, up, forward, axis = (rot @ v for v in (right, up, forward, right0))
+    right, up, forward, axis = scene.right, scene.up, scene.forward, scene.axis
     down = -up
     alpha = math.atan2(float(axis @ down), float(axis @ right))  # NeSpoF's measured AoLP
     h, w, f = 4, 4, 2000.0  # narrow view: the per-pixel bases agree to 1e-3 deg
@@ -98,7 +91,7 @@ def test_rolled_camera_sees_the_polarizer_axis_at_minus_roll(
             },
         )
     cv = np.stack([right, down, forward], 1)  # COLMAP c2w columns; LLFF: [down, right, back]
-    pose = np.stack([cv[:, 1], cv[:, 0], -cv[:, 2], rot @ [0.0, -2, 0], [h, w, f]], 1)
+    pose = np.stack([cv[:, 1], cv[:, 0], -cv[:, 2], scene.c2w[:3, 3], [h, w, f]], 1)
     np.save(tmp_path / "poses_bounds.npy", np.concatenate([pose.ravel(), [1.0, 3.0]])[None])
     ds = nespof.read(tmp_path)
     assert math.isclose(alpha, psi, abs_tol=1e-12)

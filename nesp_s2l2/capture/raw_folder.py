@@ -1,4 +1,4 @@
-"""The first stage of ``nesp-capture`` (:mod:`nesp_s2l2.data.capture`): the folder of raw
+"""The first stage of ``nesp-capture`` (:mod:`nesp_s2l2.capture.pipeline`): the folder of raw
 frames, scanned and checked, and which of its frames are held out.
 
 :func:`scan_raw_frames` takes every ``*.png`` / ``*.tif`` / ``*.tiff`` in the folder (sorted by

@@ -135,7 +135,7 @@ def cam_from_world_from_c2w(c2w: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- the child process
 # pycolmap 4.2.1's extension exports its own zlib and libpng symbols; once it is loaded, Pillow's
 # PNG reading and writing in the same process can crash (heap corruption in deflateEnd, seen
-# here). So pycolmap runs only in a child Python process (``python -m nesp_s2l2.data.sfm``),
+# here). So pycolmap runs only in a child Python process (``python -m nesp_s2l2.capture.sfm``),
 # which also keeps a COLMAP abort (a glog CHECK failure) from killing the caller. The child
 # reports progress and its result as JSON lines on its stdout.
 
@@ -238,7 +238,7 @@ def _model_payload(pycolmap: Any, sparse: Path) -> dict[str, Any]:
 
 
 def _child_main(argv: list[str]) -> int:
-    """``python -m nesp_s2l2.data.sfm <task json>``: run the task, report as JSON lines on
+    """``python -m nesp_s2l2.capture.sfm <task json>``: run the task, report as JSON lines on
     stdout (``["stage", name, total]``, ``["update", n]``, ``["done", payload]``,
     ``["error", message]``)."""
     task = json.loads(argv[0])
@@ -272,7 +272,8 @@ def _in_child(
     import subprocess
     import sys
 
-    command = [sys.executable, "-m", "nesp_s2l2.data.sfm", json.dumps({**task, "verbose": verbose})]
+    command = [sys.executable, "-m", "nesp_s2l2.capture.sfm"]
+    command.append(json.dumps({**task, "verbose": verbose}))
     report: Callable[[int], None] = lambda n: None  # noqa: E731
     message: list[Any] = []
     with subprocess.Popen(command, stdout=subprocess.PIPE, text=True) as process:

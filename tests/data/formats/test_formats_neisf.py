@@ -99,28 +99,21 @@ def _polarizer_capture(right: np.ndarray, up: np.ndarray, axis: np.ndarray, shap
     return s0, intensity[0] - intensity[90], intensity[45] - intensity[135]
 
 
-def _world_rotation(seed: int) -> np.ndarray:
-    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    return q * np.sign(np.linalg.det(q))
-
-
 @pytest.mark.parametrize("roll_deg", [30.0, -30.0])
 @pytest.mark.parametrize("world", ["z_up", "rotated"])
-def test_rolled_camera_sees_the_polarizer_axis_at_minus_roll(
-    tmp_path: Path, roll_deg: float, world: str
+def test_neisf_rolled_camera_sees_the_polarizer_axis_at_minus_roll(
+    tmp_path: Path, scene_tools, roll_deg: float, world: str
 ) -> None:
     """A camera looking along +y at a source polarized along world x, rolled by ψ
     (right' = cos ψ right + sin ψ up): the axis is at −ψ from image right towards image up.
     The same in a world that is not z-up (everything rotated): NeISF has no world Stokes frame."""
-    rot = np.eye(3) if world == "z_up" else _world_rotation(3)
+    rot = None if world == "z_up" else scene_tools.world_rotation(3)
+    scene = scene_tools.camera_scene(roll_deg, rotation=rot)
     psi = math.radians(roll_deg)
-    forward, right0, up0 = np.array([0.0, 1, 0]), np.array([1.0, 0, 0]), np.array([0.0, 0, 1])
-    right = math.cos(psi) * right0 + math.sin(psi) * up0
-    up = -math.sin(psi) * right0 + math.cos(psi) * up0
-    right, up, forward, axis = (rot @ v for v in (right, up, forward, right0))
+    right, up, forward, axis = scene.right, scene.up, scene.forward, scene.axis
     c2w_cv = np.eye(4)
     c2w_cv[:3, :3] = np.stack([right, -up, forward], 1)  # OpenCV: right, down, forward
-    c2w_cv[:3, 3] = rot @ np.array([0.0, -2.0, 0.0])
+    c2w_cv[:3, 3] = scene.c2w[:3, 3]
     h, w, f = 4, 4, 2000.0  # a narrow view: every pixel's frame is the image axes to 1e-3 deg
     row = _write_neisf_view(
         tmp_path, 0, c2w_cv, (h, w, f), _polarizer_capture(right, up, axis, (h, w))

@@ -1,20 +1,20 @@
 """From a folder of raw DoFP frames to a dataset of ours: Stokes EXRs, masks, recovered cameras.
 
-:func:`capture_dataset` (the ``nesp-capture`` command) runs four stages:
+:func:`dataset_from_raw` (the ``nesp-capture`` command) runs four stages:
 
-1. **scan** (:mod:`nesp_s2l2.data.raw_folder`): every ``*.png`` / ``*.tif`` / ``*.tiff`` in the
+1. **scan** (:mod:`nesp_s2l2.capture.raw_folder`): every ``*.png`` / ``*.tif`` / ``*.tiff`` in the
    folder (sorted by name) must be a raw mosaic (one grey channel, 8 or 16 bits, whole sensor
    cells) and all of one size;
-2. **demosaic** (:mod:`nesp_s2l2.data.capture_stokes`): each frame → camera-frame Stokes
+2. **demosaic** (:mod:`nesp_s2l2.capture.demosaic`): each frame → camera-frame Stokes
    ``(H, W, C, 4)`` and its observed mask, written as ``images/<name>.exr`` and
    ``masks/<name>.npy``; and an 8-bit tone-mapped s0 image for SfM;
-3. **SfM** (:mod:`nesp_s2l2.data.sfm`, pycolmap): ``sfm/`` holds the s0 images, COLMAP's
+3. **SfM** (:mod:`nesp_s2l2.capture.sfm`, pycolmap): ``sfm/`` holds the s0 images, COLMAP's
    database and the sparse model, with a manifest (``sfm/.nesp_capture_sfm.json``,
    :mod:`nesp_s2l2.io.manifest`) fingerprinting the raw files' contents and every setting that
    feeds SfM. A finished SfM whose fingerprint matches is reused, not redone (so changing
    ``--up`` or the held-out views reruns in seconds). Fewer than half the frames registered is
    an error naming them; a few left out are dropped with a warning;
-4. **write** (:mod:`nesp_s2l2.data.capture_transforms`): the world levelled, the scene box
+4. **write** (:mod:`nesp_s2l2.capture.transforms_json`): the world levelled, the scene box
    from the sparse points, and ``transforms.json`` (nerfstudio-style intrinsics, per frame
    ``file_path``, ``mask_path``, ``transform_matrix``, ``split``).
 
@@ -42,10 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from nesp_s2l2.data.capture_stokes import TONE_MAP, demosaic_frames
-from nesp_s2l2.data.capture_transforms import GENERATOR, capture_transforms, check_registered
-from nesp_s2l2.data.dofp import PATTERNS
-from nesp_s2l2.data.raw_folder import (
+from nesp_s2l2.capture.demosaic import TONE_MAP, demosaic_frames
+from nesp_s2l2.capture.raw_folder import (
     CaptureError,
     RawFrame,
     auto_white_level,
@@ -53,8 +51,10 @@ from nesp_s2l2.data.raw_folder import (
     listing,
     scan_raw_frames,
 )
-from nesp_s2l2.data.sfm import SfmSettings, read_sfm, require_pycolmap, run_sfm
-from nesp_s2l2.data.world import UP_CHOICES
+from nesp_s2l2.capture.sfm import SfmSettings, read_sfm, require_pycolmap, run_sfm
+from nesp_s2l2.capture.transforms_json import GENERATOR, capture_transforms, check_registered
+from nesp_s2l2.capture.world import UP_CHOICES
+from nesp_s2l2.data.dofp import PATTERNS
 from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.io.manifest import fingerprint, mismatch, write_manifest
 
@@ -63,7 +63,7 @@ __all__ = [
     "GENERATOR",
     "CaptureError",
     "CaptureSettings",
-    "capture_dataset",
+    "dataset_from_raw",
 ]
 
 SFM_MANIFEST = ".nesp_capture_sfm.json"
@@ -71,10 +71,10 @@ SFM_MANIFEST = ".nesp_capture_sfm.json"
 
 @dataclass(frozen=True)
 class CaptureSettings:
-    """Settings of :func:`capture_dataset`.
+    """Settings of :func:`dataset_from_raw`.
 
     ``white_level``: the raw value of a full pixel (None: :func:`auto_white_level`).
-    ``up``: :data:`nesp_s2l2.data.world.UP_CHOICES`. ``holdout_every``: every N-th frame is
+    ``up``: :data:`nesp_s2l2.capture.world.UP_CHOICES`. ``holdout_every``: every N-th frame is
     held out as ``test`` (0: none); ``holdout``: names (file names or stems) to hold out
     instead.
     """
@@ -181,7 +181,7 @@ def _is_capture_output(out: Path) -> bool:
         return False
 
 
-def capture_dataset(
+def dataset_from_raw(
     raw_dir: str | os.PathLike,
     out: str | os.PathLike,
     settings: CaptureSettings,

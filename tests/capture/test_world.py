@@ -9,11 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from nesp_s2l2.data.poses import look_at
-from nesp_s2l2.data.rays import pixel_directions
-from nesp_s2l2.data.sfm import c2w_from_cam_from_world, cam_from_world_from_c2w
-from nesp_s2l2.data.types import Intrinsics
-from nesp_s2l2.data.world import (
+from nesp_s2l2.capture.sfm import c2w_from_cam_from_world, cam_from_world_from_c2w
+from nesp_s2l2.capture.world import (
     CAMERA_DISTANCE,
     Similarity,
     mean_up,
@@ -23,7 +20,10 @@ from nesp_s2l2.data.world import (
     umeyama,
     world_transform,
 )
-from nesp_s2l2.eval.poses import pose_errors
+from nesp_s2l2.data.poses import look_at
+from nesp_s2l2.data.rays import pixel_directions
+from nesp_s2l2.data.types import Intrinsics
+from nesp_s2l2.eval.pose_errors import pose_errors
 from nesp_s2l2.rotations import random_rotations
 
 
