@@ -62,7 +62,7 @@ objects:
      background: true}
   # The lamp: 3 x 3 at radiance 2 (the power of the earlier 1.5 x 1.5 at radiance 8). Its
   # mirror images in the gold and copper spheres were glints of s0 up to 8 on < 1 % of the test
-  # pixels that carried 56-70 % of S2L2's squared s0 error, 32-64 % of Duff's (docs/quality.md); 4x the
+  # pixels that carried 56-70 % of S2L2's squared s0 error, 32-64 % of Duff's (docs/history.md); 4x the
   # area at 1/4 the radiance keeps the lighting and the polarization, not the outliers.
   - {name: lamp, shape: rectangle, center: [0, 0, 4.5], size: [3.0, 3.0],
      euler_xyz_deg: [180, 0, 0], material: lamp, emitter: {radiance: 2.0}, background: true}

@@ -8,25 +8,18 @@
 # occupancy grid, and our background field for the polarizing dome outside the box (without it
 # the dome could not be fitted at all). Same scene, rays per step and clock as demo.yaml.
 #   nesp-train --config configs/experiments/nespof_like.yaml --out runs/nespof_like
+base: demo.yaml
 name: nespof_like
-data:
-  root: data/singularity
-  generate: configs/data/singularity.yaml
 model:
   head: duff
   pos_frequencies: 10
-  dir_frequencies: 4
   width: 256
   depth: 8
   skip: 4
   view_width: 128
-  background: true
-  background_width: 64
-  background_depth: 2
 sampler:
   num_samples: 192
   warmup_samples: 192
-  box_padding: 0.02
   occupancy: false
 train:
   steps: 200000
@@ -34,9 +27,6 @@ train:
   batch_rays: 1024
   lr: 5.0e-4
   lr_final: 5.0e-5
-  eval_every: 0
   checkpoint_every: 20
   log_every: 1
   bare_mlp_every: 0
-eval:
-  band_degrees: 2.0

@@ -1,25 +1,22 @@
 # Test experiment: trains in well under a minute on a CPU. Generates its dataset with
 # nesp-datagen (configs/data/tiny.yaml: 24x24, 6 train / 2 test views) when data/tiny is missing.
+base: demo.yaml
 name: tiny
 data:
   root: data/tiny
   generate: configs/data/tiny.yaml
 model:
-  head: s2l2
   pos_frequencies: 4
   dir_frequencies: 2
   width: 32
-  depth: 2
   skip: 1
   view_width: 32
-  background: true
   background_width: 32
   background_depth: 1
 sampler:
   box_padding: 0.05
   num_samples: 32
   warmup_samples: 16
-  occupancy: true
   grid_resolution: 16
   grid_decay: 0.95
   grid_update_every: 8
@@ -30,7 +27,6 @@ train:
   steps: 60
   max_seconds: null
   batch_rays: 512
-  lr: 5.0e-3
   lr_final: 1.0e-3
   eval_every: 30
   checkpoint_every: 20

@@ -1,9 +1,10 @@
 # Fixed-time follow-up of the real sweep, to choose the demo's model size: S2L2 at three
-# sizes, each trained for the demo's own budget (300 s on one thread) with its batch and
-# schedule. About 16 minutes (3 points x 300 s + evaluation).
+# sizes, each trained for 300 s on one thread with the pre-retune demo's batch and schedule
+# (configs/experiments/demo_300s.yaml, the settings docs/evaluation.md was measured with).
+# About 16 minutes (3 points x 300 s + evaluation).
 #   python scripts/sweep.py --spec configs/sweeps/budget.yaml --out results/sweep_budget
 name: budget
-base_config: configs/experiments/demo.yaml
+base_config: configs/experiments/demo_300s.yaml
 heads: [s2l2]
 overrides:
   - train.max_seconds=300

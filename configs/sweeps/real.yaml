@@ -1,6 +1,7 @@
 # The real speed/accuracy sweep (about 15 minutes on one core of the 2-core CPU).
 #   python scripts/sweep.py --spec configs/sweeps/real.yaml --out results/sweep_real
-# Complex scene: the default seam demo (configs/data/singularity.yaml: four spheres, floor,
+# Complex scene: the seam demo at the settings docs/evaluation.md was measured with
+# (configs/experiments/demo_300s.yaml; configs/data/singularity.yaml: four spheres, floor,
 # polarizing dome; 64x64, 52 train views), every head at two model sizes, S2L2 at a
 # third; for S2L2 also twice the samples per ray and a longer training.
 # Simple scene: the analytic one (a polarizing sphere under a Rayleigh sky, 32x32), S2L2 at
@@ -8,7 +9,7 @@
 # Every point trains a fixed number of steps (so training time grows with the model), on one
 # CPU thread (fastest on a shared machine).
 name: real
-base_config: configs/experiments/demo.yaml
+base_config: configs/experiments/demo_300s.yaml
 heads: [s2l2, duff, duff_linear, theta_phi]
 overrides:
   - train.max_seconds=null

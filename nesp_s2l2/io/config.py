@@ -47,6 +47,8 @@ __all__ = [
     "NOT_A_KEY",
     "OVERRIDES_SOURCE",
     "read_yaml",
+    "BASE_KEY",
+    "read_layered",
     "apply_dotlist",
     "build",
     "load",
@@ -147,6 +149,36 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(loaded, dict | None):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     return loaded or {}
+
+
+#: The key of a preset that names the file it builds on (resolved next to the preset).
+BASE_KEY = "base"
+
+
+def read_layered(path: str | os.PathLike, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """:func:`read_yaml`, with presets: a file whose top-level ``base: other.yaml`` names
+    another config (a path relative to this file's folder) is that file's values with this
+    file's keys merged over them (mappings key by key, anything else replaced), recursively.
+    A preset then says only what it changes, and cannot drift from what it builds on.
+
+    Raises :class:`ConfigError` naming the file for a missing base, a base that is not a
+    string, and a cycle.
+    """
+    path = Path(path)
+    values = read_yaml(path)
+    if BASE_KEY not in values:
+        return values
+    base = values.pop(BASE_KEY)
+    if not isinstance(base, str) or not base:
+        raise ConfigError(f"{path}: {BASE_KEY}: expected the path of a config file, got {base!r}")
+    base_path = (path.parent / base).resolve()
+    chain = (*_seen, path.resolve())
+    if base_path in chain:
+        loop = " -> ".join(str(p) for p in (*chain, base_path))
+        raise ConfigError(f"{path}: {BASE_KEY}: {base!r} makes a cycle ({loop})")
+    if not base_path.is_file():
+        raise ConfigFileNotFound(f"{path}: {BASE_KEY}: {base!r} not found (looked at {base_path})")
+    return _merged(read_layered(base_path, chain), values)
 
 
 # ------------------------------------------------------------------ overrides
@@ -298,12 +330,13 @@ def load(
     overrides: Sequence[str] | None,
     parse: Callable[[dict[str, Any], str], T],
 ) -> T:
-    """Read ``path``, apply ``overrides``, and ``parse(values, source)`` into a config.
+    """Read ``path`` (with its ``base`` chain, :func:`read_layered`), apply ``overrides``, and
+    ``parse(values, source)`` into a config.
 
     Errors are blamed on "<path> + command-line overrides" when the overrides bring them
     in, else on the file (parsed alone once the overridden config has failed).
     """
-    values = read_yaml(path)
+    values = read_layered(path)
     if not overrides:
         return parse(values, str(path))
     source = f"{path} + {OVERRIDES_SOURCE}"

@@ -132,7 +132,7 @@ def test_lr_schedules_start_end_and_warm_up():
     import math
 
     from nesp_s2l2.train.config import config_from_dict
-    from nesp_s2l2.train.trainer import lr_at
+    from nesp_s2l2.train.schedule import lr_at
 
     for schedule in ("exponential", "cosine"):
         c = config_from_dict({"train": {"lr": 1e-2, "lr_final": 1e-4, "lr_schedule": schedule}})
@@ -179,3 +179,87 @@ def test_unknown_older_key_and_range_errors_name_key_and_value(tmp_path):
             load_config(p)
         assert str(info.value).startswith(f"{p}: ") and message in str(info.value), info.value
         assert "\n" not in str(info.value)
+
+
+# ------------------------------------------------------------------ presets (base + changes)
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def test_a_preset_is_its_base_with_its_own_keys_merged_over(tmp_path):
+    _write(tmp_path / "root.yaml", "name: root\nmodel: {width: 48, depth: 3}\ntrain: {lr: 0.01}\n")
+    _write(tmp_path / "mid.yaml", "base: root.yaml\nname: mid\nmodel: {depth: 4}\n")
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    leaf = _write(sub / "leaf.yaml", "base: ../mid.yaml\ntrain: {steps: 7}\n")
+    cfg = load_config(leaf, ["model.width=40"])
+    assert cfg.name == "mid"  # inherited
+    assert (cfg.model.width, cfg.model.depth) == (40, 4)  # override > leaf > mid > root
+    assert (cfg.train.lr, cfg.train.steps) == (0.01, 7)  # sections merge key by key
+
+
+@pytest.mark.parametrize(
+    ("files", "message"),
+    [
+        (
+            {"a.yaml": "base: b.yaml\n", "b.yaml": "base: a.yaml\n"},
+            r"b\.yaml: base: 'a\.yaml' makes a cycle",
+        ),
+        ({"a.yaml": "base: missing.yaml\n"}, r"a\.yaml: base: 'missing\.yaml' not found"),
+        ({"a.yaml": "base: [x]\n"}, r"a\.yaml: base: expected the path of a config file"),
+    ],
+)
+def test_a_bad_base_is_one_line_naming_the_file(tmp_path, files, message):
+    for name, text in files.items():
+        _write(tmp_path / name, text)
+    with pytest.raises(ValueError, match=message) as err:
+        load_config(tmp_path / "a.yaml")
+    assert "\n" not in str(err.value)
+
+
+def test_every_shipped_preset_names_a_base_and_only_what_it_changes():
+    """Presets cannot drift: each experiment config but the default builds on another, and
+    sets no key to the value it inherits (a restated key would not follow its base)."""
+    from nesp_s2l2.io.config import read_layered, read_yaml
+
+    root = Path(__file__).resolve().parents[2] / "configs" / "experiments"
+    for path in sorted(root.glob("*.yaml")):
+        own = read_yaml(path)
+        if path.name == "demo.yaml":
+            assert "base" not in own
+            continue
+        assert "base" in own, f"{path.name}: a preset names its base"
+        inherited = read_layered(root / own["base"])
+        for section, values in own.items():
+            if isinstance(values, dict):
+                for key, value in values.items():
+                    assert inherited.get(section, {}).get(key, object()) != value, (
+                        f"{path.name}: {section}.{key} restates its base's value {value!r}"
+                    )
+
+
+def test_every_config_the_docs_name_loads():
+    """Each configs/… file that README.md or docs/ names loads with its own loader."""
+    import re
+
+    from data_gen.config import load_dataset_config
+    from nesp_s2l2.experiments.sweep.spec import load_sweep_spec
+
+    repo = Path(__file__).resolve().parents[2]
+    pages = [repo / "README.md", *(repo / "docs").rglob("*.md")]
+    named = set()
+    for page in pages:
+        named |= set(
+            re.findall(r"configs/(?:experiments|sweeps|data)/[\w.-]+\.yaml", page.read_text())
+        )
+    assert len(named) >= 8
+    for rel in sorted(named):
+        path = repo / rel
+        assert path.is_file(), f"the docs name {rel}, which does not exist"
+        kind = rel.split("/")[1]
+        {"experiments": load_config, "sweeps": load_sweep_spec, "data": load_dataset_config}[kind](
+            path
+        )
