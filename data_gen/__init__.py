@@ -3,8 +3,8 @@
 Everything in the project that imports Mitsuba lives here, and only inside functions, so
 importing these modules does not load Mitsuba:
 
-- :mod:`data_gen.config`  — YAML → typed pydantic schemas (``load_config``, ``ConfigError``;
-  the material, emitter and shape specs in :mod:`data_gen.config_specs`);
+- :mod:`data_gen.config`  — YAML → typed pydantic schemas (``load_dataset_config``,
+  ``ConfigError``; the material, emitter and shape specs in :mod:`data_gen.config_specs`);
 - :mod:`data_gen.cameras` — placements → OpenGL camera-to-world poses, world pose, roll;
 - :mod:`data_gen.variant` — Mitsuba variant choice (LLVM probed in a subprocess, scalar fallback);
 - :mod:`data_gen.scene`   — config → Mitsuba scene dict, content bounding box;

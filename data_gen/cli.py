@@ -10,7 +10,7 @@ from pathlib import Path
 
 import yaml
 
-from data_gen.config import ConfigError, load_config
+from data_gen.config import ConfigError, load_dataset_config
 from nesp_s2l2.cli._args import add_config_arguments, parse_config_args
 from nesp_s2l2.io.config import config_yaml
 
@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             shard = parse_shard(f"{os.environ['RANK']}/{os.environ['WORLD_SIZE']}")
 
         config_path = resolve_config(args.config)
-        cfg = load_config(config_path, args.overrides)
+        cfg = load_dataset_config(config_path, args.overrides)
         pose = None
         if args.world_pose is not None:
             try:

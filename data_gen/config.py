@@ -73,7 +73,7 @@ __all__ = [
     "SceneObject",
     "Emitter",
     "DatasetConfig",
-    "load_config",
+    "load_dataset_config",
     "parse_config",
     "with_overrides",
     "PLACEMENTS",
@@ -293,7 +293,7 @@ def parse_config(data: Any, source: str = "<dict>", base_dir: Path | None = None
     return cfg
 
 
-def load_config(path: str | Path, overrides: Sequence[str] | None = None) -> DatasetConfig:
+def load_dataset_config(path: str | Path, overrides: Sequence[str] | None = None) -> DatasetConfig:
     """Read and validate a YAML config file, with ``key.sub=value`` overrides (relative file
     names inside it are resolved against its folder)."""
     path = Path(path)

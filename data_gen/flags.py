@@ -9,7 +9,7 @@ from typing import Any
 
 from data_gen.config import DatasetConfig, with_overrides
 
-__all__ = ["flag_overrides", "apply_overrides", "parse_shard"]
+__all__ = ["flag_overrides", "apply_flags", "parse_shard"]
 
 
 def flag_overrides(
@@ -78,7 +78,7 @@ def flag_overrides(
     return out
 
 
-def apply_overrides(cfg: DatasetConfig, **flags: Any) -> DatasetConfig:
+def apply_flags(cfg: DatasetConfig, **flags: Any) -> DatasetConfig:
     """A copy of ``cfg`` with nesp-datagen's convenience flags applied (:func:`flag_overrides`:
     ``views``, ``res``, ``spp``, ``seed``, ``variant``, ``world_pose``)."""
     return with_overrides(cfg, flag_overrides(cfg, **flags))

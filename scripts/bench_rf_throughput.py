@@ -18,9 +18,9 @@ import time
 import torch
 
 from nesp_s2l2.data.rays import split_rays
-from nesp_s2l2.eval.throughput import BareMLP
 from nesp_s2l2.model import adam
 from nesp_s2l2.train.runs import load_run
+from nesp_s2l2.train.throughput import BareMLP
 
 
 def main() -> None:

@@ -20,8 +20,8 @@ from pathlib import Path
 import torch
 
 from nesp_s2l2.train.runs import load_run
+from nesp_s2l2.viewer.browser_camera import camera_view, level_size, nearest_view, view_pose
 from nesp_s2l2.viewer.panels import ViewerRun, frame_image, render_runs
-from nesp_s2l2.viewer.poses import camera_view, level_size, nearest_view, view_pose
 
 
 def main() -> None:

@@ -44,24 +44,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", default="configs/experiments/demo.yaml")
     parser.add_argument("--data-config", default="configs/data/singularity.yaml")
     parser.add_argument("--clean-root", default="data/singularity", help="clean renders")
-    parser.add_argument(
-        "--capture-root", default="data/singularity_dofp", help="captures: <this>_e<exposure>"
-    )
+    add = parser.add_argument
+    add("--capture-root", default="data/singularity_dofp", help="captures: <this>_e<exposure>")
     parser.add_argument("--heads", default="s2l2,duff", help="heads, comma-separated")
     parser.add_argument("--exposure", type=float, default=REALISTIC_EXPOSURE, help="full runs")
-    parser.add_argument(
-        "--exposures",
-        type=_floats,
-        default=SWEEP_EXPOSURES,
-        help="sweep exposures, comma-separated",
-    )
+    add("--exposures", type=_floats, default=SWEEP_EXPOSURES, help="sweep exposures, a,b,...")
     parser.add_argument("--sweep-seconds", type=float, default=90.0, help="per sweep run")
-    parser.add_argument(
-        "--sweep-override",
-        action="append",
-        metavar="KEY=VALUE",
-        help=f"override of the sweep runs only (repeatable; default: {' '.join(SWEEP_OVERRIDES)})",
-    )
+    sweep_default = " ".join(SWEEP_OVERRIDES)
+    add("--sweep-override", action="append", metavar="KEY=VALUE",
+        help=f"override of the sweep runs only (repeatable; default: {sweep_default})")  # fmt: skip
     parser.add_argument("--no-full", action="store_true", help="skip the full-budget runs")
     parser.add_argument("--no-sweep", action="store_true", help="skip the exposure sweep")
     parser.add_argument("--jobs", type=int, default=2, help="runs side by side (CUDA: 1)")

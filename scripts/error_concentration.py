@@ -6,7 +6,7 @@ s0 (any colour) exceeds ``--bright`` (glints). Reads the dataset's test EXRs and
 
     python scripts/error_concentration.py --data data/singularity --run runs/seed0/s2l2
 
-(docs/quality.md, "Where the error was": the lamp's glints in the first-pass scene.)
+(docs/history.md, "Where the error was": the lamp's glints in the first-pass scene.)
 """
 
 from __future__ import annotations

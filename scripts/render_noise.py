@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from data_gen.cameras import euler_xyz_matrix, place_cameras
-from data_gen.config import ConfigError, load_config
+from data_gen.config import ConfigError, load_dataset_config
 from data_gen.render import ViewRenderer
 from data_gen.variant import choose_variant
 
@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
     for sampler in args.samplers:
         try:  # the config checks every sample count (multijitter: squares only)
             for spp in args.spp:
-                cfg = load_config(args.config, [f"render.sampler={sampler}", f"render.spp={spp}"])
+                overrides = [f"render.sampler={sampler}", f"render.spp={spp}"]
+                cfg = load_dataset_config(args.config, overrides)
         except ConfigError as err:
             print(f"render_noise: error: {err}", file=sys.stderr)
             return 2

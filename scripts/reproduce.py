@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Regenerate every table and figure of the README into results/ (one script per step).
+"""Regenerate every table and figure of the README into results/ (one script per step);
+README.md ("Reproducing") lists what the docs show that these steps do not make.
 
 Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
 
@@ -9,6 +10,9 @@ Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
     envmap_fig8 … 12     environment-map figures (these scripts also refresh
                          docs/figures/envmap_*.png, as they always do)
     rf_demo              the radiance-field seam demo (train S2L2 + Duff, render, table)
+    time_to_quality      README's headline table and chart: S2L2 and Duff over 3 seeds at the
+                         demo's budget, the NeSpoF-like preset (refreshes
+                         docs/figures/time_to_quality.png; 20–30 minutes)
     sweep                speed against accuracy, Pareto fronts, the default-model rule
     world_pose           Fig. 13: direction-only over 50 poses + full training over poses
     camera_motion        Fig. 14: the Duff seam under camera translation and roll
@@ -23,7 +27,7 @@ results/quick_figures/; no other file is touched). Missing
 scripts are reported as such. results/REPRODUCE.md lists every step: status, seconds,
 command, log.
 
-    python scripts/reproduce.py            # everything, full sizes (about an hour on 2 cores)
+    python scripts/reproduce.py            # everything, full sizes (1.5 hours or more on 2 cores)
     python scripts/reproduce.py --quick    # CI
     python scripts/reproduce.py --only sweep,stability
 """
@@ -31,20 +35,12 @@ command, log.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import shlex
-import subprocess
 import sys
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
-from nesp_s2l2.io.atomic import atomic_path, write_text_atomic
+from nesp_s2l2.experiments.reproduce import Step, run_steps
 
 REPO = Path(__file__).resolve().parents[1]
-RESULTS = REPO / "results"
-FIGURES = REPO / "docs" / "figures"
 
 TINY_RF = [
     "data.root=data/tiny",
@@ -55,18 +51,6 @@ TINY_RF = [
     "train.bare_mlp_every=0",
     "train.threads=1",
 ]
-
-
-@dataclass
-class Step:
-    name: str
-    script: str
-    full: list[str] | None  # arguments of the full run (None: not run)
-    quick: list[str] | None  # arguments of the --quick run (None: not run in quick mode)
-    timeout_full: float = 3600.0
-    timeout_quick: float = 420.0
-    # docs/figures files the script writes (globs): kept as they were in --quick mode.
-    figures: tuple[str, ...] = ()
 
 
 STEPS = [
@@ -135,6 +119,27 @@ STEPS = [
         ["--out", "results/rf_demo_quick", *TINY_RF],
     ),
     Step(
+        "time_to_quality",
+        "time_to_quality.py",
+        [
+            "--out",
+            "results/time_to_quality",
+            "--figure",
+            "docs/figures/time_to_quality.png",
+            "--no-progress",
+        ],
+        [
+            "--out",
+            "results/time_to_quality_quick",
+            "--seeds",
+            "0",
+            "--no-peer",
+            "--no-progress",
+            *TINY_RF,
+        ],
+        figures=("time_to_quality.png",),
+    ),
+    Step(
         "sweep",
         "sweep.py",
         ["--spec", "configs/sweeps/real.yaml", "--out", "results/sweep_real", "--no-progress"],
@@ -191,83 +196,6 @@ STEPS = [
 ]
 
 
-def _matching(folder: Path, patterns: tuple[str, ...]) -> list[Path]:
-    return sorted({p for pat in patterns for p in folder.glob(pat) if p.is_file()})
-
-
-def _snapshot(folder: Path, patterns: tuple[str, ...]) -> dict[Path, bytes]:
-    """Bytes of the files in ``folder`` matching ``patterns`` (only the step's own figures:
-    other people's files in a shared checkout are never touched)."""
-    return {p: p.read_bytes() for p in _matching(folder, patterns)}
-
-
-def _restore(
-    before: dict[Path, bytes], folder: Path, patterns: tuple[str, ...], keep: Path
-) -> list[Path]:
-    """Move the step's figures it rewrote in ``folder`` to ``keep``; put the old bytes back."""
-    moved = []
-    for p in _matching(folder, patterns):
-        if not p.is_file():
-            continue
-        new = p.read_bytes()
-        if before.get(p) == new:
-            continue
-        keep.mkdir(parents=True, exist_ok=True)
-        (keep / p.name).write_bytes(new)
-        moved.append(keep / p.name)
-        if p in before:
-            with atomic_path(p) as tmp:
-                tmp.write_bytes(before[p])
-        else:
-            p.unlink()
-    return moved
-
-
-def run_step(step: Step, quick: bool, logs: Path) -> dict:
-    args = step.quick if quick else step.full
-    script = REPO / "scripts" / step.script
-    cmd = [sys.executable, str(script.relative_to(REPO)), *(args or [])]
-    record = {
-        "step": step.name,
-        "command": " ".join(shlex.quote(c) for c in cmd),
-        "status": "",
-        "seconds": 0.0,
-        "log": "",
-    }
-    if args is None:
-        record["status"] = "not in quick mode" if quick else "not run"
-        return record
-    if not script.is_file():
-        record["status"] = f"missing (scripts/{step.script})"
-        return record
-    log = logs / f"{step.name}{'_quick' if quick else ''}.log"
-    record["log"] = str(log.relative_to(REPO))
-    before = _snapshot(FIGURES, step.figures) if quick else {}
-    t0 = time.perf_counter()
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", "MPLBACKEND": "Agg"}
-    with open(log, "w") as fh:
-        fh.write(f"$ {record['command']}\n")
-        fh.flush()
-        try:
-            proc = subprocess.run(
-                cmd,
-                cwd=REPO,
-                stdout=fh,
-                stderr=subprocess.STDOUT,
-                env=env,
-                timeout=step.timeout_quick if quick else step.timeout_full,
-            )
-            record["status"] = "ok" if proc.returncode == 0 else f"failed (exit {proc.returncode})"
-        except subprocess.TimeoutExpired:
-            record["status"] = "timed out"
-    record["seconds"] = time.perf_counter() - t0
-    if quick:
-        moved = _restore(before, FIGURES, step.figures, RESULTS / "quick_figures")
-        if moved:
-            record["status"] += f"; {len(moved)} figure(s) → results/quick_figures/"
-    return record
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -289,42 +217,7 @@ def main(argv: list[str] | None = None) -> int:
             a = s.quick if args.quick else s.full
             print(f"{s.name:14s} " + ("(not run)" if a is None else " ".join([s.script, *a])))
         return 0
-    logs = RESULTS / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
-    records = []
-    t0 = time.perf_counter()
-    for s in steps:
-        print(f"[reproduce] {s.name} …", flush=True)
-        r = run_step(s, args.quick, logs)
-        records.append(r)
-        print(f"[reproduce] {s.name}: {r['status']} ({r['seconds']:.0f} s) {r['log']}", flush=True)
-    # Merge with the records of earlier runs of the same mode (steps not re-run keep theirs).
-    name = "REPRODUCE_quick" if args.quick else "REPRODUCE"
-    store = RESULTS / f"{name}.json"
-    merged: dict[str, dict] = json.loads(store.read_text()) if store.is_file() else {}
-    merged.update({r["step"]: r for r in records})
-    lines = [
-        f"# reproduce.py{' --quick' if args.quick else ''} (last call: "
-        f"{time.perf_counter() - t0:.0f} s)",
-        "",
-        "| step | status | seconds | command | log |",
-        "|---|---|---|---|---|",
-    ]
-    for n in [s.name for s in STEPS if s.name in merged]:
-        r = merged[n]
-        lines.append(
-            f"| {r['step']} | {r['status']} | {r['seconds']:.0f} | `{r['command']}` | {r['log']} |"
-        )
-    for path, text in (
-        (store, json.dumps(merged, indent=1)),
-        (RESULTS / f"{name}.md", "\n".join(lines) + "\n"),
-    ):
-        write_text_atomic(path, text)
-    print(f"[reproduce] summary: {RESULTS / name}.md")
-    failed = [
-        r for r in records if not (r["status"].startswith("ok") or r["status"].startswith("not"))
-    ]
-    return 1 if failed else 0
+    return run_steps(steps, STEPS, args.quick, REPO)
 
 
 if __name__ == "__main__":

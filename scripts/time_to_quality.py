@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """Time to quality: s0 PSNR against training time for the default seam demo (S2L2 and Duff,
 three seeds, side by side) and the NeSpoF-like preset, and the time-to-quality ratio
-(docs/time_to_quality.md). About 13 minutes on 2 cores: three pairs of 90-s runs, the peer's
-300 s beside one more S2L2 run, and the evaluation of every snapshot.
+(docs/time_to_quality.md). On 2 cores: three pairs of runs at the demo's budget (120 s per
+head, configs/experiments/demo.yaml; 10 min 9 s with their scoring when last measured), the
+peer's 300 s beside one more S2L2 run, and the evaluation of every snapshot.
 
     python scripts/time_to_quality.py --out results/time_to_quality \
         --figure docs/figures/time_to_quality.png

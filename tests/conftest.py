@@ -35,6 +35,10 @@ if os.environ.get("CI"):
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
+# the mutation harness (tests/mutation/) is run as a program, not collected: its
+# mutation_test.py would match pytest's *_test.py pattern
+collect_ignore = ["mutation"]
+
 
 @pytest.fixture(scope="session")
 def repo_root() -> Path:

@@ -1,6 +1,7 @@
 """The package's imports run one way (README "Layout"): math core → io/data/viz →
-envmap/fields/render → model → eval → train → experiments → cli; the library never imports
-data_gen or Mitsuba. Every import in every module is checked, function-level ones too."""
+envmap/fields/render/capture → model → eval → train → experiments → cli; the library never
+imports data_gen or Mitsuba. Every import in every module is checked, function-level ones
+too."""
 
 from __future__ import annotations
 
@@ -15,7 +16,9 @@ LAYER = {
         ("frames", "s2l2", "stokes", "sky", "rotations", "_checks", "mueller", "mueller_table"), 0
     ),
     **dict.fromkeys(("io", "viz", "data"), 1),
-    **dict.fromkeys(("envmap", "fields", "render"), 2),
+    # capture: raw frames → a dataset, with data/'s demosaicing and cameras; eval's pose errors
+    # align cameras with its world module, and cli runs it
+    **dict.fromkeys(("envmap", "fields", "render", "capture"), 2),
     "model": 3,
     "eval": 4,
     "train": 5,

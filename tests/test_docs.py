@@ -11,7 +11,10 @@ Checked, so that renaming or moving a file breaks this test until the docs follo
   folder (``*`` globs must match something, ``file.py::name`` is checked for the file,
   ``{a,b}`` for each alternative, ``%d`` as ``*``);
 - every dotted library name in backticks (``nesp_s2l2.fields.heads.build_head``): its modules
-  exist, and the first name after the last module occurs in that module's source.
+  exist, and the first name after the last module occurs in that module's source;
+- every citation of an interfaces file, in the code's comments and docstrings and in the docs,
+  names the repository's own ``docs/interfaces.md`` (the public names, flags, shapes and output
+  files), which exists and whose dotted names resolve.
 
 What a user's commands create lies under ``runs/``, ``data/`` and ``results/``, which are not
 repository folders, so the rule leaves it out without a list of exceptions (a command that
@@ -21,6 +24,7 @@ the repository ships, and is checked).
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -200,3 +204,57 @@ def test_the_checks_report_each_kind_of_stale_reference_and_no_user_output():
     names = missing_names(text)
     assert len(names) == 2
     assert "'no_such_module'" in names[0] and "'no_such_function'" in names[1]
+
+
+# ------------------------------------------------------------------ the interfaces page
+INTERFACES = REPO / "docs" / "interfaces.md"
+#: Folders whose Python files may cite the interfaces page in comments and docstrings.
+CODE_FOLDERS = ("nesp_s2l2", "data_gen", "scripts", "tests")
+CITATION = re.compile(r"[\w./-]*interfaces\.md", re.I)
+
+
+def bad_interface_citations(text: str, where: Path) -> list[str]:
+    """Citations of an interfaces file in ``text`` (the content of ``where``) that do not name
+    the repository's own ``docs/interfaces.md``: in code, the repository path
+    ``docs/interfaces.md``; in a markdown page, that path or a relative one to it."""
+    bad = []
+    for cited in CITATION.findall(text):
+        candidates = [REPO / cited]
+        if where.suffix == ".md":
+            candidates.append(where.parent / cited)
+        # compare spelled paths (a case-insensitive file system would accept INTERFACES.md)
+        if not any(os.path.normpath(c) == os.path.normpath(INTERFACES) for c in candidates):
+            bad.append(f"{where.relative_to(REPO)}: {cited} is not docs/interfaces.md")
+    return bad
+
+
+def _code_files() -> list[Path]:
+    files = [p for f in CODE_FOLDERS for p in (REPO / f).rglob("*.py")]
+    return sorted(p for p in files if p != Path(__file__).resolve())
+
+
+def test_every_interfaces_citation_points_to_docs_interfaces_md():
+    assert INTERFACES.is_file()
+    bad = [b for p in [*_code_files(), *PAGES] for b in bad_interface_citations(_read(p), p)]
+    assert bad == []
+
+
+def test_the_interfaces_page_names_existing_library_names():
+    text = _read(INTERFACES)
+    dotted = {d for span in _code(text) for d in DOTTED.findall(span)}
+    assert len(dotted) >= 20  # the page is the reference of the public names
+    assert missing_names(text) == [] and missing_paths(text) == []
+
+
+def test_the_citation_check_reports_a_file_the_project_does_not_have():
+    code = REPO / "nesp_s2l2" / "probe.py"  # only its path is used: nothing is written
+    text = "# follows INTERFACES.md and ../shared/INTERFACES.md, docs/interfaces.md\n"
+    assert bad_interface_citations(text, code) == [
+        "nesp_s2l2/probe.py: INTERFACES.md is not docs/interfaces.md",
+        "nesp_s2l2/probe.py: ../shared/INTERFACES.md is not docs/interfaces.md",
+    ]
+    page = REPO / "docs" / "probe.md"
+    assert bad_interface_citations("[i](interfaces.md) `docs/interfaces.md`", page) == []
+    assert bad_interface_citations("see INTERFACES.md", page) == [
+        "docs/probe.md: INTERFACES.md is not docs/interfaces.md"
+    ]

@@ -14,7 +14,7 @@ import textwrap
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-HARNESS = REPO / "scripts" / "mutation_test.py"
+HARNESS = REPO / "tests" / "mutation" / "mutation_test.py"
 
 
 def _harness(script: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -37,7 +37,7 @@ MUTANTS_OF_THE_TOY_REPOSITORY = """
 import importlib.util
 import sys
 
-# the real Edit and Mutant classes, from the repository's scripts/mutants.py
+# the real Edit and Mutant classes, from the repository's tests/mutation/mutants.py
 _spec = importlib.util.spec_from_file_location("real_mutants", {real!r})
 _real = sys.modules["real_mutants"] = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_real)
@@ -59,12 +59,12 @@ MUTANTS = [
 
 def test_a_stale_mutant_stops_the_run_before_any_test_runs(tmp_path):
     repo = tmp_path / "repo"
-    (repo / "scripts").mkdir(parents=True)
+    harness = repo / "tests" / "mutation"
+    harness.mkdir(parents=True)
     (repo / "toy").mkdir()
-    (repo / "tests").mkdir()
-    shutil.copy2(HARNESS, repo / "scripts" / "mutation_test.py")
-    toy_mutants = MUTANTS_OF_THE_TOY_REPOSITORY.format(real=str(REPO / "scripts" / "mutants.py"))
-    (repo / "scripts" / "mutants.py").write_text(textwrap.dedent(toy_mutants))
+    shutil.copy2(HARNESS, harness / "mutation_test.py")
+    toy_mutants = MUTANTS_OF_THE_TOY_REPOSITORY.format(real=str(HARNESS.parent / "mutants.py"))
+    (harness / "mutants.py").write_text(textwrap.dedent(toy_mutants))
     (repo / "toy" / "code.py").write_text(
         "def add(a, b):\n    return a + b\n\n\ndef one():\n    return 1\n"
     )
@@ -72,7 +72,7 @@ def test_a_stale_mutant_stops_the_run_before_any_test_runs(tmp_path):
     out = tmp_path / "report"
 
     for args in ([], ["--check"]):
-        run = _harness(repo / "scripts" / "mutation_test.py", *args, "--out", str(out), cwd=repo)
+        run = _harness(harness / "mutation_test.py", *args, "--out", str(out), cwd=repo)
         assert run.returncode == 3, run.stdout + run.stderr
         lines = run.stderr.splitlines()
         assert lines[0].startswith("4 of 5 mutants are stale")
@@ -84,6 +84,6 @@ def test_a_stale_mutant_stops_the_run_before_any_test_runs(tmp_path):
         ]
         assert "baseline" not in run.stdout and not out.exists()
 
-    run = _harness(repo / "scripts" / "mutation_test.py", "--check", "--only", "applies", cwd=repo)
+    run = _harness(harness / "mutation_test.py", "--check", "--only", "applies", cwd=repo)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "all 1 mutants apply and name existing tests"

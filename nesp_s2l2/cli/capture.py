@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nesp_s2l2.capture.sfm import CAMERA_MODES
+from nesp_s2l2.capture.world import UP_CHOICES
 from nesp_s2l2.cli._args import positive_int
-from nesp_s2l2.data.sfm import CAMERA_MODES
-from nesp_s2l2.data.world import UP_CHOICES
 
 
 def _non_negative_int(text: str) -> int:
@@ -100,8 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from nesp_s2l2.data.capture import CaptureSettings, capture_dataset
-    from nesp_s2l2.data.sfm import SfmSettings
+    from nesp_s2l2.capture.pipeline import CaptureSettings, dataset_from_raw
+    from nesp_s2l2.capture.sfm import SfmSettings
 
     try:
         settings = CaptureSettings(
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                 threads=args.threads,
             ),
         )
-        summary = capture_dataset(
+        summary = dataset_from_raw(
             args.raw, args.out, settings, progress=not args.no_progress, verbose=args.verbose
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:

@@ -1,4 +1,4 @@
-"""Camera motion and the frame seam (paper Fig. 14).
+"""The frame seam against the projected horizon, for moved cameras (paper Fig. 14).
 
 The Duff frame field flips where the world propagation direction z = −d crosses the world
 xy-plane. Which pixels those are depends only on the camera's ORIENTATION: in a pinhole
@@ -37,6 +37,7 @@ __all__ = [
     "seam_line_angle",
     "horizon_jump_score",
     "opacity_centroid",
+    "view_directions",
 ]
 
 
@@ -145,6 +146,3 @@ def view_directions(view: View) -> torch.Tensor:
     return pixel_directions(
         torch.as_tensor(view.c2w, dtype=torch.float64), view.width, view.height, view.fov_x
     )
-
-
-__all__ += ["view_directions"]

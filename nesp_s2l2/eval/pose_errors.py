@@ -1,7 +1,7 @@
 """Recovered cameras against true ones: errors after a similarity alignment.
 
 Structure from motion recovers a world only up to a similarity, so the recovered camera centres
-are first aligned to the true ones (:func:`nesp_s2l2.data.world.umeyama`, least squares over
+are first aligned to the true ones (:func:`nesp_s2l2.capture.world.umeyama`, least squares over
 the centres); then per camera
 
 - rotation error: the angle of R_trueᵀ · (R_align · R_recovered), degrees;
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from nesp_s2l2.data.world import transform_c2w, umeyama
+from nesp_s2l2.capture.world import transform_c2w, umeyama
 
 __all__ = ["rotation_angle_deg", "pose_errors"]
 

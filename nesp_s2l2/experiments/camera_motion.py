@@ -3,7 +3,7 @@ the camera translates and turns with it when the camera rolls; S2L2 shows none.
 
 From the first test view, novel cameras are rendered through the radiance-field renderer: the
 view itself, translated up/down (world z) and sideways (camera right), and rolled by 15° and
-30°. Per render it measures, on the prediction alone (:mod:`nesp_s2l2.eval.camera_motion`):
+30°. Per render it measures, on the prediction alone (:mod:`nesp_s2l2.eval.horizon_seam`):
 the jump score J at the world horizon (pixels whose ray crosses d_z = 0), the row of the
 largest mean vertical (s1, s2) step against the horizon row, the content's row (opacity
 centroid), and the angle of the line through each column's largest step against the projected
@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.types import View
-from nesp_s2l2.eval.camera_motion import (
+from nesp_s2l2.eval.horizon_seam import (
     horizon_jump_score,
     horizon_line_angle,
     horizon_rows,

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.data.config import DataConfig
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.report import METRICS, metrics_table
@@ -50,7 +50,7 @@ __all__ = [
     "SWEEP_OVERRIDES",
     "STUDY_METRICS",
     "capture_data_config",
-    "capture_dataset",
+    "simulate_capture",
     "StudyRun",
     "study_runs",
     "run_dofp_study",
@@ -94,7 +94,7 @@ def capture_data_config(data_config: str | Path, exposure: float, out_yaml: str 
     return Path(out_yaml)
 
 
-def capture_dataset(clean_root: Path, data_yaml: Path, root: Path) -> Path:
+def simulate_capture(clean_root: Path, data_yaml: Path, root: Path) -> Path:
     """The capture of ``data_yaml`` at ``root``, made from the renders of ``clean_root``
     (``nesp-datagen --renders-from``); an existing complete one is reused."""
     if (root / "transforms.json").is_file():
@@ -176,9 +176,9 @@ def capture_error(capture_root: Path, split: str = "test") -> dict:
     trained on; no training involved)."""
     from nesp_s2l2.data.rays import view_rays
 
-    raw = load_training_dataset(capture_root, image_key="raw_file_path")
-    clean = load_training_dataset(
-        capture_root, image_key="raw_file_path", eval_image_key="file_path"
+    raw = prepare_dataset(DataConfig(root=str(capture_root), image_key="raw_file_path"))
+    clean = prepare_dataset(
+        DataConfig(root=str(capture_root), image_key="raw_file_path", eval_image_key="file_path")
     )
     acc = MetricAccumulator()
     for r, c in zip(raw.splits[split], clean.splits[split], strict=True):
@@ -269,7 +269,7 @@ def run_dofp_study(
     captures = {}
     for e in sorted(wanted):
         yaml_path = capture_data_config(data_config, e, out / "data_configs" / f"dofp_e{e:g}.yaml")
-        captures[e] = capture_dataset(clean_root, yaml_path, Path(f"{capture_root}_e{e:g}"))
+        captures[e] = simulate_capture(clean_root, yaml_path, Path(f"{capture_root}_e{e:g}"))
     full, sweep = study_runs(out, clean_root, captures, heads, sweep_seconds, full_exposure)
     for r in full:
         r.overrides = [*overrides, *r.overrides]
@@ -332,9 +332,9 @@ def unsaturated_metrics(full: list[StudyRun], trained: dict, capture_root: Path)
     same pixels for every run): what saturation costs, apart from noise and demosaicing."""
     config = load_config(full[0].run_dir / "config.yaml")
     split = config.data.eval_split
-    raw = load_training_dataset(capture_root, image_key="raw_file_path")
-    clean = load_training_dataset(
-        capture_root, image_key="raw_file_path", eval_image_key="file_path"
+    raw = prepare_dataset(DataConfig(root=str(capture_root), image_key="raw_file_path"))
+    clean = prepare_dataset(
+        DataConfig(root=str(capture_root), image_key="raw_file_path", eval_image_key="file_path")
     )
     views = [
         dataclasses.replace(c, mask=r.mask)

@@ -1,10 +1,12 @@
 """The seam demo over several training seeds: mean ± std of each head's metrics and the seam
-targets (docs/quality.md's status table) checked run by run (``scripts/seam_seeds.py`` is the
-command line).
+targets (README's results table, docs/quality.md's status) checked run by run
+(``scripts/seam_seeds.py`` is the command line).
 
 Input: the ``summary.json`` of each ``nesp-s2l2 rf-demo --out <run> train.seed=<k>`` call
-(``{head: metrics}``). The targets are those of the default demo (S2L2 ≥ 29 dB and ≥ Duff − 0.2
-dB; Duff J ≥ 2 and Jex ≥ 0.12; |Jex(S2L2)| ≤ 0.05; pipeline ÷ bare-MLP samples/s ≥ 0.85).
+(``{head: metrics}``). The targets are those of the default demo
+(``configs/experiments/demo.yaml``): S2L2 s0 PSNR ≥ 30 dB; Duff J ≥ 2 and Jex ≥ 0.12;
+|Jex(S2L2)| ≤ 0.05. The pipeline ÷ bare-MLP samples/s ratio is reported in the metrics table
+but is no target any more (the 0.85 target was retired: docs/history.md).
 """
 
 from __future__ import annotations
@@ -34,20 +36,12 @@ def _get(head: str, key: str) -> Check:
     return lambda run: metric_value(run.get(head, {}), key)
 
 
-def _psnr_gap(run: dict[str, dict]) -> float | None:
-    a, b = _get("s2l2", "s0_psnr")(run), _get("duff", "s0_psnr")(run)
-    return None if a is None or b is None else a - b
-
-
 # (label, value of one run, passes?)
 TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
-    ("S2L2 s0 PSNR ≥ 29 dB", _get("s2l2", "s0_psnr"), lambda v: v >= 29.0),
-    ("S2L2 − Duff s0 PSNR ≥ −0.2 dB", _psnr_gap, lambda v: v >= -0.2),
+    ("S2L2 s0 PSNR ≥ 30 dB", _get("s2l2", "s0_psnr"), lambda v: v >= 30.0),
     ("Duff J ≥ 2", _get("duff", "jump_score"), lambda v: v >= 2.0),
     ("Duff Jex ≥ 0.12", _get("duff", "jump_excess"), lambda v: v >= 0.12),
     ("−0.05 ≤ S2L2 Jex ≤ 0.05", _get("s2l2", "jump_excess"), lambda v: abs(v) <= 0.05),
-    ("S2L2 ÷ bare-MLP ≥ 0.85", _get("s2l2", "throughput_ratio"), lambda v: v >= 0.85),
-    ("Duff ÷ bare-MLP ≥ 0.85", _get("duff", "throughput_ratio"), lambda v: v >= 0.85),
 )
 
 

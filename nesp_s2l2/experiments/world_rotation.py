@@ -18,6 +18,9 @@ import json
 import math
 import os
 import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +34,7 @@ from nesp_s2l2.experiments.direction_only import (
     fit_direction_only,
 )
 from nesp_s2l2.fields.heads import singular_set
-from nesp_s2l2.io.atomic import save_figure_atomic
+from nesp_s2l2.io.atomic import save_figure_atomic, write_json_atomic, write_text_atomic
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.io.config import read_yaml
 from nesp_s2l2.rotations import random_rotations
@@ -48,6 +51,8 @@ __all__ = [
     "train_on_pose",
     "field_pose_table",
     "plot_field_poses",
+    "WorldPoseSweep",
+    "run_world_pose_sweep",
 ]
 
 
@@ -279,3 +284,98 @@ def plot_field_poses(
     save_figure_atomic(fig, path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+@dataclass
+class WorldPoseSweep:
+    """The sweep's settings (``scripts/world_pose.py``'s flags; their help says what each is)."""
+
+    heads: list[str] = field(default_factory=lambda: ["s2l2", "duff", "duff_linear", "theta_phi"])
+    poses: int = 50
+    seeds: int = 8
+    steps: int = 300
+    direction_part: bool = True
+    field_part: bool = True
+    data_config: str = "configs/data/singularity.yaml"
+    datagen_args: list[str] = field(default_factory=list)
+    experiment: str = "configs/experiments/demo.yaml"
+    field_poses: list[list[float]] = field(
+        default_factory=lambda: [[0, 0, 0], [0, 0, 22.5], [35, 0, 0], [20, -30, 50]]
+    )
+    field_heads: list[str] = field(default_factory=lambda: ["s2l2", "duff"])
+    train_seconds: float = 75.0
+    train_steps: int = 300  # 0: train for train_seconds instead
+    threads: int = 1
+    quick: bool = False  # CI sizes (12 poses, 4 seeds, 150 steps; tiny preset, 3 poses, 2 heads)
+
+
+def run_world_pose_sweep(sweep: WorldPoseSweep, out: str | os.PathLike) -> None:
+    """Both parts of the sweep into ``out``: ``direction_only.json`` / ``.md`` and
+    ``world_pose_direction.png`` (unless ``sweep.direction_part`` is off), then
+    ``field_poses.json`` / ``.md`` and ``world_pose_field.png`` (unless ``sweep.field_part`` is
+    off), with the datasets in ``<out>/data/pose_<k>`` and the runs in
+    ``<out>/runs/<head>_<k>`` (finished runs reused)."""
+    torch.set_num_threads(sweep.threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    overrides = [
+        f"train.max_seconds={sweep.train_seconds}",
+        "train.steps=100000",
+        f"train.threads={sweep.threads}",
+        "train.bare_mlp_every=0",
+        "train.checkpoint_every=500",
+    ]
+    poses, seeds, steps = sweep.poses, sweep.seeds, sweep.steps
+    field_poses, data_config, field_heads = sweep.field_poses, sweep.data_config, sweep.field_heads
+    if sweep.train_steps:
+        overrides[:2] = ["train.max_seconds=null", f"train.steps={sweep.train_steps}"]
+    if sweep.quick:
+        poses, seeds, steps = min(poses, 12), min(seeds, 4), min(steps, 150)
+        field_poses = field_poses[:3]
+        if data_config.endswith("singularity.yaml"):
+            data_config = "configs/data/tiny.yaml"
+        field_heads = field_heads[:2]
+        overrides[0] = f"train.max_seconds={min(sweep.train_seconds, 25.0)}"
+        overrides += ["train.batch_rays=1024", "sampler.num_samples=64"]
+
+    t0 = time.perf_counter()
+    if sweep.direction_part:
+        result = run_direction_only_poses(
+            sweep.heads, poses, seeds, DirectionOnlyConfig(steps=steps)
+        )
+        write_json_atomic(out / "direction_only.json", result)
+        table = direction_only_table(result)
+        write_text_atomic(out / "direction_only.md", table)
+        plot_direction_only(result, out / "world_pose_direction.png")
+        print(table)
+        print(f"[world_pose] direction-only part: {time.perf_counter() - t0:.0f} s")
+
+    if not sweep.field_part:
+        return
+    if len(field_poses) < 3:
+        print("world_pose: warning: fewer than 3 field poses", file=sys.stderr)
+    t1 = time.perf_counter()
+    results: dict[str, list[dict]] = {h: [] for h in field_heads}
+    for k, pose in enumerate(field_poses):
+        data_root = generate_pose_dataset(
+            data_config,
+            out / "data" / f"pose_{k}",
+            sweep.datagen_args,
+            pose_dataset_overrides(data_config, pose),
+        )
+        for head in field_heads:
+            run_dir = out / "runs" / f"{head}_{k}"
+            m = train_on_pose(sweep.experiment, data_root, head, run_dir, overrides)
+            m = {**m, "pose_euler_xyz_deg": pose}
+            results[head].append(m)
+            print(
+                f"[world_pose] pose {k} {pose} {head}: s0 PSNR {m['s0_psnr']:.2f} dB, "
+                f"band RMSE {m['band_rmse']}, J {m['jump_score']}, Jex {m['jump_excess']}"
+            )
+    write_json_atomic(out / "field_poses.json", {"poses": field_poses, "results": results})
+    ftable = field_pose_table(results)
+    write_text_atomic(out / "field_poses.md", ftable)
+    plot_field_poses(results, field_poses, out / "world_pose_field.png")
+    print(ftable)
+    seconds = time.perf_counter() - t1
+    print(f"[world_pose] full-training part: {seconds:.0f} s; {json.dumps(str(out))}")

@@ -19,11 +19,12 @@ buffer, so checkpoints carry it) and refuses others outside their range unless a
 extrapolate (:meth:`PolarRadianceModel.check_wavelengths`).
 
 The model also owns its training policy, as nerfstudio's models do: the loss with its
-weights (:meth:`PolarRadianceModel.loss`, ``train.loss_weights``), the step hook
-(:meth:`PolarRadianceModel.before_train_step`: the occupancy grid's own schedule,
-:meth:`OccupancyGrid.update_every_n_steps`, as in nerfacc), its training statistics
-(:meth:`PolarRadianceModel.train_stats`) and the end of training
-(:meth:`PolarRadianceModel.end_training`). The training loop only calls them.
+weights (:meth:`PolarRadianceModel.loss`, ``train.loss_weights``), its training callbacks
+(:meth:`PolarRadianceModel.get_training_callbacks`, each tagged with where it runs,
+:mod:`nesp_s2l2.model.callbacks`: the step hook :meth:`PolarRadianceModel.before_train_step`,
+the occupancy grid's own schedule :meth:`OccupancyGrid.update_every_n_steps` as in nerfacc,
+and the end of training :meth:`PolarRadianceModel.end_training`) and its training statistics
+(:meth:`PolarRadianceModel.train_stats`). The training loop only runs and calls them.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from torch import nn
 from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
+from nesp_s2l2.model.callbacks import TrainingCallback, TrainingCallbackLocation
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
 from nesp_s2l2.render.volume import render_weights, transmittance_before
@@ -319,6 +321,21 @@ class PolarRadianceModel(nn.Module):
             return
         self.warming_up = self.grid.warming_up(step)
         self.grid.update_every_n_steps(step, self.grid_density_fn(), self.step_size, generator)
+
+    def get_training_callbacks(
+        self, generator: torch.Generator | None = None
+    ) -> list[TrainingCallback]:
+        """The model's training callbacks: :meth:`before_train_step` before each step (grid
+        updates drawn from ``generator``), :meth:`end_training` after training."""
+
+        def before_step(step: int) -> None:
+            self.before_train_step(step, generator)
+
+        where = TrainingCallbackLocation
+        return [
+            TrainingCallback((where.BEFORE_TRAIN_ITERATION,), before_step),
+            TrainingCallback((where.AFTER_TRAIN,), lambda step: self.end_training()),
+        ]
 
     def end_training(self) -> None:
         """Training is over: full sampling from now on (the grid's warm-up no longer

@@ -21,7 +21,7 @@ from pydantic import Field, model_validator
 
 from nesp_s2l2.data.config import DataConfig, WavelengthsNm
 from nesp_s2l2.io.atomic import write_text_atomic
-from nesp_s2l2.io.config import Schema, apply_dotlist, build, config_problem, config_yaml, load
+from nesp_s2l2.io.config import Schema, build, config_problem, config_yaml, load
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 
 __all__ = [
@@ -32,7 +32,6 @@ __all__ = [
     "EvalConfig",
     "ExperimentConfig",
     "load_config",
-    "apply_overrides",
     "config_from_dict",
     "config_to_dict",
     "save_config",
@@ -44,8 +43,12 @@ LR_SCHEDULES = ("exponential", "cosine")
 
 class TrainConfig(Schema):
     steps: int = Field(8000, gt=0)  # optimizer steps (the lr schedule spans them)
-    # Wall-clock budget (s; None: none); the schedule follows whichever of it and steps ends first
+    # Time budget (s on train.clock; None: none); the schedule follows whichever of it and steps
+    # ends first
     max_seconds: float | None = Field(120.0, gt=0)
+    # The step timer: wall clock, or this process's CPU time (time.process_time: a budget that
+    # holds on a machine other jobs share; with threads: 1, as the threads' CPU time adds up)
+    clock: Literal["wall", "process"] = "wall"
     batch_rays: int = Field(256, gt=0)  # rays per step (all ranks together)
     lr: float = Field(5e-3, gt=0)  # initial Adam learning rate
     lr_final: float = Field(5e-4, gt=0)  # final learning rate
@@ -107,14 +110,6 @@ def config_to_dict(config: ExperimentConfig) -> dict:
 def config_from_dict(values: dict, source: str = "config") -> ExperimentConfig:
     """Check a config mapping (as read from YAML) against the schema; errors name the key."""
     return build(ExperimentConfig, values, source)
-
-
-def apply_overrides(values: dict, overrides: list[str], source: str = "command line") -> dict:
-    """Apply ``key.sub=value`` strings (values parsed as YAML) to a nested config dict.
-
-    Unknown keys are caught when the result is built (:func:`config_from_dict`).
-    """
-    return apply_dotlist(values, overrides, source)
 
 
 def load_config(path: str | os.PathLike, overrides: list[str] | None = None) -> ExperimentConfig:

@@ -12,7 +12,7 @@ from pathlib import Path
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.model import PolarRadianceModel
-from nesp_s2l2.train.callbacks import TrainerCallback
+from nesp_s2l2.train.callbacks import Measurement
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
     load_run_checkpoint,
@@ -70,7 +70,7 @@ def train_or_reuse(
     dataset: PolarDataset | None = None,
     progress: bool = False,
     retrain: bool = False,
-    callbacks: list[TrainerCallback] | None = None,
+    measurements: list[Measurement] | None = None,
 ) -> TrainedRun:
     """Reuse, resume or train the run of ``config`` in ``run_dir``.
 
@@ -82,7 +82,7 @@ def train_or_reuse(
     Args:
         dataset: an already loaded dataset (default: ``config.data``).
         progress: the trainer's progress bar.
-        callbacks: the trainer's measurements (default: those the config asks for).
+        measurements: the trainer's measurements (default: those the config asks for).
     """
     run_dir = Path(run_dir)
     if not retrain and run_is_finished(config, run_dir):
@@ -91,7 +91,7 @@ def train_or_reuse(
         return TrainedRun(run_dir, metrics, model, reused=True)
     resume = not retrain and _resumable(config, run_dir)
     trainer = Trainer(
-        config, run_dir, dataset=dataset, resume=resume, progress=progress, callbacks=callbacks
+        config, run_dir, dataset, resume=resume, progress=progress, measurements=measurements
     )
     metrics = trainer.train() if trainer.progress() < 1.0 else trainer.finish()
     return TrainedRun(run_dir, metrics, trainer.model.eval(), reused=False)

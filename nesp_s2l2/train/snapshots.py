@@ -1,6 +1,6 @@
 """Model snapshots at given training times, for quality-against-time curves.
 
-:class:`TimeSnapshots` rides along training (a :class:`~nesp_s2l2.train.callbacks.TrainerCallback`)
+:class:`TimeSnapshots` rides along training (a :class:`~nesp_s2l2.train.callbacks.Measurement`)
 and saves the model's weights the first time the training clock (``Trainer.elapsed``: step
 time, checkpoints and evaluations excluded) passes each of ``train.snapshot_seconds``, to
 ``<run_dir>/snapshots/t<seconds>.pt`` (atomically). Each file holds ``model`` (the state dict),
@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from nesp_s2l2.io.atomic import atomic_path
+from nesp_s2l2.train.callbacks import Measurement
 
 if TYPE_CHECKING:
     from nesp_s2l2.train.trainer import Trainer
@@ -39,7 +40,7 @@ def snapshot_paths(run_dir: str | os.PathLike) -> list[Path]:
     return sorted(folder.glob("t*.pt"), key=lambda p: float(p.stem[1:]))
 
 
-class TimeSnapshots:
+class TimeSnapshots(Measurement):
     """Save the model when the training clock first reaches each of ``seconds``.
 
     Args:

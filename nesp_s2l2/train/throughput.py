@@ -1,5 +1,5 @@
 """Throughput of the training pipeline against the bare network: an optional measurement that
-rides along a training run as a :class:`~nesp_s2l2.train.trainer.Trainer` callback.
+rides along a training run (a :class:`~nesp_s2l2.train.callbacks.Measurement`).
 
 Every ``every`` training steps (after the occupancy-grid warm-up), :class:`ThroughputProbe`
 trains a bare copy of ``model.field`` (same module: encodings, trunk, skip, view branch) in
@@ -21,6 +21,7 @@ from typing import Any
 import torch
 
 from nesp_s2l2.model.optim import adam
+from nesp_s2l2.train.callbacks import Measurement
 
 __all__ = ["BareMLP", "ThroughputProbe"]
 
@@ -79,8 +80,8 @@ class BareMLP:
         return time.perf_counter() - t0
 
 
-class ThroughputProbe:
-    """Trainer callback: pipeline samples/s in the windows before each bare-network timing.
+class ThroughputProbe(Measurement):
+    """Trainer measurement: pipeline samples/s in the windows before each bare-network timing.
 
     Args:
         every: training steps between timings (after the grid warm-up).
@@ -103,7 +104,6 @@ class ThroughputProbe:
         }
         self._window = [0, 0.0, 0]  # samples, seconds, steps since the last timing
 
-    # -------------------------------------------------------------- trainer hooks
     def on_step(self, trainer: Any, samples: int, seconds: float) -> None:
         """After one training step that evaluated ``samples`` network samples in ``seconds``."""
         if trainer.model.warming_up:

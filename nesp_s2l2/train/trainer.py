@@ -4,12 +4,18 @@ with logging and a progress bar, periodic quick evaluations, checkpoints (resume
 data-parallel training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on
 CPU, nccl on CUDA).
 
-The loop owns no model policy: it calls the model's step hook
-(:meth:`PolarRadianceModel.before_train_step`, the occupancy grid's schedule), its loss (with
-its own weights), its :meth:`~PolarRadianceModel.train_stats` and
-:meth:`~PolarRadianceModel.end_training`. Optional measurements (the bare-MLP throughput probe)
-ride along as callbacks (:mod:`nesp_s2l2.train.callbacks`); ``metrics.json`` is assembled by
-:mod:`nesp_s2l2.train.run_metrics`.
+The loop owns no model policy: it runs the model's training callbacks
+(:meth:`PolarRadianceModel.get_training_callbacks`, each tagged with its
+:class:`~nesp_s2l2.model.TrainingCallbackLocation`: the occupancy grid's schedule before each
+step, full sampling after training) and calls its loss (with its own weights) and its
+:meth:`~PolarRadianceModel.train_stats`. Optional measurements (the bare-MLP throughput probe,
+time snapshots; :mod:`nesp_s2l2.train.callbacks`) return callbacks of the same kind, run
+after the model's; ``metrics.json`` is assembled by :mod:`nesp_s2l2.train.run_metrics`.
+
+The step timer (``elapsed``, the ``train.max_seconds`` budget, the lr schedule's progress) is
+the wall clock, or with ``train.clock: process`` this process's CPU time
+(``time.process_time``: a budget of that many seconds of its own computation on a machine
+other jobs share; use ``train.threads=1``, as the CPU time of several threads adds up).
 
 A spectral model (``model.spectral``) trains on (ray, band) pairs; a band-as-channel model
 on the training bands (``data.bands_nm``) as colour channels.
@@ -28,7 +34,6 @@ paths, so the folder is read the same from any working directory)::
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from pathlib import Path
@@ -42,8 +47,8 @@ from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.io.atomic import write_json_atomic
-from nesp_s2l2.model import adam
-from nesp_s2l2.train.callbacks import TrainerCallback, default_callbacks
+from nesp_s2l2.model import TrainingCallbackLocation, adam
+from nesp_s2l2.train.callbacks import Measurement
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
     load_run_checkpoint,
@@ -56,17 +61,21 @@ from nesp_s2l2.train.experiment import model_of, training_bands
 from nesp_s2l2.train.identity import run_config, start_run_folder
 from nesp_s2l2.train.run_metrics import EvalSplit, eval_split, quick_metrics, run_metrics
 from nesp_s2l2.train.schedule import lr_at
+from nesp_s2l2.train.snapshots import TimeSnapshots
+from nesp_s2l2.train.throughput import ThroughputProbe
 
-__all__ = [
-    "Trainer",
-    "TrainerCallback",
-    "default_callbacks",
-    "resolve_device",
-    "lr_at",
-    "model_of",
-    "training_bands",
-    "loss_fell",
-]
+__all__ = ["Trainer", "default_measurements"]
+
+
+def default_measurements(config: ExperimentConfig) -> list[Measurement]:
+    """The measurements a config asks for: the bare-MLP throughput probe every
+    ``train.bare_mlp_every`` steps (off when 0), the model snapshots at
+    ``train.snapshot_seconds`` (none when empty)."""
+    every = config.train.bare_mlp_every
+    measurements: list[Measurement] = [ThroughputProbe(every)] if every > 0 else []
+    if config.train.snapshot_seconds:
+        measurements.append(TimeSnapshots(config.train.snapshot_seconds))
+    return measurements
 
 
 class Trainer:
@@ -80,8 +89,8 @@ class Trainer:
         resume: continue from the run folder's checkpoint (``last.pt``, or ``previous.pt``
             when ``last.pt`` is damaged).
         progress: show a tqdm progress bar.
-        callbacks: measurements riding along (default: :func:`default_callbacks` of the
-            config).
+        measurements: measurements riding along (default: :func:`default_measurements` of
+            the config).
     """
 
     def __init__(
@@ -91,7 +100,7 @@ class Trainer:
         dataset: PolarDataset | None = None,
         resume: bool = False,
         progress: bool = True,
-        callbacks: list[TrainerCallback] | None = None,
+        measurements: list[Measurement] | None = None,
     ) -> None:
         config = run_config(config)
         self.config = config
@@ -99,6 +108,7 @@ class Trainer:
         self.world_size = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
         self.device = resolve_device(config.train.device)
+        self.clock = time.perf_counter if config.train.clock == "wall" else time.process_time
         if config.train.threads:
             torch.set_num_threads(config.train.threads)
         self.distributed = self.world_size > 1
@@ -144,7 +154,13 @@ class Trainer:
         self.samples = 0  # network evaluations (this rank) so far
         self.rays_done = 0
         self.losses: list[float] = []
-        self.callbacks = default_callbacks(config) if callbacks is None else list(callbacks)
+        self.step_samples, self.step_seconds = 0, 0.0  # of the last step
+        if measurements is None:
+            measurements = default_measurements(config)
+        self.measurements = list(measurements)
+        self.callbacks = self.model.get_training_callbacks(self.grid_gen)
+        for m in self.measurements:
+            self.callbacks += m.get_training_callbacks(self)
         self._keep_previous = True  # False after falling back from a damaged last.pt
         if resume:
             self._load()
@@ -159,7 +175,7 @@ class Trainer:
             "samples": self.samples,
             "rays_done": self.rays_done,
             "losses": self.losses,
-            "callbacks": {cb.name: cb.state_dict() for cb in self.callbacks},
+            "callbacks": {m.name: m.state_dict() for m in self.measurements},
             "model": self.model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "ray_gen": self.ray_gen.get_state(),
@@ -188,9 +204,9 @@ class Trainer:
         self.rays_done = int(state["rays_done"])
         self.losses = list(state["losses"])
         saved = state.get("callbacks", {})
-        for cb in self.callbacks:
-            if cb.name in saved:
-                cb.load_state_dict(saved[cb.name])
+        for m in self.measurements:
+            if m.name in saved:
+                m.load_state_dict(saved[m.name])
         # Generator states are CPU byte tensors for every device.
         if self.world_size == int(state.get("world_size", 1)):
             self.ray_gen.set_state(state["ray_gen"].cpu())
@@ -207,6 +223,10 @@ class Trainer:
         training follow ``elapsed``, which must agree on every rank (else all-reduce hangs)."""
         return max_over_ranks(seconds, self.device) if self.distributed else seconds
 
+    def _run_callbacks(self, location: TrainingCallbackLocation) -> None:
+        for callback in self.callbacks:
+            callback.run_callback_at_location(self.step, location)
+
     def progress(self) -> float:
         """Share of the budget used: the further of steps and seconds."""
         p = self.step / self.config.train.steps
@@ -216,7 +236,7 @@ class Trainer:
 
     def train_step(self) -> float:
         """One optimizer step on the batcher's next batch (this rank's share of
-        ``train.batch_rays``); returns the loss. The caller runs the model's step hook first."""
+        ``train.batch_rays``); returns the loss. The caller runs the callbacks before it."""
         batch = self.batcher.next_train(self.step)
         net = self.ddp if self.ddp is not None else self.model
         pred, stats = net(
@@ -263,25 +283,25 @@ class Trainer:
             unit="step",
             dynamic_ncols=True,
         )
-        window_t, window_rays, window_samples = time.perf_counter(), 0, 0
+        clock, where = self.clock, TrainingCallbackLocation
+        window_t, window_rays, window_samples = clock(), 0, 0
         try:
             while self.progress() < 1.0:
-                t0 = time.perf_counter()
-                self.model.before_train_step(self.step, self.grid_gen)
+                t0 = clock()
+                self._run_callbacks(where.BEFORE_TRAIN_ITERATION)
                 samples_before = self.samples
                 loss = self.train_step()
                 self.step += 1
-                step_seconds = self._synced_seconds(time.perf_counter() - t0)
-                self.elapsed += step_seconds
-                step_samples = self.samples - samples_before
+                self.step_seconds = self._synced_seconds(clock() - t0)
+                self.elapsed += self.step_seconds
+                self.step_samples = self.samples - samples_before
                 window_rays += cfg.train.batch_rays
-                window_samples += step_samples
-                for cb in self.callbacks:
-                    cb.on_step(self, step_samples, step_seconds)
+                window_samples += self.step_samples
+                self._run_callbacks(where.AFTER_TRAIN_ITERATION)
                 last_step = self.progress() >= 1.0
                 if self.step % cfg.train.log_every == 0 or self.step == 1 or last_step:
                     self.losses.append(loss)
-                    dt = max(time.perf_counter() - window_t, 1e-9)
+                    dt = max(clock() - window_t, 1e-9)
                     record = {
                         "step": self.step,
                         "loss": loss,
@@ -298,7 +318,7 @@ class Trainer:
                         spr=f"{record['samples_per_ray']:.1f}",
                         occ=f"{record['occupied']:.2f}",
                     )
-                    window_t, window_rays, window_samples = time.perf_counter(), 0, 0
+                    window_t, window_rays, window_samples = clock(), 0, 0
                 bar.update(1)
                 if cfg.train.checkpoint_every and self.step % cfg.train.checkpoint_every == 0:
                     self.save()
@@ -310,7 +330,7 @@ class Trainer:
                             f"[step {self.step}] eval view 0: s0 PSNR {q['s0_psnr']:.2f} dB, "
                             f"Stokes PSNR {q['stokes_psnr']:.2f} dB"
                         )
-                    window_t = time.perf_counter()
+                    window_t = clock()
         except KeyboardInterrupt:
             bar.close()
             self.save()
@@ -322,12 +342,12 @@ class Trainer:
                 )
             raise
         bar.close()
-        self.model.end_training()
+        self._run_callbacks(where.AFTER_TRAIN)
         self.save()
         return self.finish()
 
     def finish(self) -> dict:
-        """Evaluate on the eval split, add the callbacks' measurements, write
+        """Evaluate on the eval split, add the measurements' entries, write
         ``metrics.json`` (:func:`nesp_s2l2.train.run_metrics.run_metrics`)."""
         metrics: dict = {}
         if self.is_main:
@@ -337,14 +357,9 @@ class Trainer:
             metrics = run_metrics(
                 self.config, self.model, split, self.device, counters, self.train_wavelengths
             )
-            for cb in self.callbacks:
-                metrics.update(cb.metrics())
+            for m in self.measurements:
+                metrics.update(m.metrics())
             write_json_atomic(self.run_dir / "metrics.json", metrics)
         if self.distributed:
             torch.distributed.barrier()
         return metrics
-
-
-def loss_fell(metrics: dict) -> bool:
-    """True when the last logged training loss is below the first one."""
-    return (metrics.get("final_loss") or math.inf) < (metrics.get("first_loss") or -math.inf)

@@ -19,8 +19,8 @@ import torch
 
 from nesp_s2l2 import viz
 from nesp_s2l2.data.types import View
+from nesp_s2l2.viewer.browser_camera import camera_view, level_size, nearest_view, view_pose
 from nesp_s2l2.viewer.panels import ViewerRun, frame_image, render_runs
-from nesp_s2l2.viewer.poses import camera_view, level_size, nearest_view, view_pose
 from nesp_s2l2.viewer.progressive import ProgressiveRenderer, RenderJob
 
 __all__ = ["ViewerApp", "ViewerFrame", "ViewerSession", "VIEWER_CAMERA"]

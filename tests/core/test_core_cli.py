@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from nesp_s2l2.cli import demo
+from nesp_s2l2.experiments.s2l2_cost import benchmark
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -65,14 +66,14 @@ def test_help_explains_outputs(capsys):
 
 
 def test_bench_script_reports_a_ratio(tmp_path, capsys, load_script):
-    bench = load_script("bench_s2l2")
-    best = bench.benchmark(2000, torch.float32, torch.device("cpu"), repeats=3)
+    best = benchmark(2000, torch.float32, torch.device("cpu"), repeats=3)
     keys = ("round_trip", "round_trip_validated", "rotate", "rotate_validated")
     for key in keys:  # best seconds of each variant: real, finite timings
         assert 0 < best[key] < 60, (key, best[key])
     for key in ("ratio", "ratio_validated"):  # per-round time ratios: positive, finite
         assert 0 < best[key] < 1e4, (key, best[key])
-    assert bench.main(["--rays", "2000", "--repeats", "1", "--out", str(tmp_path)]) == 0
+    args = ["--rays", "2000", "--repeats", "1", "--out", str(tmp_path)]
+    assert load_script("bench_s2l2").main(args) == 0
     printed = capsys.readouterr().out
     payload = json.loads((tmp_path / "bench_s2l2.json").read_text())
     assert payload["rays"] == 2000 and payload["dtype"] == "float32"

@@ -9,7 +9,7 @@ import pytest
 
 from data_gen.cameras import euler_xyz_matrix, mitsuba_to_world, place_cameras
 from data_gen.config import parse_config
-from data_gen.flags import apply_overrides
+from data_gen.flags import apply_flags
 from nesp_s2l2.data.poses import look_at
 
 
@@ -125,17 +125,17 @@ def test_view_override_keeps_proportions(make_config):
         {"split": "train", "placement": "orbit", "count": 8, "elevation_deg": -8},
         {"split": "test", "placement": "orbit", "azimuths_deg": [30, 60]},
     )
-    small = apply_overrides(cfg, views=10, res=32, spp=3, seed=5)
+    small = apply_flags(cfg, views=10, res=32, spp=3, seed=5)
     counts = [g.count for g in small.cameras.groups]
     assert counts == [6, 2, 2, 2] and sum(counts[:3]) == 10
     assert (small.render.width, small.render.height, small.render.spp) == (32, 24, 3)
     assert small.render.seed == 5 and cfg.render.width == 8  # the original is untouched
-    assert [g.count for g in apply_overrides(cfg, views=2).cameras.groups] == [1, 1, 2]
+    assert [g.count for g in apply_flags(cfg, views=2).cameras.groups] == [1, 1, 2]
     twins = _groups(make_config, *[{"split": "train", "placement": "orbit", "count": 4}] * 3)
-    assert [g.count for g in apply_overrides(twins, views=2).cameras.groups] == [1, 1]
+    assert [g.count for g in apply_flags(twins, views=2).cameras.groups] == [1, 1]
     with pytest.raises(ValueError, match="--views"):
-        apply_overrides(cfg, views=0)
-    assert math.isclose(apply_overrides(cfg, views=41).cameras.groups[0].count, 25)
+        apply_flags(cfg, views=0)
+    assert math.isclose(apply_flags(cfg, views=41).cameras.groups[0].count, 25)
 
 
 def test_roll_turns_right_towards_up(make_config):

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from data_gen.cli import PRESET_DIR, list_presets
-from data_gen.config import ConfigError, load_config, parse_config
+from data_gen.config import ConfigError, load_dataset_config, parse_config
 
 
 def _write(tmp_path, data, name="scene.yaml"):
@@ -23,7 +23,7 @@ def test_presets_parse():
     presets = list_presets()
     assert {"tiny", "singularity"} <= set(presets)
     for name in presets:
-        cfg = load_config(PRESET_DIR / f"{name}.yaml")
+        cfg = load_dataset_config(PRESET_DIR / f"{name}.yaml")
         assert cfg.name == name and cfg.objects and cfg.cameras.groups
 
 
@@ -58,7 +58,7 @@ def test_errors_name_key_and_file(tmp_path, mutate, key, make_config):
     mutate(data)
     path = _write(tmp_path, data)
     with pytest.raises(ConfigError) as info:
-        load_config(path)
+        load_dataset_config(path)
     message = str(info.value)
     assert str(path) in message and key in message, message
 
@@ -66,10 +66,10 @@ def test_errors_name_key_and_file(tmp_path, mutate, key, make_config):
 def test_malformed_yaml_and_missing_file(tmp_path):
     path = _write(tmp_path, "name: x\nobjects: [unclosed\n")
     with pytest.raises(ConfigError, match="malformed YAML") as info:
-        load_config(path)
+        load_dataset_config(path)
     assert str(path) in str(info.value)
     with pytest.raises(ConfigError, match="not found"):
-        load_config(tmp_path / "absent.yaml")
+        load_dataset_config(tmp_path / "absent.yaml")
 
 
 def test_mesh_file_is_checked(tmp_path, make_config):
@@ -88,8 +88,8 @@ def test_defaults_and_types(make_config):
 
 def test_dotlist_overrides_reach_every_section():
     tiny = PRESET_DIR / "tiny.yaml"
-    base = load_config(tiny)
-    cfg = load_config(
+    base = load_dataset_config(tiny)
+    cfg = load_dataset_config(
         tiny,
         [
             "render.spp=64",
@@ -122,7 +122,7 @@ def test_dotlist_overrides_reach_every_section():
 def test_override_errors_name_the_key(override, message):
     tiny = PRESET_DIR / "tiny.yaml"
     with pytest.raises(ConfigError) as info:
-        load_config(tiny, [override])
+        load_dataset_config(tiny, [override])
     text = str(info.value)
     assert text.startswith(f"{tiny} + command-line overrides: ") and message in text, text
     assert "\n" not in text
@@ -133,7 +133,7 @@ def test_type_error_inside_a_list_of_sections_names_the_index(tmp_path, make_con
     data["cameras"]["groups"].append({"split": "test", "count": "three"})
     path = _write(tmp_path, data)
     with pytest.raises(ConfigError) as info:
-        load_config(path)
+        load_dataset_config(path)
     assert str(info.value) == f"{path}: cameras.groups[1].count: expected int, got 'three'"
 
 
@@ -166,10 +166,10 @@ def test_cli_show_config_round_trips(tmp_path, capsys):
     assert rc == 0 and err == ""
     shown = tmp_path / "shown.yaml"
     shown.write_text(out)
-    again = load_config(shown)
+    again = load_dataset_config(shown)
     assert sum(g.count for g in again.cameras.groups if g.split == "train") == 3
     assert again.materials["gold"].params == {"material": "Ag"}
-    want = load_config(PRESET_DIR / "tiny.yaml", ["materials.gold.material=Ag"])
+    want = load_dataset_config(PRESET_DIR / "tiny.yaml", ["materials.gold.material=Ag"])
     assert [g.count for g in want.cameras.groups] == [4, 2, 1, 2]
     for group, count in zip(want.cameras.groups[:2], (2, 1), strict=True):  # 3 of 4 + 2
         group.count = count
@@ -240,7 +240,7 @@ def test_spec_errors_are_one_line_with_the_full_key_path(tmp_path, mutate, messa
     mutate(data)
     path = _write(tmp_path, data)
     with pytest.raises(ConfigError) as info:
-        load_config(path)
+        load_dataset_config(path)
     assert str(info.value).startswith(f"{path}: {message}"), str(info.value)
     assert "\n" not in str(info.value)
 

@@ -11,7 +11,7 @@ import torch
 import yaml
 
 from data_gen.cli import main, resolve_config
-from data_gen.config import load_config, parse_config
+from data_gen.config import load_dataset_config, parse_config
 from data_gen.dataset import generate
 from nesp_s2l2.data import load_dataset, split_rays
 from nesp_s2l2.data.prepare import prepare_dataset
@@ -32,7 +32,7 @@ def tiny(tmp_path_factory):
 @pytest.mark.slow
 def test_tiny_layout(tiny):
     doc = json.loads((tiny / "transforms.json").read_text())
-    cfg = load_config(resolve_config("tiny"))
+    cfg = load_dataset_config(resolve_config("tiny"))
     n_views = sum(g.count for g in cfg.cameras.groups)
     assert len(doc["frames"]) == n_views == 9
     assert doc["stokes_frame"] == "mitsuba_camera"
@@ -50,7 +50,7 @@ def test_tiny_layout(tiny):
         assert np.asarray(frame["transform_matrix"]).shape == (4, 4)
     assert not [p for p in tiny.rglob("*.tmp*")]
     # The resolved config written beside the data reads back into the same config.
-    again = load_config(tiny / "dataset_config.yaml")
+    again = load_dataset_config(tiny / "dataset_config.yaml")
     assert again.to_yaml_dict() == cfg.to_yaml_dict()
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
-from data_gen.config import ConfigError, load_config, parse_config
+from data_gen.config import ConfigError, load_dataset_config, parse_config
 from data_gen.config_specs import NoiseSpec
 from data_gen.manifest import renders_fingerprint, settings_fingerprint
 from data_gen.render import ViewRenderer
@@ -201,7 +201,7 @@ def test_texture_errors_name_the_key_path(tmp_path, make_config, texture, messag
     path = tmp_path / "scene.yaml"
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError) as info:
-        load_config(path)
+        load_dataset_config(path)
     assert str(info.value).startswith(f"{path}: {message}"), str(info.value)
     assert "\n" not in str(info.value)
 

@@ -9,7 +9,7 @@ from nesp_s2l2.data.rays import split_rays
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.flops import count_step_flops
 from nesp_s2l2.train.config import ExperimentConfig
-from nesp_s2l2.train.trainer import model_of
+from nesp_s2l2.train.experiment import model_of
 
 
 def _linear_flops(module: torch.nn.Module) -> int:

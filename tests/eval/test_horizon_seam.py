@@ -15,7 +15,7 @@ import torch
 from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.types import View
-from nesp_s2l2.eval.camera_motion import (
+from nesp_s2l2.eval.horizon_seam import (
     horizon_jump_score,
     horizon_line_angle,
     horizon_rows,

@@ -14,7 +14,7 @@ from nesp_s2l2.experiments.direction_only import (
     band_directions,
     fit_direction_only,
 )
-from nesp_s2l2.experiments.world_pose import mean_std, pose_dataset_overrides
+from nesp_s2l2.experiments.world_rotation import mean_std, pose_dataset_overrides
 from nesp_s2l2.rotations import random_rotations, spherical_fibonacci
 
 
@@ -71,11 +71,11 @@ def test_s2l2_is_pose_insensitive_and_the_duff_head_fails_on_its_plane():
 
 
 def test_pose_dataset_overrides_change_only_the_world_pose():
-    from data_gen.config import load_config
+    from data_gen.config import load_dataset_config
 
     src = "configs/data/tiny.yaml"
-    base = load_config(src)
-    posed = load_config(src, pose_dataset_overrides(src, [10.0, -20.0, 30.0]))
+    base = load_dataset_config(src)
+    posed = load_dataset_config(src, pose_dataset_overrides(src, [10.0, -20.0, 30.0]))
     assert posed.world_pose.euler_xyz_deg == [10.0, -20.0, 30.0]
     assert base.world_pose.euler_xyz_deg == [0.0, 0.0, 0.0]
     assert posed.name == f"{base.name}_pose"

@@ -24,6 +24,7 @@ from torch import nn
 
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.frames import camera_frame, duff_frame, rotate_stokes, theta_phi_frame
+from nesp_s2l2.model import TrainingCallbackLocation
 from nesp_s2l2.model.pipeline import build_model
 from nesp_s2l2.train.config import ModelConfig, SamplerConfig
 
@@ -141,8 +142,9 @@ def test_world_frame_heads_jump_across_their_seam_and_s2l2_does_not():
 
 def test_the_model_owns_its_loss_weights_and_training_policy():
     """The loss weighs s0..s3 with the weights the model was built with (zero weights on
-    s1..s3: only the s0 error counts); train_stats reports the grid; end_training leaves the
-    grid's coarse warm-up sampling."""
+    s1..s3: only the s0 error counts); train_stats reports the grid; the model's training
+    callbacks run its grid schedule before each step (coarse warm-up sampling) and leave the
+    warm-up after training."""
     box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
     sampler = SamplerConfig(num_samples=8, warmup_samples=4, grid_resolution=4, grid_warmup=5)
     model = build_model(
@@ -154,9 +156,20 @@ def test_the_model_owns_its_loss_weights_and_training_policy():
     plain = build_model(ModelConfig(width=8, depth=2, skip=None), sampler, box, 1)
     assert float(plain.loss(pred, target)) == pytest.approx((4 + 25 + 25 + 81) / 4)
     assert "loss_weights" not in model.state_dict()  # from the config, not the checkpoint
-    model.before_train_step(0)
+    callbacks = model.get_training_callbacks(torch.Generator().manual_seed(0))
+    where = TrainingCallbackLocation
+    assert [c.where_to_run for c in callbacks] == [
+        (where.BEFORE_TRAIN_ITERATION,),
+        (where.AFTER_TRAIN,),
+    ]
+    for c in callbacks:
+        c.run_callback_at_location(0, where.BEFORE_TRAIN_ITERATION)
     assert model.warming_up and model.train_stats() == {"occupied_fraction": 1.0}
-    model.end_training()
+    for c in callbacks:
+        c.run_callback_at_location(0, where.AFTER_TRAIN_ITERATION)  # none runs there
+    assert model.warming_up
+    for c in callbacks:
+        c.run_callback_at_location(1, where.AFTER_TRAIN)
     assert not model.warming_up
     with pytest.raises(ValueError, match=r"loss_weights: needs 4 weights .*got \[1.0, 2.0\]"):
         build_model(ModelConfig(width=8, depth=2, skip=None), sampler, box, 1, loss_weights=[1, 2])

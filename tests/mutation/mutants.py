@@ -1,16 +1,17 @@
-"""The semantic mutants of ``scripts/mutation_test.py``: small, plausible bugs, each with the
-tests that must catch it.
+"""The semantic mutants of ``tests/mutation/mutation_test.py``: small, plausible bugs, each
+with the tests that must catch it.
 
 A mutant is one or more exact source edits (``find`` must occur exactly once in its file,
 after the edits before it) and the pytest paths or node ids run against the mutated copy. A
 refactor that moves a snippet or a test makes the mutant stale: ``python
-scripts/mutation_test.py --check`` (run by tests/test_mutants.py) names it and its file.
+tests/mutation/mutation_test.py --check`` (run by tests/test_mutants.py) names it and its
+file.
 ``listed`` marks the mutants named by the test audit (the review that found the suite's blind
 spots); the others are our own, spread over the math core, heads, renderer,
 loader, data generation, environment maps, trainer and metrics.
 
 Add a mutant when a bug slips through review: name what it breaks, point it at the tests
-that should have failed, and run ``python scripts/mutation_test.py --only <name>``.
+that should have failed, and run ``python tests/mutation/mutation_test.py --only <name>``.
 """
 
 from __future__ import annotations
@@ -253,11 +254,11 @@ MUTANTS: list[Mutant] = [
         "throughput_zero_division",
         "metrics",
         "the probe divides by zero when no window was completed (the guard removed)",
-        "nesp_s2l2/eval/throughput.py",
+        "nesp_s2l2/train/throughput.py",
         '        if st["bare_seconds"] <= 0 or'
         ' st["pipe_seconds"] <= 0 or st["bare_samples"] <= 0:\n',
         "        if False:\n",
-        ("tests/eval/test_throughput.py",),
+        ("tests/train/test_throughput.py",),
         listed=True,
     ),
     _m(
@@ -284,7 +285,7 @@ MUTANTS: list[Mutant] = [
         "bench_ratio_inverted",
         "scripts",
         "the benchmark reports rotation / round trip",
-        "scripts/bench_s2l2.py",
+        "nesp_s2l2/experiments/s2l2_cost.py",
         '        a / b for a, b in zip(times["round_trip"], times["rotate"], strict=True)\n',
         '        b / a for a, b in zip(times["round_trip"], times["rotate"], strict=True)\n',
         ("tests/core/test_core_cli.py",),
@@ -527,10 +528,10 @@ MUTANTS: list[Mutant] = [
         "throughput_bare_time_per_repeat",
         "metrics",
         "the bare network's time per timing not divided by its repeats",
-        "nesp_s2l2/eval/throughput.py",
+        "nesp_s2l2/train/throughput.py",
         '        st["bare_seconds"] += bare * w[2] / self.repeats\n',
         '        st["bare_seconds"] += bare * w[2]\n',
-        ("tests/eval/test_throughput.py",),
+        ("tests/train/test_throughput.py",),
     ),
     _m(
         "fused_composite_weight_gradient_drops_s0",

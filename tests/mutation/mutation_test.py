@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Mutation testing: do the tests catch real bugs?
 
-Applies each named semantic mutant of ``scripts/mutants.py`` (exact source edits: a sign, a
-missing state restore, a frame fed the wrong direction, ...) to a temporary copy of the
+Applies each named semantic mutant of ``tests/mutation/mutants.py`` (exact source edits: a
+sign, a missing state restore, a frame fed the wrong direction, ...) to a temporary copy of the
 repository and runs the tests that should catch it there (``python -m pytest -x`` with
 ``PYTHONPATH`` = the copy, so the mutated code is what gets imported; ``CI=true``, so property
 tests run their fixed example sequence and oracle packages are required). A mutant is
@@ -25,10 +25,10 @@ baseline: a kill by a test that fails anyway would mean nothing; ``--no-baseline
 ``mutation.json`` and ``mutation.md`` to ``--out`` and exits 1 when any mutant survived or
 errored. Not part of CI: the whole list takes tens of minutes.
 
-    python scripts/mutation_test.py --check
-    python scripts/mutation_test.py --list
-    python scripts/mutation_test.py --only forward_d_instead_of_minus_d
-    python scripts/mutation_test.py --out results/mutation
+    python tests/mutation/mutation_test.py --check
+    python tests/mutation/mutation_test.py --list
+    python tests/mutation/mutation_test.py --only forward_d_instead_of_minus_d
+    python tests/mutation/mutation_test.py --out results/mutation
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from pathlib import Path
 
 from mutants import MUTANTS, Mutant
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 IGNORED_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis"}
 IGNORED_TOP = {"runs", "results", "data", "build"}
 DETECTED = ("killed", "timeout")
@@ -328,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"--only: unknown mutants {unknown}; see --list")
     if len(known) != len(MUTANTS):
-        parser.error("scripts/mutants.py: mutant names are not unique")
+        parser.error("tests/mutation/mutants.py: mutant names are not unique")
     selected = [m for m in MUTANTS if not names or m.name in names]
 
     if args.list:
@@ -344,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     if stale:
         print(
             f"{len(stale)} of {len(selected)} mutants are stale (the code or the tests moved on; "
-            "update scripts/mutants.py):",
+            "update tests/mutation/mutants.py):",
             file=sys.stderr,
         )
         for line in stale:
@@ -367,7 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     order = {m.name: i for i, m in enumerate(MUTANTS)}
     results.sort(key=lambda r: order[r["name"]])
     summary = summarize(results)
-    command = "python scripts/mutation_test.py" + (f" --only {','.join(names)}" if names else "")
+    command = "python tests/mutation/mutation_test.py"
+    command += f" --only {','.join(names)}" if names else ""
     report = markdown(results, summary, command, _commit())
     write_json_atomic(args.out / "mutation.json", {"summary": summary, "mutants": results})
     write_text_atomic(args.out / "mutation.md", report)

@@ -25,7 +25,8 @@ import numpy as np
 import pytest
 import torch
 
-from nesp_s2l2.data import load_training_dataset
+from nesp_s2l2.data import load_dataset
+from nesp_s2l2.data.config import DataConfig
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.report import metrics_table, summary_line
@@ -168,7 +169,7 @@ def test_dofp_data_keys_are_validated(tmp_path):
         json.dumps({"camera_angle_x": 0.7, "frames": [{"file_path": "a", "transform_matrix": eye}]})
     )
     with pytest.raises(ValueError, match=r"lacks 'raw_file_path' .*capture\.kind: dofp"):
-        load_training_dataset(tmp_path, image_key="raw_file_path")
+        load_dataset(tmp_path, image_key="raw_file_path")
 
 
 # ------------------------------------------------------------------------------ training
@@ -192,8 +193,11 @@ def _config(root: Path, *extra: str):
 @pytest.mark.slow
 @pytest.mark.mitsuba
 def test_training_split_is_raw_and_evaluation_is_the_clean_mono_stokes(tiny_dofp):
-    ds = load_training_dataset(tiny_dofp, image_key="raw_file_path", eval_image_key="file_path")
-    clean = load_training_dataset(tiny_dofp)
+    def training_set(**keys):
+        return prepare_dataset(DataConfig(root=str(tiny_dofp), **keys))
+
+    ds = training_set(image_key="raw_file_path", eval_image_key="file_path")
+    clean = training_set()
     assert ds.channels == ["mono"] and clean.channels == ["R", "G", "B"]
     for view in ds.splits["train"]:
         assert view.stokes.shape == (24, 24, 1, 4) and not view.mask[..., 3].any()
@@ -201,7 +205,7 @@ def test_training_split_is_raw_and_evaluation_is_the_clean_mono_stokes(tiny_dofp
     for view, ref in zip(ds.splits["test"], clean.splits["test"], strict=True):
         np.testing.assert_allclose(view.stokes, ref.stokes.mean(2, keepdim=True), atol=1e-6)
         assert not view.mask[..., 3].any() and view.mask[..., :3].all()  # s3: not trained on
-    raw_eval = load_training_dataset(tiny_dofp, image_key="raw_file_path")
+    raw_eval = training_set(image_key="raw_file_path")
     assert not torch.equal(raw_eval.splits["test"][0].stokes, ds.splits["test"][0].stokes)
 
 

@@ -15,6 +15,7 @@ import pytest
 import torch
 
 from nesp_s2l2.data.synthetic import analytic_scene
+from nesp_s2l2.train.callbacks import Measurement
 from nesp_s2l2.train.checkpoints import checkpoint_path, load_checkpoint
 from nesp_s2l2.train.config import config_from_dict
 from nesp_s2l2.train.trainer import Trainer
@@ -62,25 +63,7 @@ CONFIG = {
 }
 
 
-class _Callback:
-    """A trainer callback without measurements or state."""
-
-    name = "test"
-
-    def on_step(self, trainer: Trainer, samples: int, seconds: float) -> None:
-        pass
-
-    def metrics(self) -> dict:
-        return {}
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict) -> None:
-        pass
-
-
-class _InterruptAt(_Callback):
+class _InterruptAt(Measurement):
     """Presses Ctrl-C after training step ``step``."""
 
     name = "interrupt"
@@ -93,7 +76,7 @@ class _InterruptAt(_Callback):
             raise KeyboardInterrupt
 
 
-class _Occupancy(_Callback):
+class _Occupancy(Measurement):
     """Records the occupied fraction of the grid after every step."""
 
     name = "occupancy"
@@ -121,7 +104,7 @@ def test_resumed_training_equals_uninterrupted_training(tmp_path, dataset):
     config = config_from_dict(CONFIG, "test_resume")
     occupancy = _Occupancy()
     straight = Trainer(
-        config, tmp_path / "straight", dataset, progress=False, callbacks=[occupancy]
+        config, tmp_path / "straight", dataset, progress=False, measurements=[occupancy]
     )
     straight.train()
     assert straight.step == 10
@@ -137,11 +120,11 @@ def test_resumed_training_equals_uninterrupted_training(tmp_path, dataset):
     assert lrs == pytest.approx([2e-2 * 0.1 ** (k / 10) for k in range(10)], rel=1e-12)
 
     run = tmp_path / "interrupted"
-    first = Trainer(config, run, dataset, progress=False, callbacks=[_InterruptAt(5)])
+    first = Trainer(config, run, dataset, progress=False, measurements=[_InterruptAt(5)])
     with pytest.raises(KeyboardInterrupt):
         first.train()
     assert load_checkpoint(checkpoint_path(run))["step"] == 5
-    resumed = Trainer(config, run, dataset, resume=True, progress=False, callbacks=[])
+    resumed = Trainer(config, run, dataset, resume=True, progress=False, measurements=[])
     assert resumed.step == 5
     resumed.train()
     assert resumed.step == 10
@@ -159,7 +142,7 @@ def test_resumed_training_equals_uninterrupted_training(tmp_path, dataset):
     assert resumed.rays_done == straight.rays_done and resumed.samples == straight.samples
     # ... and the run really moved away from its start (a resume that restarted from step 0
     # with the same seeds would not reach these weights).
-    start = Trainer(config, tmp_path / "start", dataset, progress=False, callbacks=[])
+    start = Trainer(config, tmp_path / "start", dataset, progress=False, measurements=[])
     moved = max(
         float((expected[k] - v).abs().max())
         for k, v in start.model.state_dict().items()

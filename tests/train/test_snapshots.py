@@ -7,11 +7,9 @@ at which the snapshots are taken are known: the first step whose clock reaches e
 from __future__ import annotations
 
 import json
-import types
 
 import pytest
 
-import nesp_s2l2.train.trainer as trainer_module
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.experiments import time_to_quality
 from nesp_s2l2.experiments.time_to_quality import full_curve, score_snapshots
@@ -45,7 +43,7 @@ TRAIN = {
 
 
 class HalfSecondClock:
-    """``perf_counter`` that advances 0.5 s per call: a training step is timed by two
+    """A ``Trainer.clock`` that advances 0.5 s per call: a training step is timed by two
     consecutive calls (its start and its end), so every step lasts exactly 0.5 s of the
     trainer's clock."""
 
@@ -68,13 +66,9 @@ def run(dataset, tmp_path_factory):
     config = config_from_dict(
         {"name": "snap", "model": MODEL, "train": TRAIN, "data": {"eval_split": "test"}}
     )
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(
-            trainer_module,
-            "time",
-            types.SimpleNamespace(perf_counter=HalfSecondClock().perf_counter),
-        )
-        Trainer(config, run_dir, dataset=dataset, progress=False).train()
+    trainer = Trainer(config, run_dir, dataset=dataset, progress=False)
+    trainer.clock = HalfSecondClock().perf_counter
+    trainer.train()
     return run_dir
 
 

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from nesp_s2l2.data.synthetic import analytic_scene
-from nesp_s2l2.eval.throughput import BareMLP, ThroughputProbe
 from nesp_s2l2.fields.mlp import RadianceField
 from nesp_s2l2.train.config import config_from_dict
+from nesp_s2l2.train.throughput import BareMLP, ThroughputProbe
 from nesp_s2l2.train.trainer import Trainer
 
 

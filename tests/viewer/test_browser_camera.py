@@ -11,7 +11,7 @@ import torch
 from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.types import View
-from nesp_s2l2.viewer.poses import camera_view, level_size, nearest_view, view_pose
+from nesp_s2l2.viewer.browser_camera import camera_view, level_size, nearest_view, view_pose
 
 
 def _view(eye, target=(0.0, 0.0, 0.0), width=20, height=12, fov_deg=50.0, name="v") -> View:

@@ -48,7 +48,7 @@ def test_ctrl_c_stops_the_server(monkeypatch, capsys):
 
     from nesp_s2l2.data.synthetic import analytic_scene
     from nesp_s2l2.train import runs
-    from nesp_s2l2.train.trainer import model_of
+    from nesp_s2l2.train.experiment import model_of
 
     from .conftest import need, tiny_config
 

@@ -6,7 +6,7 @@ import torch
 
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.views import render_view
-from nesp_s2l2.train.trainer import model_of
+from nesp_s2l2.train.experiment import model_of
 from nesp_s2l2.viewer.panels import ViewerRun, frame_image, render_runs
 
 from .conftest import TINY
