@@ -66,7 +66,8 @@ __all__ = [
     "load_bsdf",
     "bsdf_mueller",
     "delta_bsdf_mueller",
-    "tabulate",
+    "STUDY_BSDFS",
+    "mueller_function",
 ]
 
 UNIT_TOL = 1e-6  # accepted | |w| − 1 | for direction inputs
@@ -271,20 +272,31 @@ def bsdf_mueller(
     return _finish(out, wi, wo, frame_in, frame_out)
 
 
-def tabulate(
-    bsdf: dict[str, Any] | Any,
-    wi: np.ndarray,
-    wo: np.ndarray,
-    frame_in: FrameArg,
-    frame_out: FrameArg,
-    wavelength: float = 550.0,
-) -> np.ndarray:
-    """Table of M ``(N, 4, 4)`` in the given frames (:func:`bsdf_mueller`, matrices only).
+#: The Mitsuba BSDFs of the Mueller studies (docs/mueller.md): GGX lobes of α 0.3.
+STUDY_BSDFS: dict[str, dict[str, Any]] = {
+    "pplastic": {"type": "pplastic", "alpha": 0.3},
+    "roughconductor": {"type": "roughconductor", "material": "Au", "alpha": 0.3},
+}
 
-    For the interpolation study: ~2 s per 10⁵ pairs on the scalar variant (one eval call a
-    pair; see the module docstring). ``frame_in``/``frame_out`` as in :func:`bsdf_mueller`.
+
+def mueller_function(
+    bsdf: dict[str, Any] | Any, wavelength: float = 550.0
+) -> Callable[[Any, Any, Any, Any], np.ndarray]:
+    """``fn(wi, wo, frame_in, frame_out) -> M (N, 4, 4)``: :func:`bsdf_mueller` of one loaded
+    BSDF in given frames, matrices only — the evaluator signature of
+    :data:`nesp_s2l2.mueller_table.MuellerFunction` (numpy or torch in, float64 numpy out).
+
+    For the interpolation study and the tables: ~2 s per 10⁵ pairs on the scalar variant (one
+    eval call a pair; see the module docstring).
     """
-    return bsdf_mueller(bsdf, wi, wo, frame_in, frame_out, wavelength)[0]
+    loaded = load_bsdf(bsdf)
+    _check_wavelength(wavelength)
+
+    def fn(wi: Any, wo: Any, frame_in: Any, frame_out: Any) -> np.ndarray:
+        arrays = [np.asarray(a, dtype=np.float64) for a in (wi, wo, frame_in, frame_out)]
+        return bsdf_mueller(loaded, *arrays, wavelength=wavelength)[0]
+
+    return fn
 
 
 _LOBE_FLAGS = {"reflection": "DeltaReflection", "transmission": "DeltaTransmission", "null": "Null"}

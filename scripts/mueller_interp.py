@@ -1,87 +1,77 @@
 #!/usr/bin/env python3
-"""Interpolating a tabulated pBRDF near frame-field singularities (Application 1).
+"""Interpolating a tabulated pBRDF near frame-field singularities (docs/mueller.md).
 
 Tabulates a pBRDF on θφ node grids (normal tilted against world z), interpolates it in θφ
 frames, in Duff frames and frame-free (with and without renormalization), and bins the
 errors by distance from the singular sets (nesp_s2l2.experiments.mueller_interp).
-``--evaluator mitsuba`` evaluates Mitsuba 3's BSDF (data_gen.mueller.bsdf_mueller);
+``--evaluator mitsuba`` evaluates Mitsuba 3's BSDF (data_gen.mueller.mueller_function);
 ``--evaluator analytic`` a pure-library Fresnel-lobe pBRDF.
 
     python scripts/mueller_interp.py --bsdf pplastic --wi pole
-    python scripts/mueller_interp.py --bsdf roughconductor --wi plane --storage-bench
+    python scripts/mueller_interp.py --all --figures docs/figures   # the four of the docs
 
 Writes results/mueller_interp/mueller_interp_<evaluator>_<bsdf>_<wi>.{json,md,png}; with
-``--figure PATH`` the figure goes to PATH (e.g. docs/figures/mueller_interp_pplastic_pole.png).
+``--figures DIR`` the figures go to DIR/mueller_interp_<bsdf>_<wi>.png.
 """
 
 from __future__ import annotations
 
 import argparse
-from functools import partial
-
-import numpy as np
+from pathlib import Path
 
 from nesp_s2l2.experiments.mueller_interp import (
+    ANALYTIC_BSDFS,
     StudySpec,
+    analytic_evaluator,
     regularized,
     run_study,
     storage_benchmark,
-    summary_markdown,
     write_study,
 )
-from nesp_s2l2.mueller_table import analytic_pbrdf
-
-MITSUBA_BSDFS = {
-    "pplastic": {"type": "pplastic", "alpha": 0.3},
-    "roughconductor": {"type": "roughconductor", "material": "Au", "alpha": 0.3},
-}
-ANALYTIC_BSDFS = {
-    "pplastic": {"eta": 1.5, "roughness": 0.35, "diffuse": 0.2},
-    "roughconductor": {"eta": complex(0.4, 2.5), "roughness": 0.3, "diffuse": 0.0},
-}
 
 
-def build_evaluator(evaluator: str, bsdf: str):
-    """fn(wi, wo, frame_in, frame_out) → M (N, 4, 4), local directions (normal +z)."""
+def run(evaluator: str, bsdf: str, wi: str, args: argparse.Namespace) -> None:
     if evaluator == "analytic":
-        return partial(analytic_pbrdf, **ANALYTIC_BSDFS[bsdf])
-    from data_gen.mueller import bsdf_mueller
+        fn = analytic_evaluator(bsdf)
+    else:
+        from data_gen.mueller import STUDY_BSDFS, mueller_function
 
-    def fn(wi, wo, frame_in, frame_out):
-        arrays = [np.asarray(a, dtype=np.float64) for a in (wi, wo, frame_in, frame_out)]
-        return bsdf_mueller(MITSUBA_BSDFS[bsdf], *arrays)[0]
-
-    return regularized(fn)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--bsdf", choices=sorted(MITSUBA_BSDFS), default="pplastic")
-    parser.add_argument("--evaluator", choices=("mitsuba", "analytic"), default="mitsuba")
-    parser.add_argument("--out", default="results/mueller_interp", help="(default: %(default)s)")
-    parser.add_argument("--figure", default=None, help="figure path (default: in --out)")
-    parser.add_argument("--tilt", type=float, default=40.0, help="normal tilt, deg (%(default)s)")
-    parser.add_argument(
-        "--wi",
-        choices=("pole", "plane", "fixed"),
-        default="pole",
-        help="set-up (i)'s ω_i: "
-        "specular lobe on the θφ pole, on the Duff seam, or θ 30° (default: %(default)s)",
-    )
-    parser.add_argument("--storage-bench", action="store_true", help="time compact vs full")
-    args = parser.parse_args(argv)
-    fn = build_evaluator(args.evaluator, args.bsdf)
-    spec = StudySpec(tilt_deg=args.tilt, wi_mode=args.wi)
-    label = f"{args.evaluator}_{args.bsdf}_{args.wi}"
+        fn = regularized(mueller_function(STUDY_BSDFS[bsdf]))
+    spec = StudySpec(tilt_deg=args.tilt, wi_mode=wi)
+    label = f"{evaluator}_{bsdf}_{wi}"
     results = run_study(fn, spec)
     extra = {"replaced_non_finite_pairs": getattr(fn, "replaced", 0)}
     if args.storage_bench:
         extra["storage"] = storage_benchmark(fn)
-    print(summary_markdown(results, spec, label))
-    for kind, path in write_study(results, spec, args.out, label, args.figure, extra).items():
-        print(f"wrote {kind}: {path}")
+    figure = (
+        None if args.figures is None else Path(args.figures) / f"mueller_interp_{bsdf}_{wi}.png"
+    )
+    for kind, path in write_study(results, spec, args.out, label, figure, extra).items():
+        print(f"{label}: wrote {kind}: {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--bsdf", choices=sorted(ANALYTIC_BSDFS), default="pplastic")
+    p.add_argument("--evaluator", choices=("mitsuba", "analytic"), default="mitsuba")
+    p.add_argument(
+        "--wi",
+        choices=("pole", "plane", "fixed"),
+        default="pole",
+        help="set-up (i)'s "
+        "ω_i: the specular lobe on the θφ pole, on the Duff seam, or θ 30° (%(default)s)",
+    )
+    p.add_argument("--all", action="store_true", help="both BSDFs × pole and plane")
+    p.add_argument("--out", default="results/mueller_interp", help="(default: %(default)s)")
+    p.add_argument("--figures", default=None, help="figure folder (default: --out)")
+    p.add_argument("--tilt", type=float, default=40.0, help="normal tilt, deg (%(default)s)")
+    p.add_argument("--storage-bench", action="store_true", help="time compact vs full storage")
+    args = p.parse_args(argv)
+    combos = [(b, w) for b in sorted(ANALYTIC_BSDFS) for w in ("pole", "plane")]
+    for bsdf, wi in combos if args.all else [(args.bsdf, args.wi)]:
+        run(args.evaluator, bsdf, wi, args)
     return 0
 
 

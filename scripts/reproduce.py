@@ -19,6 +19,11 @@ Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
     stability            gradients at singular directions, float32 vs float64
     spectral             spectral fields: S2L2 vs Duff per band, held-out wavelengths,
                          λ-conditioned vs band-as-channel (refreshes docs/figures/spectral_*)
+    mueller_interp       frame-free Mueller matrices: a tabulated pBRDF interpolated three ways
+                         near the θφ pole and the Duff seam (docs/figures/mueller_interp_*)
+    mueller_render       a pplastic sphere rendered from the tables, against Mitsuba
+                         (refreshes docs/figures/mueller_render.png)
+    bench_mueller        M̃ r against a 4 × 4 with two frame rotations; table memory
 
 --quick runs CI sizes (a few minutes in all; the envmap figures that render Mitsuba cubes
 are left out) into the same folders with a ``_quick`` suffix, and leaves the envmap figures
@@ -192,6 +197,48 @@ STEPS = [
         ],
         timeout_full=1800.0,
         figures=("spectral_*.png",),
+    ),
+]
+
+STEPS += [
+    Step(
+        "mueller_interp",
+        "mueller_interp.py",
+        ["--all", "--figures", "docs/figures", "--storage-bench"],
+        ["--evaluator", "analytic", "--out", "results/mueller_interp_quick"],
+        timeout_full=2400.0,
+        figures=("mueller_interp_*.png",),
+    ),
+    Step(
+        "mueller_render",
+        "mueller_render.py",
+        ["--out", "results/mueller_render"],
+        [
+            "--out",
+            "results/mueller_render_quick",
+            "--width",
+            "16",
+            "--spp",
+            "64",
+            "--env-res",
+            "16",
+            "--mitsuba-env-res",
+            "64",
+            "--table-theta",
+            "7",
+            "--table-phi",
+            "24",
+            "--figure",
+            "none",
+        ],
+        timeout_full=1800.0,
+        figures=("mueller_render.png",),
+    ),
+    Step(
+        "bench_mueller",
+        "bench_mueller.py",
+        ["--out", "results/mueller_cost"],
+        ["--pairs", "16384", "--repeats", "2", "--out", "results/mueller_cost_quick"],
     ),
 ]
 

@@ -19,12 +19,12 @@ table whose frames the grid defines (16), and the 4 × 4 table with both frames 
 from __future__ import annotations
 
 import statistics
-import time
 from collections.abc import Callable
 from typing import Any
 
 import torch
 
+from nesp_s2l2.experiments.s2l2_cost import device_timer
 from nesp_s2l2.frames import rotate_stokes, theta_phi_frame
 from nesp_s2l2.mueller import apply_compact, apply_frame_free, to_s2l2_mueller
 from nesp_s2l2.rotations import random_rotations
@@ -39,16 +39,6 @@ def table_memory(pairs: int, dtype: torch.dtype = torch.float32) -> dict[str, in
     """Bytes of a table of ``pairs`` direction pairs in each layout."""
     size = torch.empty((), dtype=dtype).element_size()
     return {name: pairs * n * size for name, n in NUMBERS_PER_PAIR.items()}
-
-
-def _timed(fn: Callable[[], Any], device: torch.device) -> float:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    start = time.perf_counter()
-    fn()
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    return time.perf_counter() - start
 
 
 def cost_study(
@@ -102,6 +92,7 @@ def cost_study(
         "compact": lambda: apply_compact(m, fi, fo, r, validate=False),
         "frame_based": frame_based,
     }
+    timer = device_timer(device)
     with torch.no_grad():
         results = {name: fn() for name, fn in ways.items()}  # warm-up and agreement check
         # All three describe the same light: compare in S2L2 (frame-based read out in G_o).
@@ -115,7 +106,7 @@ def cost_study(
         names = list(ways)
         for i in range(repeats):
             for name in names if i % 2 == 0 else names[::-1]:
-                times[name].append(_timed(ways[name], device))
+                times[name].append(timer(ways[name]))
     scale = 1e6 / pairs
     ratios = {
         name: statistics.median(

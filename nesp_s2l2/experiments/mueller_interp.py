@@ -52,6 +52,8 @@ __all__ = [
     "BIN_EDGES_DEG",
     "StudySpec",
     "SetupResult",
+    "ANALYTIC_BSDFS",
+    "analytic_evaluator",
     "regularized",
     "singular_distances",
     "run_setup",
@@ -141,6 +143,24 @@ class SetupResult:
     pairs: int
     seconds: dict[str, float] = field(default_factory=dict)
     invariance: float = 0.0
+
+
+#: Library-only stand-ins of the studied BSDFs (:func:`nesp_s2l2.mueller_table.analytic_pbrdf`).
+ANALYTIC_BSDFS: dict[str, dict[str, Any]] = {
+    "pplastic": {"eta": 1.5, "roughness": 0.35, "diffuse": 0.2},
+    "roughconductor": {"eta": complex(0.4, 2.5), "roughness": 0.3, "diffuse": 0.0},
+}
+
+
+def analytic_evaluator(bsdf: str) -> MuellerFunction:
+    """The library-only pBRDF standing in for Mitsuba's ``bsdf`` (a key of ANALYTIC_BSDFS)."""
+    from functools import partial
+
+    from nesp_s2l2.mueller_table import analytic_pbrdf
+
+    if bsdf not in ANALYTIC_BSDFS:
+        raise ValueError(f"bsdf: expected one of {sorted(ANALYTIC_BSDFS)}, got {bsdf!r}")
+    return partial(analytic_pbrdf, **ANALYTIC_BSDFS[bsdf])
 
 
 def regularized(fn: MuellerFunction, eps: float = 1e-7) -> MuellerFunction:

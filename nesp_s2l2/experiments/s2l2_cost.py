@@ -23,12 +23,14 @@ import torch
 from nesp_s2l2.frames import duff_frame, rotate_stokes, theta_phi_frame
 from nesp_s2l2.s2l2 import from_s2l2, to_s2l2
 
-__all__ = ["GOAL_RATIO", "benchmark", "report"]
+__all__ = ["GOAL_RATIO", "benchmark", "device_timer", "report"]
 
 GOAL_RATIO = 3.0
 
 
-def _timer(device: torch.device) -> Callable[[Callable[[], object]], float]:
+def device_timer(device: torch.device) -> Callable[[Callable[[], object]], float]:
+    """A function that runs ``fn()`` once and returns its seconds (CUDA synchronized)."""
+
     def run(fn: Callable[[], object]) -> float:
         if device.type == "cuda":
             torch.cuda.synchronize(device)
@@ -61,7 +63,7 @@ def benchmark(
         "rotate": lambda: rotate_stokes(stokes, frame, other, validate=False),
         "rotate_validated": lambda: rotate_stokes(stokes, frame, other),
     }
-    timer = _timer(device)
+    timer = device_timer(device)
     for fn in variants.values():  # warm-up (allocator, kernels)
         fn()
     times: dict[str, list[float]] = {name: [] for name in variants}

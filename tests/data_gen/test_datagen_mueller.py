@@ -20,7 +20,7 @@ from data_gen.mueller import (  # noqa: E402
     delta_bsdf_mueller,
     load_bsdf,
     mitsuba_frames,
-    tabulate,
+    mueller_function,
 )
 from data_gen.variant import SCALAR_VARIANT, set_variant  # noqa: E402
 from nesp_s2l2 import mueller as nm  # noqa: E402
@@ -168,7 +168,7 @@ def test_eval_frame_free_does_not_depend_on_the_frames(mi, name):
     scale = np.abs(ref).max()
     _assert_same_frame_free(_frame_free(m1, fo1, fi1), ref, scale)
     _assert_same_frame_free(_frame_free(m2, fo2, fi2), ref, scale)
-    np.testing.assert_array_equal(tabulate(bsdf, wi, wo, fi2, fo2), m2)
+    np.testing.assert_array_equal(mueller_function(bsdf)(wi, wo, fi2, fo2), m2)
 
 
 DELTA_BSDFS = {
