@@ -640,6 +640,25 @@ MUTANTS: list[Mutant] = [
         ("tests/data_gen/test_datagen_mueller.py",),
     ),
     _m(
+        "mueller_table_incident_node_frames_on_wi",
+        "math core",
+        "the table's incident node frames are built about ω_i instead of the incident light's "
+        "direction of travel −ω_i",
+        "nesp_s2l2/mueller_table.py",
+        "dir_in, f_in = _node_frames(grid_in, -1.0, rot, frame_field)",
+        "dir_in, f_in = _node_frames(grid_in, 1.0, rot, frame_field)",
+        ("tests/core/test_mueller_table.py",),
+    ),
+    _m(
+        "mueller_table_query_frames_on_wi",
+        "math core",
+        "the table's incident query frames take z = ω_i, not −ω_i",
+        "nesp_s2l2/mueller_table.py",
+        "f_in = r.T @ field_frames((-wi) @ r.T, self.frame_field)",
+        "f_in = r.T @ field_frames(wi @ r.T, self.frame_field)",
+        ("tests/core/test_mueller_table.py",),
+    ),
+    _m(
         "sampler_bins_off_by_one",
         "renderer",
         "packed samples sit one bin further along the ray than the bins tested for occupancy",
