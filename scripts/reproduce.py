@@ -24,6 +24,8 @@ Steps (each a subprocess of this Python, its log in results/logs/<step>.log):
     mueller_render       a pplastic sphere rendered from the tables, against Mitsuba
                          (refreshes docs/figures/mueller_render.png)
     bench_mueller        M̃ r against a 4 × 4 with two frame rotations; table memory
+    levers               the time-to-quality lever table (24 runs on the CPU-time clock;
+                         full mode only, about 25 minutes)
 
 --quick runs CI sizes (a few minutes in all; the envmap figures that render Mitsuba cubes
 are left out) into the same folders with a ``_quick`` suffix, and leaves the envmap figures
@@ -234,6 +236,7 @@ STEPS += [
         timeout_full=1800.0,
         figures=("mueller_render.png",),
     ),
+    Step("levers", "levers.py", ["--out", "results/levers", "--no-progress"], None),
     Step(
         "bench_mueller",
         "bench_mueller.py",
