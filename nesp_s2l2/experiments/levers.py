@@ -39,6 +39,8 @@ class Lever:
     change: str
     overrides: list[str] = field(default_factory=list)
     config: str = OLD
+    against: str | None = None  # the row whose s0 PSNR the effect is measured against
+    kept: bool = False  # part of today's default
 
 
 LEVERS: list[Lever] = [
@@ -48,64 +50,101 @@ LEVERS: list[Lever] = [
         "the earlier default (demo_300s.yaml: 1024 rays, 8 position "
         "frequencies, grid decay 0.7 every 32 steps, exponential lr)",
     ),
-    Lever("grid", "grid warm-up", "grid decay 0.3, a quarter of the cells every 16 steps", GRID),
+    Lever(
+        "grid",
+        "grid warm-up",
+        "grid decay 0.3, a quarter of the cells every 16 steps",
+        GRID,
+        against="start",
+        kept=True,
+    ),
     Lever(
         "grid_t005",
         "grid warm-up",
         "… and prune sooner: threshold 0.05",
         [*GRID, "sampler.grid_threshold=0.05"],
+        against="grid",
     ),
-    Lever("grid_t02", "grid warm-up", "… threshold 0.2", [*GRID, "sampler.grid_threshold=0.2"]),
-    Lever("grid_t002", "grid warm-up", "… threshold 0.02", [*GRID, "sampler.grid_threshold=0.02"]),
+    Lever(
+        "grid_t02",
+        "grid warm-up",
+        "… threshold 0.2",
+        [*GRID, "sampler.grid_threshold=0.2"],
+        against="grid",
+    ),
+    Lever(
+        "grid_t002",
+        "grid warm-up",
+        "… threshold 0.02",
+        [*GRID, "sampler.grid_threshold=0.02"],
+        against="grid",
+    ),
     Lever(
         "rays512",
         "cheaper start",
         "512 rays per step (grid as kept)",
         [*GRID, "train.batch_rays=512"],
+        against="grid",
     ),
     Lever(
         "freq6",
         "encoding",
         "6 position frequencies (1024 rays)",
         [*GRID, "model.pos_frequencies=6"],
+        against="grid",
     ),
     Lever(
         "bias1",
         "density init",
         "density bias −1 instead of −3 (1024 rays)",
         [*GRID, "model.density_bias=-1.0"],
+        against="grid",
     ),
     Lever(
         "rays512_freq6",
         "cheaper start",
         "512 rays + 6 frequencies",
         [*GRID, "train.batch_rays=512", "model.pos_frequencies=6"],
+        against="grid",
     ),
-    Lever("rays256_freq6", "cheaper start", "256 rays + 6 frequencies", FAST),
+    Lever(
+        "rays256_freq6",
+        "cheaper start",
+        "256 rays + 6 frequencies",
+        FAST,
+        against="rays512_freq6",
+        kept=True,
+    ),
     Lever(
         "rays128",
         "cheaper start",
         "128 rays (grid every 32 steps)",
         [*FAST, "train.batch_rays=128", "sampler.grid_update_every=32"],
+        against="rays256_freq6",
     ),
     Lever(
         "grid32",
         "grid cost",
         "256 rays, grid refreshed every 32 steps",
         [*FAST, "sampler.grid_update_every=32"],
+        against="rays256_freq6",
     ),
     Lever(
         "grid64",
         "grid cost",
         "256 rays, grid refreshed every 64 steps",
         [*FAST, "sampler.grid_update_every=64"],
+        against="rays256_freq6",
     ),
-    Lever("lrf5e-5", "lr", "lr_final 5e-5 (1024 rays)", [*GRID, "train.lr_final=5e-5"]),
+    Lever(
+        "lrf5e-5", "lr", "lr_final 5e-5 (1024 rays)", [*GRID, "train.lr_final=5e-5"], against="grid"
+    ),
     Lever(
         "lr2e-3",
         "lr",
         "lr 2e-3 → 2e-4 (1024 rays)",
         [*GRID, "train.lr=2e-3", "train.lr_final=2e-4"],
+        against="grid",
     ),
     Lever(
         "lr7e-3",
@@ -118,14 +157,29 @@ LEVERS: list[Lever] = [
             "train.lr=7e-3",
             "train.lr_final=7e-4",
         ],
+        against="rays512_freq6",
     ),
-    Lever("lrf2.5e-4", "lr", "lr_final 2.5e-4 (256 rays)", [*FAST, "train.lr_final=2.5e-4"]),
-    Lever("lrf1e-3", "lr", "lr_final 1e-3 (256 rays)", [*FAST, "train.lr_final=1e-3"]),
+    Lever(
+        "lrf2.5e-4",
+        "lr",
+        "lr_final 2.5e-4 (256 rays)",
+        [*FAST, "train.lr_final=2.5e-4"],
+        against="rays256_freq6",
+    ),
+    Lever(
+        "lrf1e-3",
+        "lr",
+        "lr_final 1e-3 (256 rays)",
+        [*FAST, "train.lr_final=1e-3"],
+        against="rays256_freq6",
+    ),
     Lever(
         "cosine",
         "lr",
         "cosine schedule 5e-3 → 5e-4 (256 rays): today's default",
         config="configs/experiments/demo.yaml",
+        against="rays256_freq6",
+        kept=True,
     ),
     Lever(
         "freq7",
@@ -133,6 +187,7 @@ LEVERS: list[Lever] = [
         "7 position frequencies (cosine, 256 rays)",
         ["model.pos_frequencies=7"],
         "configs/experiments/demo.yaml",
+        against="cosine",
     ),
     Lever(
         "freq5",
@@ -140,6 +195,7 @@ LEVERS: list[Lever] = [
         "5 position frequencies (cosine, 256 rays)",
         ["model.pos_frequencies=5"],
         "configs/experiments/demo.yaml",
+        against="cosine",
     ),
     Lever(
         "seed1",
@@ -147,6 +203,7 @@ LEVERS: list[Lever] = [
         "today's default, seed 1",
         ["train.seed=1"],
         "configs/experiments/demo.yaml",
+        against="cosine",
     ),
     Lever(
         "seed2",
@@ -154,6 +211,7 @@ LEVERS: list[Lever] = [
         "today's default, seed 2",
         ["train.seed=2"],
         "configs/experiments/demo.yaml",
+        against="cosine",
     ),
     Lever(
         "duff",
@@ -161,6 +219,7 @@ LEVERS: list[Lever] = [
         "today's default, Duff head",
         ["model.head=duff"],
         "configs/experiments/demo.yaml",
+        against="cosine",
     ),
 ]
 
@@ -206,19 +265,25 @@ def run_levers(
 def lever_table(out: str | os.PathLike[str], only: list[str] | None = None) -> str:
     """The markdown table of the runs under ``out`` (steps, samples per ray, s0 PSNR, J, Jex)."""
     lines = [
-        "| lever | change | steps | spr | s0 PSNR | J | Jex |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| lever | change | steps | spr | s0 PSNR | J | Jex | effect |",
+        "|---|---|---:|---:|---:|---:|---:|---|",
     ]
+    psnr = {}
     for lv in LEVERS:
         if only is not None and lv.name not in only:
             continue
         path = Path(out) / lv.name / "metrics.json"
         if not path.is_file():
-            lines.append(f"| {lv.group} | {lv.change} | not run | | | | |")
+            lines.append(f"| {lv.group} | {lv.change} | not run | | | | | |")
             continue
         m: dict[str, Any] = json.loads(path.read_text())
+        psnr[lv.name] = m["s0_psnr"]
+        effect = ""
+        if lv.against in psnr:
+            delta = m["s0_psnr"] - psnr[lv.against]
+            effect = f"{delta:+.1f} dB against {lv.against}" + (" (kept)" if lv.kept else "")
         lines.append(
             f"| {lv.group} | {lv.change} | {m['steps']} | {m['samples_per_ray']:.1f} | "
-            f"{m['s0_psnr']:.2f} dB | {m['jump_score']:.2f} | {m['jump_excess']:.3f} |"
+            f"{m['s0_psnr']:.2f} dB | {m['jump_score']:.2f} | {m['jump_excess']:.3f} | {effect} |"
         )
     return "\n".join(lines) + "\n"

@@ -48,6 +48,11 @@ def test_the_table_reads_each_runs_metrics(tmp_path):
         "jump_excess": -0.004,
     }
     (run / "metrics.json").write_text(json.dumps(metrics))
-    table = lever_table(tmp_path, only=["start", "grid"])
+    table = lever_table(tmp_path, only=["start", "grid", "rays512"])
     assert "| 467 | 29.2 | 23.82 dB | 0.90 | -0.004 |" in table
-    assert "| grid warm-up | grid decay 0.3" in table and "not run" in table
+    assert "| cheaper start | 512 rays" in table and "not run" in table
+    grid = tmp_path / "grid"
+    grid.mkdir()
+    (grid / "metrics.json").write_text(json.dumps({**metrics, "s0_psnr": 25.516}))
+    table = lever_table(tmp_path, only=["start", "grid"])
+    assert "| 25.52 dB | 0.90 | -0.004 | +1.7 dB against start (kept) |" in table
