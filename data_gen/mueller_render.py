@@ -32,10 +32,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from data_gen.mueller import bsdf_mueller, load_bsdf, reexpress_mueller
+from data_gen.mueller import bsdf_mueller, load_bsdf, mueller_function, reexpress_mueller
 from data_gen.variant import SCALAR_VARIANT, set_variant
 from nesp_s2l2.experiments import mueller_render as mr
 from nesp_s2l2.io.atomic import atomic_path, write_json_atomic, write_text_atomic
+from nesp_s2l2.rotations import rot_x
 
 __all__ = [
     "BSDF",
@@ -172,9 +173,9 @@ def load_or_render(
 
 
 def exact_mueller(bsdf: dict[str, Any] | None = None) -> mr.MuellerFn:
-    """Per-pair :func:`data_gen.mueller.bsdf_mueller` of ``bsdf`` as a torch MuellerFn."""
-    loaded = load_bsdf(dict(bsdf or BSDF))
-    return mr.numpy_mueller(lambda *a, **k: bsdf_mueller(loaded, *a, **k))
+    """Per-pair :func:`data_gen.mueller.mueller_function` of ``bsdf`` as a torch MuellerFn."""
+    fn = mueller_function(dict(bsdf or BSDF))
+    return lambda wi, wo, frame_in, frame_out: torch.from_numpy(fn(wi, wo, frame_in, frame_out))
 
 
 def isotropic_mueller(bsdf: dict[str, Any] | None = None, decimals: int = 9) -> mr.MuellerFn:
@@ -212,12 +213,6 @@ def isotropic_mueller(bsdf: dict[str, Any] | None = None, decimals: int = 9) -> 
         return torch.from_numpy(m)
 
     return fn
-
-
-def _rotation_x(deg: float) -> np.ndarray:
-    """``(3, 3)`` rotation by ``deg`` about x."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def _with_z(frames: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -260,7 +255,7 @@ def run(
     quad = mr.EnvQuadrature.equirect(env_res, [env_unpol, env_pol])
     grid = DirectionGrid.hemisphere(table_theta, table_phi)
     iso = isotropic_mueller()
-    tilt = _rotation_x(tilt_deg)
+    tilt = rot_x(math.radians(tilt_deg)).numpy()
     tables = {}
     for name, field, rot in (
         ("theta_phi", "theta_phi", None),

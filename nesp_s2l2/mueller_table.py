@@ -94,7 +94,11 @@ def _unit(name: str, d: torch.Tensor) -> torch.Tensor:
     return d / norm
 
 
-def _check_rotation(to_world: torch.Tensor) -> None:
+def _to_world(value: Any) -> torch.Tensor:
+    """The local → world rotation as float64 ``(3, 3)`` (None: identity), checked."""
+    if value is None:
+        return torch.eye(3, dtype=torch.float64)
+    to_world = _as_float64("to_world", value)
     if tuple(to_world.shape) != (3, 3):
         raise ValueError(f"to_world: expected a (3, 3) rotation, got shape {tuple(to_world.shape)}")
     err = float((to_world.T @ to_world - torch.eye(3, dtype=to_world.dtype)).abs().amax())
@@ -103,6 +107,7 @@ def _check_rotation(to_world: torch.Tensor) -> None:
             f"to_world: expected a rotation matrix (orthonormal, det +1); |RᵀR − I| = {err:.3g}, "
             f"det = {float(torch.linalg.det(to_world)):.3g}"
         )
+    return to_world
 
 
 def field_frames(directions: torch.Tensor, frame_field: str) -> torch.Tensor:
@@ -314,12 +319,7 @@ class MuellerTable:
             raise ValueError(f"frame_field: expected one of {FRAME_FIELDS}, got {frame_field!r}")
         if storage not in STORAGES:
             raise ValueError(f"storage: expected one of {STORAGES}, got {storage!r}")
-        rot = (
-            torch.eye(3, dtype=torch.float64)
-            if to_world is None
-            else _as_float64("to_world", to_world)
-        )
-        _check_rotation(rot)
+        rot = _to_world(to_world)
         mueller = _as_float64("mueller", mueller)
         expected = (grid_in.size, grid_out.size, 4, 4)
         if tuple(mueller.shape) != expected:
@@ -363,12 +363,7 @@ class MuellerTable:
         """
         if frame_field not in FRAME_FIELDS:
             raise ValueError(f"frame_field: expected one of {FRAME_FIELDS}, got {frame_field!r}")
-        rot = (
-            torch.eye(3, dtype=torch.float64)
-            if to_world is None
-            else _as_float64("to_world", to_world)
-        )
-        _check_rotation(rot)
+        rot = _to_world(to_world)
         dir_in, f_in = _node_frames(grid_in, -1.0, rot, frame_field)
         dir_out, f_out = _node_frames(grid_out, 1.0, rot, frame_field)
         n_in, n_out = dir_in.shape[0], dir_out.shape[0]

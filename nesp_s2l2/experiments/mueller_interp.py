@@ -1,4 +1,4 @@
-"""Interpolating a tabulated pBRDF near frame-field singularities (the issue's Application 1).
+"""A tabulated pBRDF interpolated near frame-field singularities (docs/mueller.md, Application 1).
 
 A pBRDF evaluator ``fn`` (signature of :data:`nesp_s2l2.mueller_table.MuellerFunction`: local
 directions, normal +z, frame_in z = −ω_i, frame_out z = ω_o) is tabulated on θφ node grids

@@ -1,4 +1,4 @@
-"""Application 2 of the S2L2 paper: rendering a sphere with a tabulated pBRDF.
+"""Rendering a sphere with a tabulated pBRDF (docs/mueller.md, "Application 2").
 
 A sphere seen by a small Mitsuba-style perspective camera is lit by an environment; its
 Stokes images (in the Mitsuba camera frame of every pixel, as the project's datasets are)
@@ -20,9 +20,9 @@ Mueller matrix and is one of
 - :func:`frame_table_transport`: a table of 4 × 4 entries stored in a frame field (θφ or
   Duff): rotate the Stokes vector into the table's incident frame, apply, rotate out.
 
-Everything is float64 torch; numpy Mueller functions (``data_gen.mueller.bsdf_mueller``) are
-wrapped by :func:`numpy_mueller`. The library never imports Mitsuba: Mitsuba's reference
-render is made in ``data_gen.mueller_render`` and handed in as arrays.
+Everything is float64 torch (``data_gen.mueller_render.exact_mueller`` wraps Mitsuba's numpy
+evaluator, ``data_gen.mueller.mueller_function``). The library never imports Mitsuba:
+Mitsuba's reference render is made in ``data_gen.mueller_render`` and handed in as arrays.
 """
 
 from __future__ import annotations
@@ -52,7 +52,6 @@ __all__ = [
     "exact_transport",
     "frame_free_transport",
     "frame_table_transport",
-    "numpy_mueller",
     "stokes_rotation_matrix",
     "analytic_pbrdf",
     "tangent_frames",
@@ -316,20 +315,6 @@ def frame_table_transport(
         return rotate_stokes(s, g_out[:, None], frame_out[:, None], validate=False)
 
     return transport
-
-
-def numpy_mueller(fn: Callable[..., Any], **kwargs: Any) -> MuellerFn:
-    """Wrap a numpy ``fn(wi, wo, frame_in=…, frame_out=…, **kwargs) -> (M, …)`` (the
-    ``bsdf_mueller`` signature) as a torch :data:`MuellerFn`."""
-
-    def wrapped(wi, wo, frame_in, frame_out):  # type: ignore[no-untyped-def]
-        out = fn(
-            wi.numpy(), wo.numpy(), frame_in=frame_in.numpy(), frame_out=frame_out.numpy(), **kwargs
-        )
-        m = out[0] if isinstance(out, tuple) else out
-        return torch.as_tensor(np.asarray(m), dtype=torch.float64)
-
-    return wrapped
 
 
 def analytic_pbrdf(
