@@ -28,6 +28,7 @@ from nesp_s2l2.io.atomic import atomic_path, write_json_atomic
 __all__ = [
     "Reader",
     "ReaderOptions",
+    "IdrOptions",
     "LLFF_HOLDOUT",
     "EXPORT_RECORD",
     "load_npz",
@@ -61,6 +62,13 @@ class ReaderOptions(BaseModel):
     ``data.format_options``): typed fields with defaults; no other key is accepted."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class IdrOptions(ReaderOptions):
+    """The options of the readers of IDR-camera layouts with object masks (PANDORA, NeRSP)."""
+
+    mask_background: bool = False  # pixels outside the object masks unobserved
+    normalize: bool = True  # IDR's unit-sphere world (False: the world of world_mat)
 
 
 class Reader:

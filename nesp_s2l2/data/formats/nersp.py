@@ -43,8 +43,8 @@ import numpy as np
 import torch
 
 from nesp_s2l2.data.formats.common import (
+    IdrOptions,
     Reader,
-    ReaderOptions,
     box_through,
     check_view_count,
     decompose_projection,
@@ -186,9 +186,7 @@ def read(
 
 
 class NerspReader(Reader):
-    class Options(ReaderOptions):
-        mask_background: bool = False  # pixels outside the object masks unobserved
-        normalize: bool = True  # IDR's unit-sphere world (False: the world of world_mat)
+    Options = IdrOptions
 
     name = "nersp"
     detect, read = staticmethod(detect), staticmethod(read)
