@@ -165,7 +165,9 @@ def test_numpy_capture_poses_splits_and_resume(numpy_capture, tmp_path):
     a second run reuses the SfM and only re-levels the world (``--up none``: COLMAP's)."""
     raw, true_c2w, focal = numpy_capture
     out = tmp_path / "out"
-    settings = CaptureSettings(sfm=SfmSettings(init_min_inliers=30))
+    # One COLMAP thread: the seeded SfM is then the same run every time (0.42°, 0.31 %); with
+    # all cores its multi-threaded mapping varies from run to run (0.45°–1.29 seen).
+    settings = CaptureSettings(sfm=SfmSettings(init_min_inliers=30, threads=1))
     summary = dataset_from_raw(raw, out, settings, progress=False)
     assert summary["registered"] == 24 and not summary["sfm_reused"]
     assert set(summary["timings_s"]) == {
@@ -245,8 +247,10 @@ def capture_tiny(tmp_path_factory):
 def test_capture_tiny_recovers_the_cameras(capture_tiny, tmp_path, capsys):
     raw, true_c2w, meta = capture_tiny
     out = tmp_path / "out"
+    # --threads 1: the seeded SfM gives the same poses on every run (see above).
     code = capture_cli.main(
         ["--raw", str(raw), "--sensor", "IMX250MZR", "--out", str(out), "--no-progress"]
+        + ["--threads", "1"]
     )
     assert code == 0, capsys.readouterr().err
     assert "14 of 14 frames registered (12 train, 2 test)" in capsys.readouterr().out
