@@ -51,6 +51,10 @@ METRICS: dict[str, Metric] = {
         Metric("gt_jump_score", "J of ground truth", "{:.2f}"),
         Metric("bands.duff_plane.jump_score", "J at the Duff plane", "{:.2f}"),
         Metric("bands.duff_plane.jump_excess", "Jex at the Duff plane", "{:.3f}"),
+        Metric("seam_limit_rmse", "seam-limit RMSE (s1,s2)", "{:.4f}"),
+        Metric("seam_limit_floor", "its floor for a Duff head", "{:.4f}"),
+        Metric("seam_limit_excess", "seam-limit excess Lex", "{:.3f}"),
+        Metric("seam_limit_jump", "jump at the plane itself", "{:.3f}"),
         Metric("train_seconds", "train seconds", "{:.0f}"),
         Metric("steps", "steps", "{:d}"),
         Metric("samples_per_ray", "samples / ray", "{:.1f}"),
@@ -68,6 +72,7 @@ FIELD_METRICS = (
     "outside_rmse",
     "jump_score",
     "jump_excess",
+    "seam_limit_excess",
 )
 # The seam demo's side-by-side table: every metric.
 DEMO_METRICS = tuple(METRICS)
@@ -82,6 +87,7 @@ SUMMARY_METRICS = (
     "outside_rmse",
     "jump_score",
     "jump_excess",
+    "seam_limit_excess",
     "train_seconds",
     "samples_per_second",
     "throughput_ratio",

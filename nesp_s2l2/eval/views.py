@@ -12,10 +12,11 @@ import torch
 from nesp_s2l2.data.rays import view_rays
 from nesp_s2l2.data.types import View
 from nesp_s2l2.eval.metrics import MetricAccumulator
+from nesp_s2l2.eval.seam_limit import SeamLimitAccumulator, SeamProbes, seam_probes
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 
-__all__ = ["render_view", "evaluate_views", "ViewScorer"]
+__all__ = ["render_view", "render_probes", "evaluate_views", "ViewScorer"]
 
 
 def _wavelength_input(
@@ -74,6 +75,33 @@ def render_view(
     }
 
 
+@torch.no_grad()
+def render_probes(
+    model: PolarRadianceModel,
+    probes: SeamProbes,
+    chunk: int = 16384,
+    device: torch.device | str = "cpu",
+    *,
+    wavelengths_nm: list[float] | None = None,
+    extrapolate: bool = False,
+) -> torch.Tensor:
+    """``(2K, C, 4)`` camera-frame Stokes of the seam-limit probe rays
+    (:mod:`nesp_s2l2.eval.seam_limit`), rendered like :func:`render_view`'s pixels."""
+    lam = _wavelength_input(model, wavelengths_nm, extrapolate)
+    was_training = model.training
+    model.eval()
+    outs = []
+    for i in range(0, len(probes), chunk):
+        o = probes.origins[i : i + chunk].to(device)
+        d = probes.directions[i : i + chunk].to(device)
+        f = probes.camera_frames[i : i + chunk].to(device)
+        wl = None if lam is None else lam.to(device).expand(len(o), -1)
+        stokes, _ = model(o, d, f, False, None, wl)
+        outs.append(stokes.cpu())
+    model.train(was_training)
+    return torch.cat(outs)
+
+
 class ViewScorer:
     """Metrics of predicted Stokes images against views' ground truth (:mod:`.metrics`),
     pooled and, with ``channel_names``, per channel (``per_channel``: ``{name: metrics}``).
@@ -94,6 +122,7 @@ class ViewScorer:
         self.channel_names = None if channel_names is None else list(channel_names)
         self.pooled = MetricAccumulator(band_degrees)
         self.per = [MetricAccumulator(band_degrees) for _ in self.channel_names or []]
+        self.limit = SeamLimitAccumulator()
 
     def add(self, view: View, stokes: torch.Tensor, directions: torch.Tensor) -> None:
         """One view's prediction ``stokes`` ``(H, W, C, 4)`` (camera frames), its camera ray
@@ -113,8 +142,14 @@ class ViewScorer:
             mask = None if view.mask is None else view.mask[:, :, c : c + 1]
             acc.add(stokes[:, :, c : c + 1], target[:, :, c : c + 1], directions, mask)
 
+    def add_probes(self, probes: SeamProbes, stokes: torch.Tensor) -> None:
+        """One view's seam-limit probes and the prediction on them ``(2K, C, 4)``."""
+        self.limit.add(probes, stokes)
+
     def result(self) -> dict:
         out = self.pooled.result(self.singular)
+        outside = out["bands"]["duff_plane"]["outside_rmse"]
+        out.update(self.limit.result(outside))
         if self.channel_names is not None:
             out["per_channel"] = {
                 name: acc.result(self.singular)
@@ -148,6 +183,12 @@ def evaluate_views(
             model, view, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
         )
         scorer.add(view, out["stokes"], out["directions"])
+        probes = seam_probes(view)
+        if probes is not None:
+            pred = render_probes(
+                model, probes, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
+            )
+            scorer.add_probes(probes, pred)
         if on_view is not None:
             on_view(view, out)
     return scorer.result()

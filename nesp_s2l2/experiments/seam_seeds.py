@@ -5,8 +5,10 @@ targets (README's results table, docs/quality.md's status) checked run by run
 Input: the ``summary.json`` of each ``nesp-s2l2 rf-demo --out <run> train.seed=<k>`` call
 (``{head: metrics}``). The targets are those of the default demo
 (``configs/experiments/demo.yaml``): S2L2 s0 PSNR ≥ 30 dB; Duff J ≥ 2 and Jex ≥ 0.12;
-|Jex(S2L2)| ≤ 0.05. The pipeline ÷ bare-MLP samples/s ratio is reported in the metrics table
-but is no target any more (the 0.85 target was retired: docs/history.md).
+|Jex(S2L2)| ≤ 0.05; and, in the seam-limit metric that a smeared or sharpened flip cannot
+escape (:mod:`nesp_s2l2.eval.seam_limit`), Duff Lex ≥ 0.12 and |Lex(S2L2)| ≤ 0.05. The
+pipeline ÷ bare-MLP samples/s ratio is reported in the metrics table but is no target any
+more (the 0.85 target was retired: docs/history.md).
 """
 
 from __future__ import annotations
@@ -24,6 +26,10 @@ SEED_METRICS = (
     "band_rmse",
     "jump_score",
     "jump_excess",
+    "seam_limit_rmse",
+    "seam_limit_floor",
+    "seam_limit_excess",
+    "seam_limit_jump",
     "steps",
     "samples_per_ray",
     "throughput_ratio",
@@ -42,6 +48,8 @@ TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
     ("Duff J ≥ 2", _get("duff", "jump_score"), lambda v: v >= 2.0),
     ("Duff Jex ≥ 0.12", _get("duff", "jump_excess"), lambda v: v >= 0.12),
     ("−0.05 ≤ S2L2 Jex ≤ 0.05", _get("s2l2", "jump_excess"), lambda v: abs(v) <= 0.05),
+    ("Duff Lex ≥ 0.12", _get("duff", "seam_limit_excess"), lambda v: v >= 0.12),
+    ("−0.05 ≤ S2L2 Lex ≤ 0.05", _get("s2l2", "seam_limit_excess"), lambda v: abs(v) <= 0.05),
 )
 
 

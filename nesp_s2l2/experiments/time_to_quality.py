@@ -23,12 +23,24 @@ from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.train.checkpoints import load_checkpoint
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.runs import load_trained_model
-from nesp_s2l2.train.snapshots import snapshot_dir, snapshot_paths
+from nesp_s2l2.train.snapshots import snapshot_dir, snapshot_paths, step_snapshot_paths
 
 __all__ = ["CURVE_KEYS", "score_snapshots", "time_to_reach", "mean_curve"]
 
 # What each point of a curve holds: the training clock (s), the step and the eval metrics.
-CURVE_KEYS = ("elapsed", "step", "s0_psnr", "stokes_psnr", "jump_score", "jump_excess")
+CURVE_KEYS = (
+    "elapsed",
+    "step",
+    "s0_psnr",
+    "stokes_psnr",
+    "jump_score",
+    "jump_excess",
+    "band_rmse",
+    "outside_rmse",
+    "seam_limit_rmse",
+    "seam_limit_excess",
+    "seam_limit_jump",
+)
 
 
 def score_snapshots(
@@ -36,21 +48,28 @@ def score_snapshots(
     dataset: PolarDataset,
     device: str | None = "cpu",
     progress=None,
+    by: str = "time",
 ) -> list[dict]:
     """The run's quality curve: one point per snapshot, earliest first, each with
     :data:`CURVE_KEYS` (the eval split of the run's config, all its views). Cached in
-    ``snapshots/scores.json`` (rescored when the snapshot files change).
+    ``snapshots/scores.json`` (``step_scores.json`` for step snapshots; rescored when the
+    snapshot files change).
 
     Args:
         dataset: the run's dataset (its ``data.eval_split`` views are rendered).
         progress: optional callable ``progress(done, total)`` after each snapshot.
+        by: ``"time"``: the snapshots of ``train.snapshot_seconds``; ``"step"``: those of
+            ``train.snapshot_steps``.
     """
     run_dir = Path(run_dir)
-    paths = snapshot_paths(run_dir)
+    if by not in ("time", "step"):
+        raise ValueError(f"by: expected 'time' or 'step', got {by!r}")
+    paths = snapshot_paths(run_dir) if by == "time" else step_snapshot_paths(run_dir)
     if not paths:
-        raise ValueError(f"{run_dir}: no time snapshots (train with train.snapshot_seconds)")
+        key = "snapshot_seconds" if by == "time" else "snapshot_steps"
+        raise ValueError(f"{run_dir}: no {by} snapshots (train with train.{key})")
     stamp = [[p.name, p.stat().st_size, p.stat().st_mtime_ns] for p in paths]
-    cache = snapshot_dir(run_dir) / "scores.json"
+    cache = snapshot_dir(run_dir) / ("scores.json" if by == "time" else "step_scores.json")
     if cache.is_file():
         saved = json.loads(cache.read_text())
         if saved.get("files") == stamp:
@@ -66,7 +85,7 @@ def score_snapshots(
         with torch.no_grad():
             m = evaluate_views(model, views, config.eval.chunk, config.eval.band_degrees, device)
         point = {"elapsed": float(state["elapsed"]), "step": int(state["step"])}
-        point.update({k: None if m[k] is None else float(m[k]) for k in CURVE_KEYS[2:]})
+        point.update({k: None if m.get(k) is None else float(m[k]) for k in CURVE_KEYS[2:]})
         curve.append(point)
         if progress is not None:
             progress(i + 1, len(paths))
@@ -144,11 +163,16 @@ def plan_study(
     return runs
 
 
-def full_curve(run_dir: str | os.PathLike, dataset: PolarDataset, device: str | None = "cpu"):
-    """The run's snapshots' curve (:func:`score_snapshots`) ended by its final metrics
-    (``metrics.json``, at the end of its budget)."""
+def full_curve(
+    run_dir: str | os.PathLike,
+    dataset: PolarDataset,
+    device: str | None = "cpu",
+    by: str = "time",
+) -> list[dict]:
+    """The run's snapshots' curve (:func:`score_snapshots`, ``by`` time or step) ended by
+    its final metrics (``metrics.json``, at the end of its budget)."""
     run_dir = Path(run_dir)
-    curve = list(score_snapshots(run_dir, dataset, device))
+    curve = list(score_snapshots(run_dir, dataset, device, by=by))
     m = json.loads((run_dir / "metrics.json").read_text())
     final = {"elapsed": float(m["train_seconds"]), "step": int(m["steps"])}
     final.update({k: m.get(k) for k in CURVE_KEYS[2:]})

@@ -67,12 +67,18 @@ class TrainConfig(Schema):
     # Training times (s) at which the model is saved to <run_dir>/snapshots/ (quality-vs-time
     # curves, nesp_s2l2.experiments.time_to_quality); ascending
     snapshot_seconds: list[Annotated[float, Field(gt=0)]] = []
+    # Optimizer steps after which the model is saved to <run_dir>/snapshots/ (quality-vs-steps
+    # curves of a step budget, nesp_s2l2.experiments.seam_steps); ascending
+    snapshot_steps: list[Annotated[int, Field(gt=0)]] = []
 
     @model_validator(mode="after")
     def _snapshots_ascend(self) -> TrainConfig:
         s = self.snapshot_seconds
         if any(b <= a for a, b in zip(s, s[1:], strict=False)):
             raise config_problem("snapshot_seconds", f"must be strictly ascending, got {s}")
+        k = self.snapshot_steps
+        if any(b <= a for a, b in zip(k, k[1:], strict=False)):
+            raise config_problem("snapshot_steps", f"must be strictly ascending, got {k}")
         return self
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from nesp_s2l2.io.manifest import fingerprint, mismatch, write_manifest
 from nesp_s2l2.train.checkpoints import checkpoint_path, previous_checkpoint_path
 from nesp_s2l2.train.config import ExperimentConfig, config_to_dict, save_config
-from nesp_s2l2.train.snapshots import snapshot_paths
+from nesp_s2l2.train.snapshots import snapshot_paths, step_snapshot_paths
 
 __all__ = [
     "RUN_MANIFEST",
@@ -57,7 +57,7 @@ def run_mismatch(run_dir: str | os.PathLike, config: ExperimentConfig) -> str | 
 
 def start_run_folder(run_dir: str | os.PathLike, config: ExperimentConfig, fresh: bool) -> None:
     """Write ``config.yaml`` and the run manifest; a ``fresh`` run also removes what an
-    earlier run left there (log, metrics, checkpoints, time snapshots), so nothing of it is
+    earlier run left there (log, metrics, checkpoints, snapshots), so nothing of it is
     reused or resumed."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -67,5 +67,5 @@ def start_run_folder(run_dir: str | os.PathLike, config: ExperimentConfig, fresh
         old = (run_dir / "train_log.jsonl", run_dir / "metrics.json")
         for path in (*old, checkpoint_path(run_dir), previous_checkpoint_path(run_dir)):
             path.unlink(missing_ok=True)
-        for path in snapshot_paths(run_dir):
+        for path in (*snapshot_paths(run_dir), *step_snapshot_paths(run_dir)):
             path.unlink()

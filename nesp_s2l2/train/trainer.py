@@ -61,7 +61,7 @@ from nesp_s2l2.train.experiment import model_of, training_bands
 from nesp_s2l2.train.identity import run_config, start_run_folder
 from nesp_s2l2.train.run_metrics import EvalSplit, eval_split, quick_metrics, run_metrics
 from nesp_s2l2.train.schedule import lr_at
-from nesp_s2l2.train.snapshots import TimeSnapshots
+from nesp_s2l2.train.snapshots import StepSnapshots, TimeSnapshots
 from nesp_s2l2.train.throughput import ThroughputProbe
 
 __all__ = ["Trainer", "default_measurements"]
@@ -70,11 +70,13 @@ __all__ = ["Trainer", "default_measurements"]
 def default_measurements(config: ExperimentConfig) -> list[Measurement]:
     """The measurements a config asks for: the bare-MLP throughput probe every
     ``train.bare_mlp_every`` steps (off when 0), the model snapshots at
-    ``train.snapshot_seconds`` (none when empty)."""
+    ``train.snapshot_seconds`` and ``train.snapshot_steps`` (none when empty)."""
     every = config.train.bare_mlp_every
     measurements: list[Measurement] = [ThroughputProbe(every)] if every > 0 else []
     if config.train.snapshot_seconds:
         measurements.append(TimeSnapshots(config.train.snapshot_seconds))
+    if config.train.snapshot_steps:
+        measurements.append(StepSnapshots(config.train.snapshot_steps))
     return measurements
 
 

@@ -1,4 +1,5 @@
-"""Time snapshots (``train.snapshot_seconds``) and the quality curve scored from them.
+"""Time and step snapshots (``train.snapshot_seconds``, ``train.snapshot_steps``) and the
+quality curves scored from them.
 
 The trainer's clock is replaced by one that advances exactly 0.5 s per step, so the steps
 at which the snapshots are taken are known: the first step whose clock reaches each time.
@@ -15,7 +16,7 @@ from nesp_s2l2.experiments import time_to_quality
 from nesp_s2l2.experiments.time_to_quality import full_curve, score_snapshots
 from nesp_s2l2.train.checkpoints import load_checkpoint
 from nesp_s2l2.train.config import config_from_dict
-from nesp_s2l2.train.snapshots import snapshot_paths
+from nesp_s2l2.train.snapshots import snapshot_paths, step_snapshot_paths
 from nesp_s2l2.train.trainer import Trainer
 
 MODEL = {
@@ -39,6 +40,7 @@ TRAIN = {
     "log_every": 1,
     "bare_mlp_every": 0,
     "snapshot_seconds": [1.0, 2.0, 2.2, 3.0, 100.0],
+    "snapshot_steps": [3, 6, 50],
 }
 
 
@@ -81,6 +83,21 @@ def test_a_snapshot_is_the_first_step_past_each_time(run):
     assert [s["step"] for s in saved] == [2, 4, 5, 6]
     assert [s["elapsed"] for s in saved] == [1.0, 2.0, 2.5, 3.0]
     assert json.loads((run / "metrics.json").read_text())["snapshots"] == 4
+
+
+@pytest.mark.slow  # a 6-step training run and its renders
+def test_step_snapshots_are_taken_after_their_steps_and_score_like_the_final_model(run, dataset):
+    paths = step_snapshot_paths(run)
+    assert [p.name for p in paths] == ["s3.pt", "s6.pt"]  # step 50 never came
+    assert [load_checkpoint(p)["step"] for p in paths] == [3, 6]
+    assert json.loads((run / "metrics.json").read_text())["step_snapshots"] == 2
+    curve = score_snapshots(run, dataset, by="step")
+    final = json.loads((run / "metrics.json").read_text())
+    assert [p["step"] for p in curve] == [3, 6]
+    for key in ("s0_psnr", "seam_limit_excess", "jump_excess"):
+        assert curve[-1][key] == pytest.approx(final[key], abs=1e-9)
+    # the time curve's cache is its own
+    assert [p["step"] for p in score_snapshots(run, dataset)] == [2, 4, 5, 6]
 
 
 @pytest.mark.slow  # a 6-step training run and its renders
@@ -136,3 +153,12 @@ def test_snapshot_times_are_checked(value, message):
 
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
         load_config("configs/experiments/demo.yaml", [f"train.snapshot_seconds={value}"])
+
+
+def test_snapshot_steps_are_checked():
+    from nesp_s2l2.train.config import load_config
+
+    with pytest.raises(ValueError, match="snapshot_steps: must be strictly ascending"):
+        load_config("configs/experiments/demo.yaml", ["train.snapshot_steps=[4, 4]"])
+    with pytest.raises(ValueError, match=r"snapshot_steps\[0\]"):
+        load_config("configs/experiments/demo.yaml", ["train.snapshot_steps=[0]"])
