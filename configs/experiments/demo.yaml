@@ -36,11 +36,11 @@ sampler:
   grid_update_fraction: 0.25  # a random quarter of the cells per update
   early_stop_eps: 0.0      # no density-only pre-pass (see docs/radiance_field.md)
 train:
-  steps: 8000
-  # The budget per head (the lr schedule follows the time): 120 s, from the time-to-quality
-  # chart (docs/time_to_quality.md): at 90 s S2L2 reached 30.11 / 29.64 / 29.66 dB (seeds
-  # 0, 1, 2); the main job stays under 5 minutes on a fresh clone with the dataset.
-  max_seconds: 120
+  # A step budget, with the lr schedule over the steps: the run (metrics, figure) depends on
+  # this file and the seed only, not on the machine's speed (docs/seam.md). 4000 steps take
+  # about 2 minutes per head on this project's 2-core CPU (one thread each, side by side).
+  steps: 4000
+  max_seconds: null
   batch_rays: 256
   lr: 5.0e-3
   lr_final: 5.0e-4

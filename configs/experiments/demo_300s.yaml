@@ -14,6 +14,7 @@ sampler:
   grid_decay: 0.7          # forget early transient densities quickly (short budgets)
   grid_update_every: 32     # a quarter of the cells every 32 steps: ~4 % of a step (16: ~9 %)
 train:
+  steps: 8000              # the cap the time budget ran under (demo.yaml has a step budget)
   max_seconds: 300         # the budget per head; the lr schedule follows the time
   batch_rays: 1024
   lr_schedule: exponential

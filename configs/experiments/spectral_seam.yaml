@@ -19,6 +19,7 @@ sampler:
   grid_decay: 0.7
   grid_update_every: 32
 train:
+  steps: 8000              # the cap the time budget ran under (demo.yaml has a step budget)
   max_seconds: 180
   batch_rays: 1024
   eval_every: 20
