@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.config import Schema, config_problem
+from nesp_s2l2.render.samplers import CONTRACTIONS, GRID_REFRESHES
 
 __all__ = ["ModelConfig", "SamplerConfig"]
 
@@ -51,7 +52,18 @@ class ModelConfig(Schema):
 
 
 class SamplerConfig(Schema):
+    # The scene's extent. none: bounded, only the scene box is sampled and the direction-only
+    # background is all that lies outside it. inf / l2: unbounded, whole rays are sampled to
+    # `far` and the field sees positions through mip-NeRF 360's scene contraction (identity
+    # in the box; the rest of space into [-2, 2]^3 with the L-inf norm, the grid's cube, or
+    # the ball of radius 2 with the L2 norm, which bends the box's corners too); the
+    # background is what is left at `far`. docs/radiance_field.md, "Unbounded scenes"
+    contraction: Literal[CONTRACTIONS] = "none"
     num_samples: int = Field(64, gt=0)  # stratified bins per ray across the scene box
+    # Unbounded: bins per ray outside the box, half in front of and half behind it, linear in
+    # disparity (a ray through the box gets at most num_samples + outer_samples)
+    outer_samples: int = Field(64, gt=0)
+    far: float = Field(1000.0, gt=1)  # unbounded: where rays end, in box lengths (longest side)
     warmup_samples: int = Field(32, gt=0)  # bins per ray until the first occupancy update
     box_padding: float = 0.02  # the dataset's scene box grown by this share of its size
     occupancy: bool = True  # skip samples in empty cells of an occupancy grid
@@ -61,5 +73,9 @@ class SamplerConfig(Schema):
     grid_update_every: int = Field(16, gt=0)  # steps between occupancy updates
     grid_warmup: int = Field(32, ge=0)  # steps before the first update (all cells occupied)
     grid_update_fraction: float = Field(0.25, gt=0, le=1)  # share of cells refreshed per update
+    # Which cells an update re-estimates. random: grid_update_fraction of them at random,
+    # against grid_threshold. nerfacc: as many random cells plus as many occupied ones, against
+    # min(the mean opacity of the cells, grid_threshold) (nerfacc's OccGridEstimator)
+    grid_refresh: Literal[GRID_REFRESHES] = "random"
     early_stop_eps: float = Field(0.0, ge=0)  # skip samples the light reaching them is below
     alpha_threshold: float = Field(0.0, ge=0)  # skip samples of lower opacity (0: keep)

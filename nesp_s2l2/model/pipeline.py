@@ -3,7 +3,9 @@
 Data flow for a batch of rays (``d`` camera ray directions, ``z = −d`` propagation):
 
 1. :func:`nesp_s2l2.render.sample_rays` — stratified samples in the scene box, minus empty
-   occupancy cells (packed);
+   occupancy cells (packed); for an unbounded scene (``sampler.contraction``: ``inf`` or
+   ``l2``) :func:`nesp_s2l2.render.samplers.sample_rays_unbounded` — samples along the whole
+   ray, linear in distance in the box and in disparity outside, the positions contracted;
 2. :class:`nesp_s2l2.fields.RadianceField` — density σ and raw head outputs per sample;
 3. ``head.composite`` — the compositable quantity (S2L2 values, or Stokes in the head's world
    frame of z) of each sample (``head.linear``), composited with the volume weights in one
@@ -25,9 +27,16 @@ weights (:meth:`PolarRadianceModel.loss`, ``train.loss_weights``), its training 
 the occupancy grid's own schedule :meth:`OccupancyGrid.update_every_n_steps` as in nerfacc,
 and the end of training :meth:`PolarRadianceModel.end_training`) and its training statistics
 (:meth:`PolarRadianceModel.train_stats`). The training loop only runs and calls them.
+
+A grid cannot die silently: when an update leaves no cell occupied (every sample would be
+dropped, and training would go on with the background alone), the step hook re-seeds it
+(every cell occupied and re-estimated at the next update), says so in one line on stderr and
+counts it (``grid_reseeds`` in :meth:`PolarRadianceModel.train_stats`, so in metrics.json).
 """
 
 from __future__ import annotations
+
+import sys
 
 import torch
 from torch import nn
@@ -37,7 +46,7 @@ from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.model.callbacks import TrainingCallback, TrainingCallbackLocation
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
-from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays
+from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays, sample_rays_unbounded
 from nesp_s2l2.render.volume import render_weights, transmittance_before
 
 __all__ = ["PolarRadianceModel", "padded_box", "stokes_loss", "build_model"]
@@ -144,6 +153,9 @@ class PolarRadianceModel(nn.Module):
             )
         self.num_samples = sampler.num_samples
         self.warmup_samples = min(sampler.warmup_samples, sampler.num_samples)
+        self.contraction = sampler.contraction
+        self.outer_samples = sampler.outer_samples
+        self.far = sampler.far
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
         self.early_stop_eps = sampler.early_stop_eps
         self.alpha_threshold = sampler.alpha_threshold
@@ -156,6 +168,9 @@ class PolarRadianceModel(nn.Module):
                 warmup_steps=sampler.grid_warmup,
                 update_every=sampler.grid_update_every,
                 update_fraction=sampler.grid_update_fraction,
+                contraction=sampler.contraction,
+                outer_step_scale=sampler.num_samples / sampler.outer_samples,
+                refresh=sampler.grid_refresh,
             )
             if sampler.occupancy
             else None
@@ -194,7 +209,7 @@ class PolarRadianceModel(nn.Module):
 
     @property
     def step_size(self) -> float:
-        """Typical sampling step: the box diagonal ÷ samples per ray."""
+        """Typical sampling step in the box: the box diagonal ÷ samples per ray."""
         return float(torch.linalg.vector_norm(self.aabb[1] - self.aabb[0])) / self.num_samples
 
     def _check_ray_wavelengths(self, wavelengths: torch.Tensor | None, n: int) -> None:
@@ -236,7 +251,24 @@ class PolarRadianceModel(nn.Module):
             return out.reshape(n, -1), stats
         z = -directions
         count = self.warmup_samples if self.warming_up else self.num_samples
-        samples = sample_rays(origins, directions, self.aabb, count, self.grid, jitter, generator)
+        if self.contraction == "none":
+            samples = sample_rays(
+                origins, directions, self.aabb, count, self.grid, jitter, generator
+            )
+        else:  # the outside coarser in the same proportion while warming up
+            outer = max(1, round(self.outer_samples * count / self.num_samples))
+            samples = sample_rays_unbounded(
+                origins,
+                directions,
+                self.aabb,
+                count,
+                outer,
+                self.far,
+                self.contraction,
+                self.grid,
+                jitter,
+                generator,
+            )
         ri = samples.ray_indices
         sample_wl = None if wavelengths is None else wavelengths[ri]
         if self.grid is not None and not self.warming_up and len(samples):
@@ -315,12 +347,35 @@ class PolarRadianceModel(nn.Module):
     def before_train_step(self, step: int, generator: torch.Generator | None = None) -> None:
         """Called before training step ``step`` (0-based): the occupancy grid's schedule
         (:meth:`OccupancyGrid.update_every_n_steps`); coarse ``warmup_samples`` per ray while
-        the grid is warming up (every cell counts as occupied then)."""
+        the grid is warming up (every cell counts as occupied then). An update that leaves
+        the grid empty is caught here (:meth:`guard_empty_grid`)."""
         if self.grid is None:
             self.warming_up = False
             return
         self.warming_up = self.grid.warming_up(step)
-        self.grid.update_every_n_steps(step, self.grid_density_fn(), self.step_size, generator)
+        if self.grid.update_every_n_steps(step, self.grid_density_fn(), self.step_size, generator):
+            self.guard_empty_grid(step)
+
+    def guard_empty_grid(self, step: int) -> bool:
+        """Re-seed an occupancy grid that has no occupied cell left (:meth:`OccupancyGrid.reseed`:
+        all cells occupied again, re-estimated at the next update) with one line on stderr
+        (from the first data-parallel rank only); returns whether it did. Without it, every
+        sample would be dropped from then on and the field never trained again: only the
+        background would."""
+        if self.grid is None or not self.grid.empty:
+            return False
+        self.grid.reseed()
+        dist = torch.distributed
+        rank0 = not (dist.is_available() and dist.is_initialized()) or dist.get_rank() == 0
+        if rank0:
+            print(
+                f"[nesp-train] warning: step {step}: the occupancy grid pruned every cell (the "
+                f"density is below sampler.grid_threshold everywhere); re-seeded it, all cells "
+                f"occupied again (re-seed {int(self.grid.reseeds)})",
+                file=sys.stderr,
+                flush=True,
+            )
+        return True
 
     def get_training_callbacks(
         self, generator: torch.Generator | None = None
@@ -344,12 +399,19 @@ class PolarRadianceModel(nn.Module):
 
     def train_stats(self) -> dict[str, float]:
         """Training statistics for logs and metrics: ``occupied_fraction`` of the occupancy
-        grid (1 without a grid)."""
-        return {"occupied_fraction": self.grid.occupied_fraction if self.grid is not None else 1.0}
+        grid (1 without a grid) and ``grid_reseeds``, the times the grid was found empty and
+        re-seeded (:meth:`guard_empty_grid`; 0 without a grid)."""
+        if self.grid is None:
+            return {"occupied_fraction": 1.0, "grid_reseeds": 0}
+        return {
+            "occupied_fraction": self.grid.occupied_fraction,
+            "grid_reseeds": int(self.grid.reseeds),
+        }
 
     def grid_density_fn(self):
-        """The density the occupancy grid is estimated from (box positions ``(M, 3)`` →
-        ``(M,)``); with the wavelength in the trunk, at the middle of the trained range."""
+        """The density the occupancy grid is estimated from (the field's inputs ``(M, 3)``:
+        box coordinates, or contracted ÷ 2 → ``(M,)``); with the wavelength in the trunk, at
+        the middle of the trained range."""
         if not (self.spectral and self.field.wavelength_in_trunk):
             return self.field.density
         middle = 0.5 * sum(self.wavelength_range_nm)

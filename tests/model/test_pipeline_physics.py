@@ -164,7 +164,8 @@ def test_the_model_owns_its_loss_weights_and_training_policy():
     ]
     for c in callbacks:
         c.run_callback_at_location(0, where.BEFORE_TRAIN_ITERATION)
-    assert model.warming_up and model.train_stats() == {"occupied_fraction": 1.0}
+    assert model.warming_up
+    assert model.train_stats() == {"occupied_fraction": 1.0, "grid_reseeds": 0}
     for c in callbacks:
         c.run_callback_at_location(0, where.AFTER_TRAIN_ITERATION)  # none runs there
     assert model.warming_up
