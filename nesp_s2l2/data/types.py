@@ -130,6 +130,9 @@ class View:
         intrinsics: focal lengths, principal point and distortion; None = square pixels,
             centred principal point, ``fov_x`` (:meth:`camera_intrinsics`).
         mask: ``(H, W, C, 4)`` bool, True where ``stokes`` is observed, or None (all observed).
+        object_mask: ``(H, W)`` bool, True on the captured object (a real capture's object
+            mask, e.g. ``masks/`` of the ``angles`` format, for measuring inside the object),
+            or None. It says where the object is, not what is observed (that is ``mask``).
     """
 
     name: str
@@ -140,8 +143,18 @@ class View:
     stokes: torch.Tensor | None = None
     intrinsics: Intrinsics | None = None
     mask: torch.Tensor | None = None
+    object_mask: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
+        if self.object_mask is not None and (
+            self.object_mask.dtype != torch.bool
+            or tuple(self.object_mask.shape) != (self.height, self.width)
+        ):
+            raise ValueError(
+                f"view {self.name!r}: object_mask must be a bool tensor (H, W) = "
+                f"{(self.height, self.width)}, got {self.object_mask.dtype} "
+                f"{tuple(self.object_mask.shape)}"
+            )
         if self.mask is None:
             return
         shape = tuple(self.mask.shape)

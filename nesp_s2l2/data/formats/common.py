@@ -256,12 +256,30 @@ def write_export_record(
     write_json_atomic(out / EXPORT_RECORD, doc, indent=1)
 
 
-def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
-    """Split name → view indices: from ``root / nesp_export.json`` when present (it must name
-    each view at most once), else every :data:`LLFF_HOLDOUT`-th view (0, 8, 16, …) as
-    ``test`` and the rest as ``train`` (all ``train`` below 2 views)."""
-    record = read_export_record(root)
+def assign_splits(
+    names: Sequence[str],
+    root: Path,
+    *,
+    holdout_every: int = LLFF_HOLDOUT,
+    holdout: Sequence[str] | None = None,
+) -> dict[str, list[int]]:
+    """Split name → view indices: the views named in ``holdout`` as ``test`` and the rest as
+    ``train`` when it is given (a one-line ValueError for a name that is not a view's); else
+    from ``root / nesp_export.json`` when present (it must name each view at most once); else
+    every ``holdout_every``-th view (0, 8, 16, … for :data:`LLFF_HOLDOUT`; 0: none) as ``test``
+    and the rest as ``train`` (all ``train`` below 2 views)."""
     index = {n: i for i, n in enumerate(names)}
+    if holdout is not None:
+        unknown = [n for n in holdout if n not in index]
+        if unknown:
+            listed = ", ".join(list(names)[:6]) + (", ..." if len(names) > 6 else "")
+            raise ValueError(
+                f"{root}: holdout names views {unknown} that the folder lacks (views: {listed})"
+            )
+        test = sorted({index[n] for n in holdout})
+        out = {"train": [i for i in range(len(names)) if i not in test]}
+        return {**out, "test": test} if test else out
+    record = read_export_record(root)
     if record is not None and "splits" in record:
         path = root / EXPORT_RECORD
         splits = record["splits"]
@@ -280,10 +298,10 @@ def assign_splits(names: Sequence[str], root: Path) -> dict[str, list[int]]:
                 seen.add(name)
             out[split] = [index[n] for n in listed]
         return out
-    if len(names) < 2:
+    if len(names) < 2 or holdout_every == 0:
         return {"train": list(range(len(names)))}
-    test = list(range(0, len(names), LLFF_HOLDOUT))
-    return {"train": [i for i in range(len(names)) if i % LLFF_HOLDOUT], "test": test}
+    test = list(range(0, len(names), holdout_every))
+    return {"train": [i for i in range(len(names)) if i % holdout_every], "test": test}
 
 
 def write_png16(path: Path, image: np.ndarray) -> None:
@@ -358,15 +376,21 @@ def make_dataset(
     scene_bbox: Any,
     meta: dict[str, Any],
     wavelengths_nm: list[float] | None = None,
+    *,
+    holdout_every: int = LLFF_HOLDOUT,
+    holdout: Sequence[str] | None = None,
 ) -> PolarDataset:
     """A :class:`PolarDataset` from ``views`` (in the folder's order), split by
-    :func:`assign_splits`; ``scene_bbox`` a ``(2, 3)`` box (list, array or tensor)."""
+    :func:`assign_splits` (``holdout_every``, ``holdout``: its arguments); ``scene_bbox`` a
+    ``(2, 3)`` box (list, array or tensor)."""
     box = torch.as_tensor(np.asarray(scene_bbox, dtype=np.float64))
     if tuple(box.shape) != (2, 3) or not bool((box[1] > box[0]).all()):
         raise ValueError(f"{root}: scene_bbox must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
     splits = {
         split: [views[i] for i in idx]
-        for split, idx in assign_splits([v.name for v in views], root).items()
+        for split, idx in assign_splits(
+            [v.name for v in views], root, holdout_every=holdout_every, holdout=holdout
+        ).items()
     }
     return PolarDataset(
         root=str(root),
