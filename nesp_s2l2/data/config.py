@@ -36,12 +36,14 @@ class DataConfig(Schema):
     # Frame key of the other splits' images (None: image_key); file_path scores a simulated
     # capture against its clean Stokes EXRs (in the sensor's colour channels).
     eval_image_key: Literal[IMAGE_KEYS] | None = None
-    # Layout of root: auto (detected), nesp (ours), or another project's: nespof, pandora,
-    # nersp, neisf, pisr (nesp_s2l2.data.formats, docs/formats.md).
+    # Layout of root: auto (detected), nesp (ours), another project's: nespof, pandora,
+    # nersp, neisf, pisr, or angles (images per polarizer angle: real captures)
+    # (nesp_s2l2.data.formats, docs/formats.md).
     format: Literal[("auto", *DETECT_ORDER)] = "auto"
     # Options of that format's reader (docs/formats.md), e.g. {normalize: false}: an IDR-style
     # (pandora, nersp, pisr) or NeISF copy in the world it was exported from, not the format's
-    # normalized one; {mask_background: true}: object masks only (pandora, nersp, pisr).
+    # normalized one; {mask_background: true}: object masks only (pandora, nersp, pisr,
+    # angles); {response: linear, angle_sense: down, holdout: "003,007"} (angles).
     # Checked by that format's Options schema: here, or at load time when data.format is auto.
     format_options: dict[str, bool | int | float | str] = {}
     sensor: Literal[PATTERNS] | None = None  # DoFP sensor of raw mosaics (None: the file's)

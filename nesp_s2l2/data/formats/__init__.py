@@ -53,7 +53,7 @@ from typing import Any
 import torch
 from pydantic import ValidationError
 
-from nesp_s2l2.data.formats import neisf, nersp, nesp, nespof, pandora, pisr
+from nesp_s2l2.data.formats import angles, neisf, nersp, nesp, nespof, pandora, pisr
 from nesp_s2l2.data.formats.common import Reader, ReaderOptions
 from nesp_s2l2.data.types import PolarDataset
 
@@ -69,7 +69,8 @@ __all__ = [
     "export_dataset",
 ]
 
-# Most specific first: nespof's real layout and neisf both hold poses_bounds.npy; nesp last
+# Most specific first: nespof's real layout and neisf both hold poses_bounds.npy; angles (images
+# per polarizer angle next to any cameras, a transforms.json among them) before nesp; nesp last
 # (it accepts any transforms*.json, which NeSpoF's synthetic layout also is).
 READERS: dict[str, type[Reader]] = {
     r.name: r
@@ -79,6 +80,7 @@ READERS: dict[str, type[Reader]] = {
         pisr.PisrReader,
         neisf.NeisfReader,
         nespof.NespofReader,
+        angles.AnglesReader,
         nesp.NespReader,
     )
 }

@@ -43,7 +43,7 @@ def _one_line(info: pytest.ExceptionInfo) -> str:
 
 def test_registry_names_every_format_once_with_nesp_last():
     assert set(READERS) == set(FORMATS) == set(DETECT_ORDER)
-    assert DETECT_ORDER[-1] == "nesp" and len(DETECT_ORDER) == len(set(DETECT_ORDER)) == 6
+    assert DETECT_ORDER[-1] == "nesp" and len(DETECT_ORDER) == len(set(DETECT_ORDER)) == 7
     for name, reader in READERS.items():
         assert reader.name == name
         assert callable(importlib.import_module(f"nesp_s2l2.data.formats.{name}_export").export)
