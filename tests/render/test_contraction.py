@@ -165,20 +165,25 @@ def test_unbounded_samples_tile_each_ray_from_its_origin_to_far(order):
         assert float(t.min()) >= 0.0 and float(t.max()) < 4000.0
 
 
-def test_unbounded_bins_are_linear_in_the_box_and_in_disparity_outside():
-    """A ray along −x from x = 5 through the unit box, 32 + 32 bins (a = b = 16 bins per
-    contracted unit): 12.8 bins in front of the box (δ/(1 + δ) = 4/5 of b), 32 across it
-    (1/16 world units each: the bounded sampler's step), b·(1 − 1/(1 + δ)) behind it; the
-    full bins outside are evenly spaced in the disparity 1/(1 + δ) from the box face."""
-    o = torch.tensor([[5.0, 0.1, 0.2]], dtype=torch.float64)
+@pytest.mark.parametrize("half", [1.0, 2.5])
+def test_unbounded_bins_are_linear_in_the_box_and_in_disparity_outside(half):
+    """A ray along −x from x = 5 box half-sizes through a box of half-size ``half`` along x
+    (1 across), 32 + 32 bins (a = b = 16 bins per contracted unit). In box units (world ÷
+    ``half``): 12.8 bins in front of the box (δ/(1 + δ) = 4/5 of b), 32 across it (1/16
+    each: the bounded sampler's step), b·(1 − 1/(1 + δ)) behind it; the full bins outside
+    are evenly spaced in the disparity 1/(1 + δ) from the box face."""
+    box = torch.tensor([[-half, -1.0, -1.0], [half, 1.0, 1.0]], dtype=torch.float64)
+    o = torch.tensor([[5.0 * half, 0.1, 0.2]], dtype=torch.float64)
     d = torch.tensor([[-1.0, 0.0, 0.0]], dtype=torch.float64)
-    s = sample_rays_unbounded(o, d, UNIT.double(), 32, 32, 1e4, "inf", jitter=False)
-    t = 5.0 - s.positions[:, 0]
-    assert len(s) == math.ceil(12.8 + 32 + 16 * (2e4 - 6) / (2e4 - 5))
+    s = sample_rays_unbounded(o, d, box, 32, 32, 1e4, "inf", jitter=False)
+    t = (5.0 * half - s.positions[:, 0]) / half  # box units
+    total = 2e4 * max(half, 1.0) / half  # t_far = far × the longest side
+    assert len(s) == math.ceil(12.8 + 32 + 16 * (total - 6) / (total - 5))
+    assert float(s.deltas.sum()) == pytest.approx(total * half, rel=1e-12)
     assert int(((t > 4.0) & (t < 6.0)).sum()) == 32
     inside = (t > 4.0 + 1 / 16) & (t < 6.0 - 1 / 16)
     assert int(inside.sum()) == 30
-    torch.testing.assert_close(s.deltas[inside], torch.full((30,), 1 / 16, dtype=torch.float64))
+    torch.testing.assert_close(s.deltas[inside] / half, torch.full((30,), 1 / 16).double())
     behind = torch.nonzero(t > 6.0 + 1 / 32).squeeze(1)[:-1]  # the last bin is cut at t_far
     front = t < 4.0 - 1 / 32
     for w in (1.0 / (1.0 + (t[behind] - 6.0)), 1.0 / (1.0 + (4.0 - t[front]))):
@@ -188,10 +193,11 @@ def test_unbounded_bins_are_linear_in_the_box_and_in_disparity_outside():
             steps, torch.full_like(steps, float(steps[0])), rtol=1e-9, atol=0
         )
         assert abs(float(steps[0])) == pytest.approx(1 / 16, rel=1e-9)
+    o, d = o.float(), d.float()
     with pytest.raises(ValueError, match="outer_samples: must be positive, got 0"):
-        sample_rays_unbounded(o, d, UNIT.double(), 32, 0, 1e4)
+        sample_rays_unbounded(o, d, UNIT, 32, 0, 1e4)
     with pytest.raises(ValueError, match="far: must be a positive finite"):
-        sample_rays_unbounded(o, d, UNIT.double(), 32, 8, math.inf)
+        sample_rays_unbounded(o, d, UNIT, 32, 8, math.inf)
 
 
 def test_a_sphere_far_outside_the_box_is_rendered_at_its_distance():
