@@ -18,16 +18,24 @@ from nesp_s2l2.io.atomic import write_text_atomic
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", help="rf-demo output folders (with summary.json)")
+    parser.add_argument(
+        "runs",
+        nargs="+",
+        help="rf-demo output folders (with summary.json, or <head>/metrics.json per head)",
+    )
     parser.add_argument("--out", default="results/seam_seeds.md", help="markdown table")
     args = parser.parse_args()
     runs = {}
     for folder in args.runs:
         path = Path(folder) / "summary.json"
-        if not path.is_file():
+        heads = sorted(Path(folder).glob("*/metrics.json"))
+        if path.is_file():
+            runs[Path(folder).name] = json.loads(path.read_text())
+        elif heads:  # head runs without the demo's summary (e.g. one head trained alone)
+            runs[Path(folder).name] = {p.parent.name: json.loads(p.read_text()) for p in heads}
+        else:
             print(f"seam_seeds: {path}: missing (run nesp-s2l2 rf-demo first)", file=sys.stderr)
             return 2
-        runs[Path(folder).name] = json.loads(path.read_text())
     table = seed_table(runs)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(Path(args.out), table)

@@ -126,8 +126,8 @@ def _overrides(head: str, name: str, data_root: Path, dofp: bool, seconds: float
         ov += ["data.image_key=raw_file_path", "data.eval_image_key=file_path"]
     else:
         ov += ["data.channels=[mono]"]
-    if seconds is not None:
-        ov.append(f"train.max_seconds={seconds}")
+    if seconds is not None:  # a time budget: the demo's step budget lifted
+        ov += [f"train.max_seconds={seconds}", "train.steps=100000"]
     return ov
 
 

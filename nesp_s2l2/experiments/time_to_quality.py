@@ -128,6 +128,9 @@ PEER_CONFIG = "configs/experiments/nespof_like.yaml"
 # Both the demo's and the peer's runs: no checkpoints but the last, no bare-MLP probe, so the
 # training clock is the wall time of training (one CPU thread each, two runs side by side).
 STUDY_OVERRIDES = ["train.threads=1", "train.checkpoint_every=0", "train.bare_mlp_every=0"]
+# The demo's runs here train to a time budget, as the demo did before its step budget: 120 s
+# per head (the lr schedule over the time), capped at 8000 steps.
+DEMO_TIME_BUDGET = ["train.max_seconds=120", "train.steps=8000"]
 
 
 def plan_study(
@@ -148,7 +151,8 @@ def plan_study(
     runs = []
     for seed in seeds:
         for head in ("s2l2", "duff"):
-            ov = [*common, demo_snaps, f"model.head={head}", f"train.seed={seed}"]
+            ov = [*DEMO_TIME_BUDGET, *common, demo_snaps, f"model.head={head}"]
+            ov.append(f"train.seed={seed}")
             ov.append(f"name=ttq_{head}_seed{seed}")
             runs.append(
                 PlannedRun(f"{head}_seed{seed}", demo_config, out / f"{head}_seed{seed}", ov)
@@ -157,7 +161,8 @@ def plan_study(
         ov = [*common, f"train.snapshot_seconds={PEER_SNAPSHOTS}", "train.seed=0", "name=ttq_peer"]
         runs.append(PlannedRun("peer", peer_config, out / "peer", ov))
         budget = load_config(peer_config, list(overrides or [])).train.max_seconds
-        ov = [*common, demo_snaps, "model.head=s2l2", "train.seed=0", "name=ttq_s2l2_beside_peer"]
+        ov = [*DEMO_TIME_BUDGET, *common, demo_snaps, "model.head=s2l2", "train.seed=0"]
+        ov.append("name=ttq_s2l2_beside_peer")
         ov.append(f"train.max_seconds={budget}")
         runs.append(PlannedRun("s2l2_beside_peer", demo_config, out / "s2l2_beside_peer", ov))
     return runs

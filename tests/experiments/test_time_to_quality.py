@@ -94,3 +94,16 @@ def test_summary_ratio_is_the_peer_time_over_the_time_beside_it(tmp_path):
     bound = summarize(curves, [0, 1])
     assert bound["peer"]["bound"] and bound["peer"]["ratio"] == pytest.approx(600.0)
     assert "| ≤ 0.50 s | ≥ 600× |" in summary_markdown(bound)
+
+
+def test_the_study_keeps_its_time_budget_while_the_demo_has_a_step_budget(tmp_path):
+    """The chart is about time: the demo's runs here train 120 s (capped at 8000 steps), the
+    peer its own 300 s, although the demo preset itself trains to a step budget."""
+    from nesp_s2l2.train.config import load_config
+
+    assert load_config("configs/experiments/demo.yaml").train.max_seconds is None
+    for run in plan_study(tmp_path, [0]):
+        train = load_config(run.config, list(run.overrides)).train
+        expected = (300.0, 200000) if run.name == "peer" else (120.0, 8000)
+        beside = run.name == "s2l2_beside_peer"
+        assert (train.max_seconds, train.steps) == ((300.0, 8000) if beside else expected)
