@@ -21,7 +21,7 @@ import sys
 import uuid
 from pathlib import Path
 
-WRITERS = ("pandora", "nersp", "pisr", "neisf", "nespof", "nesp")
+WRITERS = ("pandora", "nersp", "pisr", "neisf", "nespof", "angles", "nesp")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="nesp-export",
         description=(
             "Write a dataset folder in the layout of another project (PANDORA, NeRSP, PISR, "
-            "NeISF, NeSpoF) so that its own code can train on it, or in ours (nesp). Stokes "
+            "NeISF, NeSpoF) so that its own code can train on it, as images per polarizer "
+            "angle (angles), or in ours (nesp). Stokes "
             "scale, Stokes frame and camera axes are converted to each project's conventions "
             "(docs/formats.md); nesp_export.json in the output keeps the splits and scale so "
             "that nesp-train reads the result back as it was."
@@ -41,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--in-format",
         default="auto",
-        help="layout of --in: auto (detected), nesp, nespof, pandora, nersp, neisf, pisr",
+        help="layout of --in: auto (detected), nesp, nespof, pandora, nersp, neisf, pisr, angles",
     )
     parser.add_argument("--out", required=True, help="output folder (must not exist)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")

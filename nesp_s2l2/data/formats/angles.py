@@ -568,8 +568,8 @@ def _view_stokes(
     dtype: torch.dtype,
 ) -> tuple[torch.Tensor, np.ndarray, tuple[int, int]]:
     """(Stokes ``(h, w, C, 4)`` with s3 = 0, unobserved ``(h, w, C)``, full size (W, H)) of one
-    view: its K linear images, box-filtered, held in float32 ``(h, w, C, K)`` (one view's
-    only), fitted by one matrix product."""
+    view: its K linear images, box-filtered, in float32 (one view's only), each Stokes component
+    their sum weighted by a row of ``fit``."""
     linear: list[np.ndarray] = []
     unobserved: np.ndarray | None = None
     for path in files:
@@ -588,12 +588,13 @@ def _view_stokes(
         bad = _box(bad, d) > 0 if d > 1 else bad
         unobserved = bad if unobserved is None else unobserved | bad
     assert unobserved is not None and size is not None
-    stack = np.stack(linear, axis=-1)
-    del linear
-    fitted = torch.from_numpy(stack) @ torch.from_numpy((fit.T * scale).astype(np.float32))
-    stokes = torch.zeros((*stack.shape[:3], 4), dtype=dtype)
-    stokes[..., :3] = fitted  # (h, w, C, 3)
-    return stokes, unobserved, size
+    out = np.zeros((*linear[0].shape, 4), np.float32)
+    for j in range(3):
+        component = np.zeros(linear[0].shape, np.float32)
+        for weight, image in zip(fit[j] * scale, linear, strict=True):
+            component += np.float32(weight) * image
+        out[..., j] = component
+    return torch.from_numpy(out).to(dtype), unobserved, size
 
 
 def read(

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch
 
+from nesp_s2l2.cli.export import main
 from nesp_s2l2.data import load_dataset, view_rays
 from nesp_s2l2.data.formats import detect_format, export_dataset
 from nesp_s2l2.data.formats.common import write_png16
@@ -335,27 +336,36 @@ def test_masks_saturation_and_mask_background(tmp_path, scene_tools):
 
 
 def test_round_trip_through_our_writers(tmp_path, scene_tools):
-    """An angles folder → our layout (nesp-export --format nesp) and → the angles layout again:
-    the same Stokes, masks, rays and splits."""
+    """An angles folder → our layout (nesp-export --format nesp, the default reading), and →
+    the angles layout again (read with a named holdout and the background masked): the same
+    Stokes, masks (the unobserved background, the object masks), rays and splits."""
     scenes = [scene_tools.camera_scene(r) for r in (0.0, 20.0, -20.0)]
-    _write_folder(tmp_path / "a", scenes, scene_tools)
-    data = load_dataset(tmp_path / "a", holdout="001")
-    (tmp_path / "nesp").mkdir()
-    export_dataset(data, "nesp", tmp_path / "nesp")
+    src = tmp_path / "a"
+    _write_folder(src, scenes, scene_tools)
+    (src / "masks").mkdir()
+    obj = np.zeros((16, 16), bool)
+    obj[:, :10] = True
+    for i in range(3):
+        iio.imwrite(src / "masks" / f"{i:03d}.png", np.where(obj, 255, 0).astype(np.uint8))
+    assert main(["--format", "nesp", "--in", str(src), "--out", str(tmp_path / "nesp")]) == 0
+    assert detect_format(tmp_path / "nesp") == "nesp"
+    data = load_dataset(src, holdout="001", mask_background=True)
     (tmp_path / "angles").mkdir()
     export_dataset(data, "angles", tmp_path / "angles")
-    assert detect_format(tmp_path / "nesp") == "nesp"
     assert detect_format(tmp_path / "angles") == "angles"
-    ours = load_dataset(tmp_path / "nesp")
-    again = load_dataset(tmp_path / "angles", normalize=False)
-    for back in (ours, again):
+    again = load_dataset(tmp_path / "angles", normalize=False, mask_background=True)
+    for original, back in ((load_dataset(src), load_dataset(tmp_path / "nesp")), (data, again)):
         assert [len(v) for v in back.splits.values()] == [2, 1]
-        for a, b in _pairs(data, back):
-            torch.testing.assert_close(b.stokes, a.stokes, atol=2e-6, rtol=0)
-            assert torch.equal(b.mask, a.mask)
+        for a, b in _pairs(original, back):
+            assert torch.equal(b.mask, a.mask)  # the angles writer stores unobserved as NaN
+            torch.testing.assert_close(b.stokes[b.mask], a.stokes[a.mask], atol=2e-6, rtol=0)
             ra, rb = view_rays(a, torch.float64), view_rays(b, torch.float64)
             torch.testing.assert_close(rb.origins, ra.origins, atol=1e-9, rtol=0)
             torch.testing.assert_close(rb.camera_frames, ra.camera_frames, atol=1e-9, rtol=0)
+    assert [v.name for v in data.splits["test"]] == ["001"]
+    for v in _views(again):
+        assert torch.equal(v.object_mask, torch.from_numpy(obj))
+        assert not v.mask[:, 10:].any() and v.mask[:, :10, :, :3].all()
 
 
 def test_an_analytic_scene_exports_to_angles_and_back(tmp_path):
