@@ -659,6 +659,11 @@ def read(
                     f"{size[0]}x{size[1]}"
                 )
             size = here
+        if d > min(size):
+            raise ValueError(
+                f"{files[name][0]}: downscale {d} is more than the image's {size[0]}x{size[1]} "
+                "pixels"
+            )
         c2w, intr = camera(i, name, size)
         width, height = size[0] // d, size[1] // d
         if load_images:

@@ -428,6 +428,9 @@ def test_bad_input_is_one_line_naming_the_file(tmp_path, scene_tools):
     with pytest.raises(ValueError) as info:
         load_dataset(two)
     assert "needs at least 3 angles distinct modulo 180°, got 2" in _one_line(info)
+    with pytest.raises(ValueError) as info:
+        load_dataset(root, downscale=17)
+    assert _one_line(info).endswith("downscale 17 is more than the image's 16x16 pixels")
     for option, value in (("response", "gama:2"), ("response", "gamma:-1"), ("angle_sense", "cw")):
         with pytest.raises(ValueError) as info:
             load_dataset(two, **{option: value})
