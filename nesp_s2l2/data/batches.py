@@ -1,6 +1,11 @@
 """Training batches: :class:`RayBatcher` draws random rays (and, for a spectral model,
 distinct wavelength bands per ray) from a split's rays — the one place a training batch is
-made, for colour and (ray, band) training alike."""
+made, for colour and (ray, band) training alike.
+
+The rays are a :class:`~nesp_s2l2.data.types.RaySource`: in training a
+:class:`~nesp_s2l2.data.rays.SplitRays`, which makes the drawn rays from their views' poses
+and reads their targets from the views' images, so a batch costs memory for its B rays only;
+a :class:`~nesp_s2l2.data.types.RayBundle` (every ray held) draws the same batches."""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from dataclasses import dataclass
 
 import torch
 
-from nesp_s2l2.data.types import RayBundle
+from nesp_s2l2.data.types import RaySource
 
 __all__ = ["TrainBatch", "RayBatcher"]
 
@@ -37,7 +42,10 @@ class TrainBatch:
 
 
 class RayBatcher:
-    """Random batches of ``batch_rays`` rays from ``rays``, drawn with ``generator``.
+    """Random batches of ``batch_rays`` rays from ``rays``, drawn with ``generator``: each
+    batch draws B flat ray indices (``torch.randint(len(rays), (B,))``), so the same seed
+    gives the same batches from a :class:`~nesp_s2l2.data.rays.SplitRays` as from the
+    :func:`~nesp_s2l2.data.rays.split_rays` bundle of the same views.
 
     Args:
         rays: the training split's rays (with targets).
@@ -52,7 +60,7 @@ class RayBatcher:
 
     def __init__(
         self,
-        rays: RayBundle,
+        rays: RaySource,
         batch_rays: int,
         generator: torch.Generator,
         band_channels: list[int] | None = None,
@@ -60,13 +68,13 @@ class RayBatcher:
         bands_per_ray: int = 1,
         split: str = "train",
     ) -> None:
-        if rays.stokes is None:
+        if not rays.has_targets:
             raise ValueError(f"split {split!r} has no images to train on")
-        if rays.mask is not None and not bool(rays.mask.any()):
+        if not rays.any_observed():
             raise ValueError(f"split {split!r}: every target entry is masked (not observed)")
         if (band_channels is None) != (band_nm is None):
             raise ValueError("RayBatcher: band_channels and band_nm come together")
-        device = rays.origins.device
+        device = rays.device
         self.rays = rays
         self.batch_rays = max(1, int(batch_rays))
         self.generator = generator
@@ -80,7 +88,7 @@ class RayBatcher:
         """The batch of training step ``step`` (the draws come from the generator's state,
         so a resumed run continues the same sequence)."""
         rays, gen = self.rays, self.generator
-        device = rays.origins.device
+        device = rays.device
         idx = torch.randint(len(rays), (self.batch_rays,), generator=gen, device=device)
         picked = rays.index(idx)
         target, mask, wavelengths = picked.stokes, picked.mask, None

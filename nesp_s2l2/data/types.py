@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import torch
 
@@ -48,6 +49,18 @@ class RayBundle:
     def __len__(self) -> int:
         return int(self.origins.shape[0])
 
+    @property
+    def device(self) -> torch.device:
+        return self.origins.device
+
+    @property
+    def has_targets(self) -> bool:
+        return self.stokes is not None
+
+    def any_observed(self) -> bool:
+        """Whether some target entry is observed (True without a mask)."""
+        return self.mask is None or bool(self.mask.any())
+
     def index(self, idx: torch.Tensor | slice) -> RayBundle:
         """The sub-bundle at ``idx`` (an index tensor or a slice along N)."""
         return RayBundle(
@@ -69,6 +82,24 @@ class RayBundle:
             move(self.stokes),
             None if self.mask is None else self.mask.to(device=device),
         )
+
+
+class RaySource(Protocol):
+    """Rays numbered 0 … N − 1 that a batch or a render chunk draws from: a
+    :class:`RayBundle` holding them all, or :class:`nesp_s2l2.data.rays.SplitRays` making
+    them when drawn."""
+
+    @property
+    def device(self) -> torch.device: ...
+
+    @property
+    def has_targets(self) -> bool: ...
+
+    def __len__(self) -> int: ...
+
+    def any_observed(self) -> bool: ...
+
+    def index(self, idx: torch.Tensor | slice) -> RayBundle: ...
 
 
 @dataclass

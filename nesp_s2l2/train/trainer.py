@@ -1,4 +1,5 @@
-"""The training loop: batches from a :class:`nesp_s2l2.data.batches.RayBatcher` → the
+"""The training loop: batches from a :class:`nesp_s2l2.data.batches.RayBatcher` (rays made
+for the drawn pixels only, :class:`nesp_s2l2.data.rays.SplitRays`) → the
 model's loss → Adam at the scheduled learning rate (:func:`nesp_s2l2.train.schedule.lr_at`),
 with logging and a progress bar, periodic quick evaluations, checkpoints (resume) and
 data-parallel training (torch.distributed; ``torchrun`` sets ``WORLD_SIZE``/``RANK``; gloo on
@@ -43,7 +44,7 @@ from tqdm import tqdm
 
 from nesp_s2l2.data.batches import RayBatcher
 from nesp_s2l2.data.prepare import prepare_dataset
-from nesp_s2l2.data.rays import split_rays
+from nesp_s2l2.data.rays import SplitRays
 from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.io.atomic import write_json_atomic
@@ -133,7 +134,8 @@ class Trainer:
         ).to(self.device)
         self.optimizer = adam(self.model.parameters(), config.train.lr)
         self.ddp = wrap_ddp(self.model, self.device) if self.distributed else None
-        self.rays = split_rays(self.dataset, config.data.train_split).to(self.device)
+        # made when drawn: the training rays are never all held (data/rays.py, SplitRays)
+        self.rays = SplitRays.of_split(self.dataset, config.data.train_split).to(self.device)
         # Ray choice differs per rank; grid updates use the same seed everywhere.
         self.ray_gen = torch.Generator(device=self.device).manual_seed(
             config.train.seed * 1000 + self.rank + 1
