@@ -9,6 +9,11 @@ Per view ``<name>``:
   diverging colormap);
 - ``<name>_panel.png`` — prediction (top) over ground truth (bottom), s0 | DoP | AoLP | s1 | s2.
 
+Views render at their full resolution in chunks of ``chunk`` rays with a progress bar of the
+rays (``progress``; None: on a terminal only; :mod:`nesp_s2l2.eval.views`); ``metrics.json``
+holds the wall seconds per view (``seconds_per_view``, ``view_seconds``). PNGs of images
+smaller than 256 pixels are magnified (up to 4×) to at least that size.
+
 A spectral model renders at given wavelengths (default: those it was trained at); its EXR
 channels are named by them (``S0.455`` …, nm). Metrics need the ground truth: they are
 computed when the dataset has a band at every wavelength rendered, else only images are
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +34,20 @@ from nesp_s2l2 import viz
 from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.spectral import band_indices, band_name, select_bands
 from nesp_s2l2.data.types import PolarDataset, View
-from nesp_s2l2.eval.views import evaluate_views, render_view
+from nesp_s2l2.eval.views import evaluate_views, render_bar, render_view
 from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 from nesp_s2l2.s2l2 import to_s2l2
 
-__all__ = ["write_view", "render_split", "orbit_views", "render_orbit", "render_wavelengths"]
+__all__ = [
+    "write_view",
+    "render_split",
+    "orbit_views",
+    "render_orbit",
+    "render_wavelengths",
+    "png_upscale",
+]
 
 
 def render_wavelengths(
@@ -59,6 +72,12 @@ def _has_bands(dataset: PolarDataset, wavelengths_nm: list[float]) -> bool:
     return True
 
 
+def png_upscale(width: int, height: int) -> int:
+    """The PNG magnification of a ``width × height`` image: 4 up to 64 pixels, then less, so
+    that the longer side reaches 256 pixels where it can; 1 from 256 on."""
+    return max(1, min(4, 256 // max(width, height, 1)))
+
+
 def write_view(
     out_dir: Path,
     view: View,
@@ -66,9 +85,12 @@ def write_view(
     channels: list[str],
     head: str,
     s2l2_channels: bool = False,
-    upscale: int = 4,
+    upscale: int | None = None,
 ) -> None:
-    """EXR + PNGs of one rendered view (see the module docstring)."""
+    """EXR + PNGs of one rendered view (see the module docstring); ``upscale``: the PNGs'
+    magnification (default :func:`png_upscale`)."""
+    if upscale is None:
+        upscale = png_upscale(view.width, view.height)
     stokes = rendered["stokes"]
     extra = None
     if s2l2_channels:
@@ -111,11 +133,14 @@ def render_split(
     *,
     wavelengths_nm: list[float] | None = None,
     extrapolate: bool = False,
+    progress: bool | None = None,
 ) -> dict:
-    """Render every view of ``split``; write files and ``metrics.json`` (when the views have
-    images). Returns the metrics (empty without ground truth). A spectral model renders at
+    """Render every view of ``split`` at full resolution in chunks of ``chunk`` rays; write
+    files and ``metrics.json`` (when the views have images; with ``seconds_per_view``).
+    Returns the metrics (empty without ground truth). A spectral model renders at
     ``wavelengths_nm`` (default: its training wavelengths; outside their range only with
-    ``extrapolate``); metrics, with ``per_channel`` per band, when the dataset has them all."""
+    ``extrapolate``); metrics, with ``per_channel`` per band, when the dataset has them all.
+    ``progress``: a bar of the rendered rays (None: on a terminal only)."""
     out_dir = Path(out_dir)
     views = dataset.splits.get(split)
     if not views:
@@ -151,17 +176,22 @@ def render_split(
             wavelengths_nm=lam,
             extrapolate=extrapolate,
             channel_names=per_channel,
+            progress=progress,
         )
         metrics.update({"head": head, "split": split, "views": len(views)})
         if lam is not None:
             metrics["wavelengths_nm"] = lam
         write_json_atomic(out_dir / "metrics.json", metrics)
         return metrics
-    for view in views:
-        rendered = render_view(
-            model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate
-        )
-        write(view, rendered)
+    with render_bar(views, progress, f"render {len(views)} view(s)") as bar:
+        for view in views:
+            t0 = time.perf_counter()
+            rendered = render_view(
+                model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate, bar=bar
+            )
+            bar.set_postfix(s_per_view=f"{time.perf_counter() - t0:.2f}")
+            write(view, rendered)
+            del rendered
     return {}
 
 
@@ -212,10 +242,12 @@ def render_orbit(
     *,
     wavelengths_nm: list[float] | None = None,
     extrapolate: bool = False,
+    progress: bool | None = None,
 ) -> Path:
     """Render an orbit of ``count`` views; per-frame EXR/PNGs and ``orbit.gif`` (panels
     s0 | DoP | AoLP | s1 | s2). A spectral model at ``wavelengths_nm`` (default: its
-    training wavelengths). Returns the GIF path."""
+    training wavelengths). ``progress``: a bar of the rendered rays (None: on a terminal
+    only). Returns the GIF path."""
     out_dir = Path(out_dir)
     lam = render_wavelengths(model, wavelengths_nm)
     channels = dataset.channels if lam is None else [band_name(w) for w in lam]
@@ -224,12 +256,15 @@ def render_orbit(
     out_dir.mkdir(parents=True, exist_ok=True)
     ref = dataset.splits.get(reference_split) or next(iter(dataset.splits.values()))
     frames = []
-    for view in orbit_views(ref, count):
-        rendered = render_view(
-            model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate
-        )
-        write_view(out_dir, view, rendered, channels, model.head.name)
-        frames.append(viz.stokes_panel(rendered["stokes"].numpy(), upscale=3))
+    views = orbit_views(ref, count)
+    with render_bar(views, progress, f"orbit of {count}") as bar:
+        for view in views:
+            rendered = render_view(
+                model, view, chunk, device, wavelengths_nm=lam, extrapolate=extrapolate, bar=bar
+            )
+            write_view(out_dir, view, rendered, channels, model.head.name)
+            gif_upscale = min(3, png_upscale(view.width, view.height))
+            frames.append(viz.stokes_panel(rendered["stokes"].numpy(), upscale=gif_upscale))
     gif = out_dir / "orbit.gif"
     viz.write_gif(gif, frames, fps=fps)
     return gif

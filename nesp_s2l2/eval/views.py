@@ -1,5 +1,12 @@
 """Render whole views with a trained model and score them (:mod:`nesp_s2l2.eval.metrics`).
 
+A view renders at its full resolution in chunks of ``chunk`` rays (``eval.chunk``, nesp-render's
+``--chunk``): each chunk's rays are made for its pixels only
+(:class:`nesp_s2l2.data.rays.SplitRays`) and its outputs written into the view's images, so
+what is held is the images and one chunk's rays and samples. A progress bar counts the rays
+(``progress``; None: on a terminal only); :func:`evaluate_views` reports the wall seconds per
+view (``seconds_per_view``, ``view_seconds``).
+
 A spectral model (``model.spectral``) renders at the wavelengths it is given (nm; any in its
 trained range, others with ``extrapolate``): its images have one channel per wavelength, in
 that order, like a band-as-channel model's images of the same bands.
@@ -7,16 +14,20 @@ that order, like a band-as-channel model's images of the same bands.
 
 from __future__ import annotations
 
-import torch
+import time
+from collections.abc import Callable
 
-from nesp_s2l2.data.rays import view_rays
+import torch
+from tqdm import tqdm
+
+from nesp_s2l2.data.rays import SplitRays
 from nesp_s2l2.data.types import View
 from nesp_s2l2.eval.metrics import MetricAccumulator
 from nesp_s2l2.eval.seam_limit import SeamLimitAccumulator, SeamProbes, seam_probes
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 
-__all__ = ["render_view", "render_probes", "evaluate_views", "ViewScorer"]
+__all__ = ["render_view", "render_probes", "render_bar", "evaluate_views", "ViewScorer"]
 
 
 def _wavelength_input(
@@ -34,6 +45,21 @@ def _wavelength_input(
     return torch.tensor([float(w) for w in wavelengths_nm], dtype=torch.float32)
 
 
+def render_bar(views: list[View], progress: bool | None, desc: str = "render") -> tqdm:
+    """A tqdm bar counting the rays of ``views`` (``progress`` None: shown on a terminal
+    only, False: hidden)."""
+    total = sum(v.width * v.height for v in views)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="ray",
+        unit_scale=True,
+        disable=None if progress is None else not progress,
+        leave=False,
+        dynamic_ncols=True,
+    )
+
+
 @torch.no_grad()
 def render_view(
     model: PolarRadianceModel,
@@ -43,35 +69,57 @@ def render_view(
     *,
     wavelengths_nm: list[float] | None = None,
     extrapolate: bool = False,
+    progress: bool | None = False,
+    bar: tqdm | None = None,
 ) -> dict[str, torch.Tensor]:
-    """Render one view (rays at the pixel centres, no jitter); a spectral model at
-    ``wavelengths_nm`` (outside its trained range only with ``extrapolate``).
+    """Render one view at its full resolution (rays at the pixel centres, no jitter), in
+    chunks of ``chunk`` rays made for each chunk's pixels only; a spectral model at
+    ``wavelengths_nm`` (outside its trained range only with ``extrapolate``). ``progress``
+    shows a bar of its rays (None: on a terminal only); ``bar``: advance this one instead.
 
     Returns (CPU tensors, row 0 at the top):
         ``stokes`` ``(H, W, C, 4)`` camera-frame Stokes, ``linear`` ``(H, W, K)`` the
         composited head quantity (S2L2 values for the s2l2 head), ``opacity`` ``(H, W)``,
         ``directions`` ``(H, W, 3)`` camera ray directions, ``frames`` ``(H, W, 3, 3)``.
     """
+    if chunk < 1:
+        raise ValueError(f"chunk: rays rendered at once must be >= 1, got {chunk}")
     lam = _wavelength_input(model, wavelengths_nm, extrapolate)
     was_training = model.training
     model.eval()
-    rays = view_rays(view)
-    outs, lins, opac = [], [], []
-    for i in range(0, len(rays), chunk):
-        b = rays.index(slice(i, i + chunk)).to(device)
-        wl = None if lam is None else lam.to(device).expand(len(b), -1)
-        stokes, stats = model(b.origins, b.directions, b.camera_frames, False, None, wl)
-        outs.append(stokes.cpu())
-        lins.append(stats["linear"].cpu())
-        opac.append(stats["opacity"].cpu())
-    model.train(was_training)
+    rays = SplitRays([view], name=view.name)
     h, w = view.height, view.width
+    n = h * w
+    own_bar = bar is None
+    if own_bar:
+        bar = render_bar([view], progress, f"render {view.name}")
+    directions = torch.empty(n, 3)
+    frames = torch.empty(n, 3, 3)
+    out: dict[str, torch.Tensor] = {}
+    try:
+        for i in range(0, n, chunk):
+            b = rays.index(slice(i, i + chunk), targets=False)
+            j = i + len(b)
+            directions[i:j], frames[i:j] = b.directions, b.camera_frames
+            b = b.to(device)
+            wl = None if lam is None else lam.to(device).expand(len(b), -1)
+            stokes, stats = model(b.origins, b.directions, b.camera_frames, False, None, wl)
+            parts = {"stokes": stokes, "linear": stats["linear"], "opacity": stats["opacity"]}
+            for key, value in parts.items():
+                if key not in out:  # the shapes are known from the first chunk
+                    out[key] = torch.empty((n, *value.shape[1:]), dtype=value.dtype)
+                out[key][i:j] = value.cpu()
+            bar.update(j - i)
+    finally:
+        model.train(was_training)
+        if own_bar:
+            bar.close()
     return {
-        "stokes": torch.cat(outs).reshape(h, w, *outs[0].shape[1:]),
-        "linear": torch.cat(lins).reshape(h, w, -1),
-        "opacity": torch.cat(opac).reshape(h, w),
-        "directions": rays.directions.reshape(h, w, 3),
-        "frames": rays.camera_frames.reshape(h, w, 3, 3),
+        "stokes": out["stokes"].reshape(h, w, *out["stokes"].shape[1:]),
+        "linear": out["linear"].reshape(h, w, -1),
+        "opacity": out["opacity"].reshape(h, w),
+        "directions": directions.reshape(h, w, 3),
+        "frames": frames.reshape(h, w, 3, 3),
     }
 
 
@@ -164,31 +212,60 @@ def evaluate_views(
     chunk: int = 16384,
     band_degrees: float = 2.0,
     device: torch.device | str = "cpu",
-    on_view=None,
+    on_view: Callable[[View, dict[str, torch.Tensor]], None] | None = None,
     *,
     wavelengths_nm: list[float] | None = None,
     extrapolate: bool = False,
     channel_names: list[str] | None = None,
+    progress: bool | None = None,
 ) -> dict:
     """Metrics over ``views`` (each must have ``stokes``; only the entries its ``mask`` marks
     observed count); ``on_view(view, rendered)`` is called after each view is rendered (e.g.
-    to write images). A spectral model renders at ``wavelengths_nm``, one per channel of the
-    views' images. With ``channel_names`` (one per channel) the result also holds
-    ``per_channel``: ``{name: metrics of that channel alone}`` (e.g. per wavelength band)."""
+    to write images), and the view's renders are dropped after it. A spectral model renders
+    at ``wavelengths_nm``, one per channel of the views' images. With ``channel_names`` (one
+    per channel) the result also holds ``per_channel``: ``{name: metrics of that channel
+    alone}`` (e.g. per wavelength band). The result also holds ``seconds_per_view`` (mean wall
+    seconds to render one full view; scoring and the seam-limit probes excluded) and
+    ``view_seconds`` (each view's);
+    ``progress`` shows one bar over all views' rays (None: on a terminal only)."""
     scorer = ViewScorer(singular_set(model.head.name), band_degrees, channel_names)
     for view in views:
         if view.stokes is None:
             raise ValueError(f"view {view.name!r} has no ground-truth image to evaluate against")
-        out = render_view(
-            model, view, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
-        )
-        scorer.add(view, out["stokes"], out["directions"])
-        probes = seam_probes(view)
-        if probes is not None:
-            pred = render_probes(
-                model, probes, chunk, device, wavelengths_nm=wavelengths_nm, extrapolate=extrapolate
+    seconds: list[float] = []
+    bar = render_bar(views, progress, f"render {len(views)} view(s)")
+    try:
+        for view in views:
+            t0 = time.perf_counter()
+            out = render_view(
+                model,
+                view,
+                chunk,
+                device,
+                wavelengths_nm=wavelengths_nm,
+                extrapolate=extrapolate,
+                bar=bar,
             )
-            scorer.add_probes(probes, pred)
-        if on_view is not None:
-            on_view(view, out)
-    return scorer.result()
+            seconds.append(time.perf_counter() - t0)
+            bar.set_postfix(s_per_view=f"{sum(seconds) / len(seconds):.2f}")
+            scorer.add(view, out["stokes"], out["directions"])
+            if on_view is not None:
+                on_view(view, out)
+            del out
+            probes = seam_probes(view)
+            if probes is not None:
+                pred = render_probes(
+                    model,
+                    probes,
+                    chunk,
+                    device,
+                    wavelengths_nm=wavelengths_nm,
+                    extrapolate=extrapolate,
+                )
+                scorer.add_probes(probes, pred)
+    finally:
+        bar.close()
+    result = scorer.result()
+    result["seconds_per_view"] = sum(seconds) / len(seconds) if seconds else None
+    result["view_seconds"] = seconds
+    return result
