@@ -1,5 +1,5 @@
-# Larger, slower experiment on the default seam scene (no time budget: 20k steps of 4096
-# rays; about an hour per head on an idle 2-core CPU, minutes on a GPU with train.device=auto).
+# Larger, slower experiment on the default seam scene (a step budget, as the demo: 20k steps of
+# 4096 rays; about an hour per head on an idle 2-core CPU, minutes on a GPU with train.device=auto).
 base: demo.yaml
 name: quality
 model:
@@ -17,7 +17,6 @@ sampler:
   early_stop_eps: 1.0e-4
 train:
   steps: 20000
-  max_seconds: null
   batch_rays: 4096
   lr_final: 2.0e-4
   eval_every: 2000

@@ -25,7 +25,6 @@ sampler:
   early_stop_eps: 1.0e-4
 train:
   steps: 60
-  max_seconds: null
   batch_rays: 512
   lr_final: 1.0e-3
   eval_every: 30

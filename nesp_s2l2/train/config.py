@@ -42,10 +42,10 @@ LR_SCHEDULES = ("exponential", "cosine")
 
 
 class TrainConfig(Schema):
-    steps: int = Field(8000, gt=0)  # optimizer steps (the lr schedule spans them)
-    # Time budget (s on train.clock; None: none); the schedule follows whichever of it and steps
-    # ends first
-    max_seconds: float | None = Field(120.0, gt=0)
+    steps: int = Field(4000, gt=0)  # optimizer steps (the lr schedule spans them)
+    # Time budget (s on train.clock; None: none, the default: a run is then the same on every
+    # machine); the schedule follows whichever of it and steps ends first
+    max_seconds: float | None = Field(None, gt=0)
     # The step timer: wall clock, or this process's CPU time (time.process_time: a budget that
     # holds on a machine other jobs share; with threads: 1, as the threads' CPU time adds up)
     clock: Literal["wall", "process"] = "wall"
