@@ -61,16 +61,19 @@ def main() -> int:
     profiles = {}
     views = dataset.splits[config.data.eval_split]
     for run in args.profile:
-        _, model = load_trained_model(run, "cpu")
-        profiles[run] = offset_profile(model, views, chunk=config.eval.chunk)
-        print(f"{run}: seam-limit RMSE by probe offset (pixels): {profiles[run]}")
+        run_config, model = load_trained_model(run, "cpu")
+        label = f"{Path(run).parent.name} {run_config.model.head}, {run_config.train.steps} steps"
+        profiles[label] = offset_profile(model, views, chunk=config.eval.chunk)
+        print(f"{label}: seam-limit RMSE by probe offset (pixels): {profiles[label]}")
     write_json_atomic(
         out / "seam_steps.json", {"long": long_runs, "default": default_runs, "profiles": profiles}
     )
     table = steps_table({**long_runs, **default_runs})
     write_text_atomic(out / "seam_steps.md", table)
     print(table)
-    chart = seam_steps_chart(long_runs, default_runs, out / "seam_steps.png", config.train.steps)
+    chart = seam_steps_chart(
+        long_runs, default_runs, out / "seam_steps.png", config.train.steps, profiles or None
+    )
     if args.figure:
         Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(Path(args.figure)) as tmp:

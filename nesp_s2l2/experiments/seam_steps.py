@@ -89,17 +89,21 @@ def seam_steps_chart(
     default_runs: dict[str, dict[str, list[dict]]],
     out: str | os.PathLike,
     default_steps: int,
+    profiles: dict[str, dict[float, float]] | None = None,
 ) -> Path:
     """Four panels against steps (log axis): Duff's J, Jex, band and outside RMSE, and both
     heads' Lex; a line per seed of ``long_runs`` (their step snapshots) and a marker per
     seed of ``default_runs`` (the shipped budget's final metrics, at ``default_steps``);
-    the targets dashed. Written atomically to ``out`` (PNG)."""
+    the targets dashed. With ``profiles`` (``{label: offset_profile(...)}``) a fifth panel:
+    each run's seam-limit RMSE against the probes' distance from the plane, in pixels.
+    Written atomically to ``out`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    fig, all_axes = plt.subplots(1, 5 if profiles else 4, figsize=(21 if profiles else 17, 4.2))
+    axes = all_axes[:4]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     panels = (
         ("jump_score", "Duff J (pixel pairs)", 2.0),
@@ -141,6 +145,14 @@ def seam_steps_chart(
         ax.grid(alpha=0.3)
     axes[3].axhline(0.0, color="0.5", lw=0.6)
     axes[0].legend(fontsize=7)
+    if profiles:
+        ax = all_axes[4]
+        for label, profile in profiles.items():
+            ax.plot(list(profile), list(profile.values()), "-o", ms=3, label=label)
+        ax.set_xlabel("probe distance from the plane (share of a pixel; 0.5: the pixel centres)")
+        ax.set_title("seam-limit RMSE (s1, s2) against the distance", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
     fig.suptitle(
         "The Duff seam against training steps (lr schedule over each run's own budget; "
         "lines: 4× budget runs' snapshots, ×: the shipped budget)",

@@ -54,6 +54,9 @@ def test_table_and_chart_hold_every_seed_and_step(tmp_path):
     assert "| seed1 | 16000 | 2.30 | 0.230 | 0.100 / 0.050 | 0.900 | 0.010 | 30.00 |" in table
     out = seam_steps_chart(long_runs, default_runs, tmp_path / "chart.png", 4000)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    profiles = {"seed0 duff": {0.001: 0.36, 0.2: 0.31, 0.45: 0.19}}
+    wide = seam_steps_chart(long_runs, default_runs, tmp_path / "wide.png", 4000, profiles)
+    assert wide.stat().st_size > out.stat().st_size
 
 
 @pytest.fixture(scope="module")
