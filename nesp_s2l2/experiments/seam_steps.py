@@ -41,8 +41,11 @@ def _final_point(run_dir: Path) -> list[dict]:
 def demo_curves(
     folders: list[str | os.PathLike], dataset: PolarDataset, device: str | None = "cpu"
 ) -> dict[str, dict[str, list[dict]]]:
-    """``{folder name: {head: curve}}``: each head's step curve (step snapshots, then the
-    final metrics), or its final metrics alone when it has no step snapshots."""
+    """``{"<parent>/<folder>": {head: curve}}`` (e.g. ``x4/seed0``): each head's step curve
+    (step snapshots, then the final metrics), or its final metrics alone when it has no step
+    snapshots. A folder needs
+    the Duff head's run; the S2L2 run is optional (e.g. at budgets where only Duff is at
+    stake)."""
     out: dict[str, dict[str, list[dict]]] = {}
     for folder in folders:
         folder = Path(folder)
@@ -50,13 +53,15 @@ def demo_curves(
         for head in HEADS:
             run = folder / head
             if not (run / "metrics.json").is_file():
-                raise FileNotFoundError(f"{run}: no metrics.json (run nesp-s2l2 rf-demo first)")
+                if head == "duff":
+                    raise FileNotFoundError(f"{run}: no metrics.json (run nesp-s2l2 rf-demo first)")
+                continue
             heads[head] = (
                 full_curve(run, dataset, device, by="step")
                 if step_snapshot_paths(run)
                 else _final_point(run)
             )
-        out[folder.name] = heads
+        out[f"{folder.parent.name}/{folder.name}"] = heads
     return out
 
 
@@ -69,7 +74,7 @@ def steps_table(curves: dict[str, dict[str, list[dict]]]) -> str:
         "|---|---:|---:|---:|---|---:|---:|---:|",
     ]
     for name, heads in curves.items():
-        s2l2 = {p["step"]: p for p in heads["s2l2"]}
+        s2l2 = {p["step"]: p for p in heads.get("s2l2", [])}
         for p in heads["duff"]:
             q = s2l2.get(p["step"], {})
             lines.append(
@@ -118,7 +123,7 @@ def seam_steps_chart(
         for ax, (key, _, _) in zip(axes, panels, strict=True):
             ax.plot(steps, [p[key] for p in duff], "-o", color=c, ms=3, label=name)
         axes[2].plot(steps, [p["outside_rmse"] for p in duff], "--", color=c, lw=1)
-        s2 = heads["s2l2"]
+        s2 = heads.get("s2l2", [])
         axes[3].plot(
             [p["step"] for p in s2], [p["seam_limit_excess"] for p in s2], ":", color=c, lw=1.2
         )
@@ -132,9 +137,9 @@ def seam_steps_chart(
                 ms=5,
                 label="shipped budget (10 seeds)" if j == 0 else None,
             )
-        axes[3].plot(
-            default_steps * (1 + 0.03 * (j - 4.5)), heads["s2l2"][-1]["seam_limit_excess"], "k+"
-        )
+        if "s2l2" in heads:
+            x = default_steps * (1 + 0.03 * (j - 4.5))
+            axes[3].plot(x, heads["s2l2"][-1]["seam_limit_excess"], "k+")
     for ax, (_, title, target) in zip(axes, panels, strict=True):
         ax.set_xscale("log", base=2)
         ax.set_xlabel("training steps")
@@ -149,7 +154,7 @@ def seam_steps_chart(
         ax = all_axes[4]
         for label, profile in profiles.items():
             ax.plot(list(profile), list(profile.values()), "-o", ms=3, label=label)
-        ax.set_xlabel("probe distance from the plane (share of a pixel; 0.5: the pixel centres)")
+        ax.set_xlabel("probe distance from the plane (pixels; 0.5: pixel centres)")
         ax.set_title("seam-limit RMSE (s1, s2) against the distance", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

@@ -3,6 +3,7 @@ and the probe-offset profile of a model."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -11,7 +12,12 @@ import torch
 from nesp_s2l2.data.synthetic import analytic_scene
 from nesp_s2l2.eval.seam_limit import SeamLimitAccumulator, seam_probes
 from nesp_s2l2.eval.views import evaluate_views, render_probes
-from nesp_s2l2.experiments.seam_steps import offset_profile, seam_steps_chart, steps_table
+from nesp_s2l2.experiments.seam_steps import (
+    demo_curves,
+    offset_profile,
+    seam_steps_chart,
+    steps_table,
+)
 from nesp_s2l2.train.config import config_from_dict
 from nesp_s2l2.train.experiment import model_of
 
@@ -57,6 +63,23 @@ def test_table_and_chart_hold_every_seed_and_step(tmp_path):
     profiles = {"seed0 duff": {0.001: 0.36, 0.2: 0.31, 0.45: 0.19}}
     wide = seam_steps_chart(long_runs, default_runs, tmp_path / "wide.png", 4000, profiles)
     assert wide.stat().st_size > out.stat().st_size
+
+
+def test_demo_curves_name_folders_by_parent_and_need_the_duff_run(tmp_path):
+    """Runs of two budgets in x1/seed0 and x4/seed0 keep apart; S2L2 may be missing, Duff
+    may not; without step snapshots a run gives its final metrics."""
+    for budget, heads in (("x1", ("duff", "s2l2")), ("x4", ("duff",))):
+        for head in heads:
+            run = tmp_path / budget / "seed0" / head
+            run.mkdir(parents=True)
+            (run / "metrics.json").write_text(json.dumps({"steps": 4000, "s0_psnr": 30.0}))
+    curves = demo_curves([tmp_path / "x1" / "seed0", tmp_path / "x4" / "seed0"], None)
+    assert list(curves) == ["x1/seed0", "x4/seed0"]
+    assert set(curves["x1/seed0"]) == {"duff", "s2l2"} and set(curves["x4/seed0"]) == {"duff"}
+    assert curves["x4/seed0"]["duff"] == [{"step": 4000, "steps": 4000, "s0_psnr": 30.0}]
+    (tmp_path / "x2" / "seed0" / "s2l2").mkdir(parents=True)
+    with pytest.raises(FileNotFoundError, match="duff"):
+        demo_curves([tmp_path / "x2" / "seed0"], None)
 
 
 @pytest.fixture(scope="module")
