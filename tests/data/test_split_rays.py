@@ -3,10 +3,7 @@ batches from the same seed, compact masks, and the memory the dataset → batche
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-import textwrap
+import math
 
 import pytest
 import torch
@@ -243,33 +240,42 @@ def test_masks_the_same_at_every_pixel_are_stored_once():
     assert torch.equal(lazy, torch.cat((dofp, per_pixel)).reshape(-1, 3, 4))
 
 
-_MEMORY_PROBE = textwrap.dedent(
-    """
-    import json, math, resource, sys
-    import torch
-    from nesp_s2l2.data.batches import RayBatcher
-    from nesp_s2l2.data.poses import look_at
-    from nesp_s2l2.data.rays import SplitRays
-    from nesp_s2l2.data.training_set import as_training_set
-    from nesp_s2l2.data.types import PolarDataset, View
+def _high_water() -> int:
+    """Bytes: this process's peak RSS since the last :func:`_reset_high_water` (VmHWM)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    raise OSError("no VmHWM in /proc/self/status")
 
-    torch.set_num_threads(1)
+
+def _reset_high_water() -> None:
+    """Reset VmHWM to the current RSS (Linux's /proc/self/clear_refs, "5")."""
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+
+
+def test_the_dataset_to_batches_path_holds_no_copy_of_the_images():
+    """20 views × 256² × 3 channels (63 MB of float32 Stokes, 16 MB of DoFP masks): the peak
+    memory (RSS) of as_training_set → SplitRays → RayBatcher → 10 batches of 4096 rays grows
+    by at most a quarter of the image bytes + 48 MB (one precomputed copy of the rays and
+    targets, as split_rays makes, would be 3.5× the image bytes; any copy of the images
+    would be more than the bound)."""
+    try:
+        _reset_high_water()
+        _high_water()
+    except OSError as exc:
+        pytest.skip(f"needs Linux's /proc/self/clear_refs and VmHWM to measure peak RSS: {exc}")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # on shared cores, a second thread only waits for the first
+    try:
+        _dataset_to_batches(grows_by_at_most=0.25, overhead_mib=48)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _dataset_to_batches(grows_by_at_most: float, overhead_mib: float) -> None:
     views, h, w, c = 20, 256, 256, 3
-
-    def high_water() -> float:  # bytes: VmHWM (reset below) or the peak RSS
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return float(line.split()[1]) * 1024
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
-
-    def reset_high_water() -> None:
-        try:
-            with open("/proc/self/clear_refs", "w") as f:
-                f.write("5")
-        except OSError:
-            pass
-
     x = torch.linspace(0, 1, w)[None, :, None]
     y = torch.linspace(0, 1, h)[:, None, None]
     train = []
@@ -282,35 +288,19 @@ _MEMORY_PROBE = textwrap.dedent(
         stokes[..., 3] = 0.0
         mask = torch.ones(h, w, c, 4, dtype=torch.bool)
         mask[..., 3] = False  # a DoFP capture: no s3
-        train.append(View(f"v{i}", look_at(eye, torch.zeros(3, dtype=torch.float64)), w, h,
-                          0.7, stokes, None, mask))
+        c2w = look_at(eye, torch.zeros(3, dtype=torch.float64))
+        train.append(View(f"v{i}", c2w, w, h, 0.7, stokes, None, mask))
     ds = PolarDataset("mem", ["R", "G", "B"], {"train": train}, torch.zeros(2, 3))
     image_bytes = sum(v.stokes.numel() * v.stokes.element_size() for v in train)
-    mask_bytes = sum(v.mask.numel() for v in train)
     del train, stokes, mask
-    reset_high_water()
-    before = high_water()
+    _reset_high_water()
+    before = _high_water()
     ds = as_training_set(ds)
-    batcher = RayBatcher(SplitRays.of_split(ds, "train"), 4096, torch.Generator().manual_seed(0))
+    rays = SplitRays.of_split(ds, "train")
+    batcher = RayBatcher(rays, 4096, torch.Generator().manual_seed(0))
     for step in range(10):
         batch = batcher.next_train(step)
-    json.dump({"image_bytes": image_bytes, "mask_bytes": mask_bytes, "before": before,
-               "peak": high_water(), "rays": len(batcher.rays)}, sys.stdout)
-    """
-)
-
-
-def test_the_dataset_to_batches_path_holds_no_copy_of_the_images():
-    """20 views × 256² × 3 channels (63 MB of float32 Stokes, 16 MB of DoFP masks): the peak
-    memory of as_training_set → SplitRays → RayBatcher → 10 batches of 4096 rays stays under
-    a quarter of the image bytes + 48 MB (one precomputed copy of the rays and targets, as
-    split_rays makes, would be 3.5× the image bytes)."""
-    done = subprocess.run(
-        [sys.executable, "-c", _MEMORY_PROBE], capture_output=True, text=True, timeout=60
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    m = json.loads(done.stdout)
-    assert m["rays"] == 20 * 256 * 256
-    grown = m["peak"] - m["before"]
-    bound = 0.25 * m["image_bytes"] + 48 * 2**20
+    grown = _high_water() - before
+    assert len(rays) == views * h * w and batch.target.shape == (4096, 3, 4)
+    bound = grows_by_at_most * image_bytes + overhead_mib * 2**20
     assert grown <= bound, f"grew {grown / 2**20:.1f} MiB, bound {bound / 2**20:.1f} MiB"
