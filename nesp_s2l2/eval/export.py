@@ -11,8 +11,9 @@ Per view ``<name>``:
 
 Views render at their full resolution in chunks of ``chunk`` rays with a progress bar of the
 rays (``progress``; None: on a terminal only; :mod:`nesp_s2l2.eval.views`); ``metrics.json``
-holds the wall seconds per view (``seconds_per_view``, ``view_seconds``). PNGs of images
-smaller than 256 pixels are magnified (up to 4×) to at least that size.
+holds the wall seconds per view (``seconds_per_view``, ``view_seconds``). PNGs are magnified
+by 256 // the image's longer side, 4× at most (:func:`png_upscale`: 64-pixel views 4×, views
+from 256 pixels on not at all).
 
 A spectral model renders at given wavelengths (default: those it was trained at); its EXR
 channels are named by them (``S0.455`` …, nm). Metrics need the ground truth: they are
@@ -73,8 +74,8 @@ def _has_bands(dataset: PolarDataset, wavelengths_nm: list[float]) -> bool:
 
 
 def png_upscale(width: int, height: int) -> int:
-    """The PNG magnification of a ``width × height`` image: 4 up to 64 pixels, then less, so
-    that the longer side reaches 256 pixels where it can; 1 from 256 on."""
+    """The PNG magnification of a ``width × height`` image: 256 // its longer side, between
+    1 and 4 (4 up to 64 pixels, 1 from 256 on)."""
     return max(1, min(4, 256 // max(width, height, 1)))
 
 
