@@ -1,0 +1,36 @@
+#!/usr/bin/env python
+"""The noise ceiling of a real polarizer-angle capture (docs/real_capture.md):
+
+python scripts/real_capture_noise.py <wwbottle folder> --views 000 008 016 024 032 040 048 056
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from nesp_s2l2.experiments.real_capture import malus_noise_ceiling
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    parser.add_argument("root", help="capture folder with I-00/ I-45/ I-90/ I-135/")
+    parser.add_argument("--views", nargs="+", required=True, help="view names, e.g. 000 008")
+    parser.add_argument(
+        "--response", nargs="+", default=["srgb", "linear"], help="camera responses to undo"
+    )
+    args = parser.parse_args()
+    try:
+        out = {r: malus_noise_ceiling(args.root, args.views, r) for r in args.response}
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"real_capture_noise: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
