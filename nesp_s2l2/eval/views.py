@@ -139,14 +139,16 @@ def render_probes(
     was_training = model.training
     model.eval()
     outs = []
-    for i in range(0, len(probes), chunk):
-        o = probes.origins[i : i + chunk].to(device)
-        d = probes.directions[i : i + chunk].to(device)
-        f = probes.camera_frames[i : i + chunk].to(device)
-        wl = None if lam is None else lam.to(device).expand(len(o), -1)
-        stokes, _ = model(o, d, f, False, None, wl)
-        outs.append(stokes.cpu())
-    model.train(was_training)
+    try:
+        for i in range(0, len(probes), chunk):
+            o = probes.origins[i : i + chunk].to(device)
+            d = probes.directions[i : i + chunk].to(device)
+            f = probes.camera_frames[i : i + chunk].to(device)
+            wl = None if lam is None else lam.to(device).expand(len(o), -1)
+            stokes, _ = model(o, d, f, False, None, wl)
+            outs.append(stokes.cpu())
+    finally:
+        model.train(was_training)
     return torch.cat(outs)
 
 

@@ -24,7 +24,7 @@ from nesp_s2l2.data.types import PolarDataset, View
 from nesp_s2l2.eval.seam_limit import SeamLimitAccumulator, seam_probes
 from nesp_s2l2.eval.views import render_probes
 from nesp_s2l2.experiments.time_to_quality import full_curve
-from nesp_s2l2.io.atomic import atomic_path
+from nesp_s2l2.io.atomic import save_figure_atomic
 from nesp_s2l2.model.pipeline import PolarRadianceModel
 from nesp_s2l2.train.snapshots import step_snapshot_paths
 
@@ -166,8 +166,7 @@ def seam_steps_chart(
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+    save_figure_atomic(fig, out, dpi=110)
     plt.close(fig)
     return out
 
