@@ -15,6 +15,9 @@ renders use it, docs/conventions.md), so :func:`world_transform` levels a recove
   tuned on them sees the same scale: volume rendering's σ·δ depends on it);
 - ``none``: the recovered world as it comes (identity).
 
+:func:`mean_up` and :func:`rotation_between` live in :mod:`nesp_s2l2.data.poses` (the dataset
+option ``data.world: level`` levels a world with them too) and are re-exported here.
+
 A similarity ``(s, R, t)`` maps a world point x to s·R·x + t; a camera-to-world (OpenGL)
 ``[C | c]`` to ``[R·C | s·R·c + t]`` (:func:`transform_c2w`). :func:`umeyama` fits one
 between two point sets (least squares, Umeyama 1991), used to compare recovered cameras with
@@ -26,6 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from nesp_s2l2.data.poses import mean_up, rotation_between
 
 __all__ = [
     "UP_CHOICES",
@@ -74,29 +79,6 @@ class Similarity:
             other.rotation @ self.rotation,
             other.scale * other.rotation @ self.translation + other.translation,
         )
-
-
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation ``(3, 3)`` taking direction ``a`` to direction ``b`` (float64);
-    for opposite directions a half turn about an axis perpendicular to both."""
-    a = np.asarray(a, np.float64) / np.linalg.norm(a)
-    b = np.asarray(b, np.float64) / np.linalg.norm(b)
-    v, c = np.cross(a, b), float(a @ b)
-    if c < -1 + 1e-12:
-        axis = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-        axis /= np.linalg.norm(axis)
-        return 2 * np.outer(axis, axis) - np.eye(3)
-    k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + k + k @ k / (1 + c)
-
-
-def mean_up(c2ws: np.ndarray) -> np.ndarray:
-    """Unit mean of the cameras' up vectors (OpenGL +y column) of ``(N, 4, 4)`` c2w."""
-    up = np.asarray(c2ws)[:, :3, 1].mean(0)
-    norm = np.linalg.norm(up)
-    if norm < 1e-6:
-        raise ValueError("--up auto: the cameras' up vectors cancel out (no mean up); give --up")
-    return up / norm
 
 
 def transform_c2w(c2ws: np.ndarray, sim: Similarity) -> np.ndarray:

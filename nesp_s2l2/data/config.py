@@ -13,6 +13,7 @@ from nesp_s2l2.data.dofp import PATTERNS
 from nesp_s2l2.data.formats import DETECT_ORDER, reader_options
 from nesp_s2l2.data.spectral import check_wavelengths_nm
 from nesp_s2l2.data.types import IMAGE_KEYS
+from nesp_s2l2.data.world import check_world
 from nesp_s2l2.io.config import Schema, config_problem
 
 __all__ = ["DataConfig", "WavelengthsNm"]
@@ -54,6 +55,12 @@ class DataConfig(Schema):
     # model gets these channels; a spectral model (model.spectral) samples (ray, band) pairs
     # from them and can be scored at the others (eval.bands_nm): held-out wavelengths.
     bands_nm: WavelengthsNm | None = None
+    # The world the dataset is used in (nesp_s2l2.data.world, docs/formats.md): as_read (the
+    # reader's; nothing changes), level (turned about the origin so that the cameras' mean up
+    # vector becomes +z; no translation or scale), random:<seed> (turned by the rotation
+    # nesp_s2l2.rotations.random_rotations(1, seed, include_identity=False) draws). Cameras,
+    # rays and the scene box turn; camera-frame Stokes images stay. Renders of a run read it too.
+    world: str = "as_read"
 
     @model_validator(mode="after")
     def _channels_or_bands(self) -> DataConfig:
@@ -64,4 +71,8 @@ class DataConfig(Schema):
                 reader_options(self.format, self.format_options)
             except ValueError as exc:
                 raise config_problem("format_options", str(exc)) from None
+        try:
+            check_world(self.world)
+        except ValueError as exc:
+            raise config_problem("world", str(exc)) from None
         return self

@@ -18,6 +18,7 @@ from nesp_s2l2.data.config import DataConfig
 from nesp_s2l2.data.formats import AUTO, READERS, detect_format, load_dataset
 from nesp_s2l2.data.training_set import as_training_set
 from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.data.world import apply_world
 from nesp_s2l2.io.commands import console_script
 from nesp_s2l2.io.manifest import DATASET_MANIFEST, mismatch, source_fingerprint
 
@@ -79,10 +80,12 @@ def reader_options_of(data: DataConfig) -> dict[str, Any]:
 
 def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
     """The dataset a run trains on: ``data.root`` read once (:func:`nesp_s2l2.data.load_dataset`
-    with :func:`reader_options_of`) as a training set (:func:`as_training_set`). A declared
-    ``data.format`` that the folder does not hold is refused first; a folder with no dataset is
-    made with ``nesp-datagen`` from ``data.generate`` (a subprocess: no Mitsuba here), one made
-    from another version of it refused (:func:`stale_dataset_reason`)."""
+    with :func:`reader_options_of`), turned into the world ``data.world`` names
+    (:func:`nesp_s2l2.data.world.apply_world`; nothing for ``as_read``), as a training set
+    (:func:`as_training_set`). A declared ``data.format`` that the folder does not hold is
+    refused first; a folder with no dataset is made with ``nesp-datagen`` from ``data.generate``
+    (a subprocess: no Mitsuba here), one made from another version of it refused
+    (:func:`stale_dataset_reason`)."""
     root = Path(data.root)
     try:
         detected: str | None = detect_format(root)
@@ -118,4 +121,5 @@ def prepare_dataset(data: DataConfig, rank: int = 0) -> PolarDataset:
         if torch.distributed.is_available() and torch.distributed.is_initialized():
             torch.distributed.barrier()
     dataset = load_dataset(root, data.format, **reader_options_of(data))
+    dataset = apply_world(dataset, data.world)
     return as_training_set(dataset, data.train_split, data.channels)
