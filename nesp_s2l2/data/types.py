@@ -164,6 +164,9 @@ class View:
         object_mask: ``(H, W)`` bool, True on the captured object (a real capture's object
             mask, e.g. ``masks/`` of the ``angles`` format, for measuring inside the object),
             or None. It says where the object is, not what is observed (that is ``mask``).
+        reference_aolp: ``(H, W)`` float32, a capture's own AoLP map in radians in [0, π),
+            in our camera frame (from x towards y; e.g. ``params/AoLP/`` of the ``angles``
+            format), for comparing a prediction's AoLP with it; or None.
     """
 
     name: str
@@ -175,8 +178,18 @@ class View:
     intrinsics: Intrinsics | None = None
     mask: torch.Tensor | None = None
     object_mask: torch.Tensor | None = None
+    reference_aolp: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
+        if self.reference_aolp is not None and (
+            self.reference_aolp.dtype != torch.float32
+            or tuple(self.reference_aolp.shape) != (self.height, self.width)
+        ):
+            raise ValueError(
+                f"view {self.name!r}: reference_aolp must be a float32 tensor (H, W) = "
+                f"{(self.height, self.width)}, got {self.reference_aolp.dtype} "
+                f"{tuple(self.reference_aolp.shape)}"
+            )
         if self.object_mask is not None and (
             self.object_mask.dtype != torch.bool
             or tuple(self.object_mask.shape) != (self.height, self.width)

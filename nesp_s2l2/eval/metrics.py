@@ -31,6 +31,21 @@ Singular-band metrics, for a singular set of directions (the head's frame field'
 - ``jump_excess`` Jex = (mean straddling step − mean away step) ÷ the ground truth's (s1, s2)
   RMS in the band, sqrt(mean(s1² + s2²)).
   Sets that no pixel pair straddles give ``None`` (JSON null) for J and Jex.
+
+Inside a real capture's object (:class:`ObjectAccumulator`; views with ``View.object_mask``,
+e.g. ``masks/`` of the ``angles`` format; the keys are absent when no view has one), over the
+object-mask pixels only, observed entries only:
+
+- ``s0_psnr_object``, ``s1_rmse_object``, ``s2_rmse_object``: as ``s0_psnr``, ``s1_rmse``,
+  ``s2_rmse`` (peak 1, colour channels pooled);
+- ``aolp_error_object_deg``: the mean AoLP difference modulo 180° (min(|Δ|, 180° − |Δ|), in
+  degrees) between the prediction and the MEASURED AoLP (the target Stokes'), over the
+  object pixels whose s0, s1, s2 are observed in every colour channel and whose measured DoLP
+  exceeds :data:`AOLP_MIN_DOLP` (0.1); AoLP and DoLP of a pixel are those of its Stokes summed
+  over the colour channels. ``aolp_pixels_object``: how many pixels counted;
+- ``aolp_error_reference_deg``: the same against the capture's own AoLP maps
+  (``View.reference_aolp``, radians in our camera frame), on the same pixels, over the views
+  that have a map (``aolp_pixels_reference`` pixels); absent when none has.
 """
 
 from __future__ import annotations
@@ -39,14 +54,31 @@ import math
 
 import torch
 
-__all__ = ["psnr", "SINGULAR_SETS", "MetricAccumulator"]
+from nesp_s2l2.stokes import aolp, degree_of_linear_polarization
+
+__all__ = [
+    "psnr",
+    "SINGULAR_SETS",
+    "AOLP_MIN_DOLP",
+    "aolp_distance",
+    "MetricAccumulator",
+    "ObjectAccumulator",
+]
 
 SINGULAR_SETS = ("duff_plane", "poles")
+AOLP_MIN_DOLP = 0.1  # the measured DoLP above which a pixel's AoLP is scored
 
 
 def psnr(mse: float, peak: float = 1.0) -> float:
     """10 log10(peak² / mse) (inf for mse = 0)."""
     return float("inf") if mse <= 0 else 10.0 * math.log10(peak * peak / mse)
+
+
+def aolp_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """|a − b| modulo π, folded to [0, π/2]: min(|Δ|, π − |Δ|) of AoLPs in radians (an AoLP
+    and the same + π are one polarization)."""
+    diff = torch.remainder(a - b, math.pi)
+    return torch.minimum(diff, math.pi - diff)
 
 
 def _pair_masks(straddle: torch.Tensor, dim: int) -> torch.Tensor:
@@ -225,4 +257,100 @@ class MetricAccumulator:
         ):
             out[key] = top[key]
         out["bands"] = bands
+        return out
+
+
+class ObjectAccumulator:
+    """The metrics inside views' object masks (the module docstring's ``*_object`` keys),
+    summed view by view; :meth:`result` is ``{}`` when no view was added."""
+
+    def __init__(self) -> None:
+        self.sq = torch.zeros(3, dtype=torch.float64)  # s0, s1, s2
+        self.counts = torch.zeros(3, dtype=torch.int64)
+        self.views = 0
+        self.aolp_sum = 0.0  # degrees
+        self.aolp_n = 0
+        self.reference_views = 0
+        self.reference_sum = 0.0
+        self.reference_n = 0
+
+    @torch.no_grad()
+    def add(
+        self,
+        pred: torch.Tensor,
+        target: torch.Tensor,
+        object_mask: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        reference_aolp: torch.Tensor | None = None,
+    ) -> None:
+        """One view: ``pred``, ``target`` ``(H, W, C, 4)`` camera-frame Stokes,
+        ``object_mask`` ``(H, W)`` bool, ``mask`` ``(H, W, C, 4)`` bool (True where ``target``
+        is observed; None: everywhere), ``reference_aolp`` ``(H, W)`` radians in the same
+        camera frames (or None)."""
+        if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
+            raise ValueError(
+                f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
+                f"{tuple(target.shape)}"
+            )
+        hw = tuple(target.shape[:2])
+        if tuple(object_mask.shape) != hw or object_mask.dtype != torch.bool:
+            raise ValueError(
+                f"object_mask: expected a bool tensor {hw} (H, W), got {object_mask.dtype} "
+                f"{tuple(object_mask.shape)}"
+            )
+        if mask is not None and (mask.shape != target.shape or mask.dtype != torch.bool):
+            raise ValueError(
+                f"mask: expected a bool tensor shaped like the target {tuple(target.shape)}, "
+                f"got {mask.dtype} {tuple(mask.shape)}"
+            )
+        if reference_aolp is not None and tuple(reference_aolp.shape) != hw:
+            raise ValueError(
+                f"reference_aolp: expected {hw} (H, W), got {tuple(reference_aolp.shape)}"
+            )
+        inside = object_mask.detach().cpu()
+        # only the object's pixels are copied (N, C, 4): a view's full image is not doubled
+        p = pred.detach().cpu()[inside].double()
+        seen = (
+            torch.ones(p.shape, dtype=torch.bool) if mask is None else mask.detach().cpu()[inside]
+        )
+        # unobserved targets (any value, NaN included) are replaced by the prediction
+        t = torch.where(seen, target.detach().cpu()[inside].double(), p)
+        self.sq += ((p - t)[..., :3] ** 2).sum(dim=(0, 1))
+        self.counts += seen[..., :3].sum(dim=(0, 1))
+        self.views += 1
+        # AoLP and DoLP of a pixel: those of its Stokes summed over its colour channels, on
+        # the pixels whose s0, s1, s2 are observed in every channel
+        p_sum, t_sum = p.sum(dim=1), t.sum(dim=1)  # (N, 4)
+        scored = seen[..., :3].all(dim=2).all(dim=1)
+        scored &= degree_of_linear_polarization(t_sum) > AOLP_MIN_DOLP
+        predicted = aolp(p_sum[scored])
+        error = torch.rad2deg(aolp_distance(predicted, aolp(t_sum[scored])))
+        self.aolp_sum += float(error.sum())
+        self.aolp_n += int(scored.sum())
+        if reference_aolp is not None:
+            reference = reference_aolp.detach().cpu()[inside].double()[scored]
+            self.reference_views += 1
+            self.reference_sum += float(torch.rad2deg(aolp_distance(predicted, reference)).sum())
+            self.reference_n += int(scored.sum())
+
+    def result(self) -> dict:
+        """``s0_psnr_object``, ``s1_rmse_object``, ``s2_rmse_object``,
+        ``aolp_error_object_deg``, ``aolp_pixels_object`` and, when a view had a reference
+        map, ``aolp_error_reference_deg``, ``aolp_pixels_reference`` (None where nothing
+        counted); ``{}`` without views."""
+        if not self.views:
+            return {}
+        n = self.counts.tolist()
+        mse = [float(sq) / k if k else None for sq, k in zip(self.sq.tolist(), n, strict=True)]
+        out: dict = {
+            "s0_psnr_object": None if mse[0] is None else psnr(mse[0]),
+            "s1_rmse_object": None if mse[1] is None else math.sqrt(mse[1]),
+            "s2_rmse_object": None if mse[2] is None else math.sqrt(mse[2]),
+            "aolp_error_object_deg": self.aolp_sum / self.aolp_n if self.aolp_n else None,
+            "aolp_pixels_object": self.aolp_n,
+        }
+        if self.reference_views:
+            n_ref = self.reference_n
+            out["aolp_error_reference_deg"] = self.reference_sum / n_ref if n_ref else None
+            out["aolp_pixels_reference"] = n_ref
         return out

@@ -15,6 +15,7 @@ __all__ = [
     "Metric",
     "METRICS",
     "FIELD_METRICS",
+    "OBJECT_METRICS",
     "DEMO_METRICS",
     "SUMMARY_METRICS",
     "NOT_OBSERVED",
@@ -55,6 +56,13 @@ METRICS: dict[str, Metric] = {
         Metric("seam_limit_floor", "its floor for a Duff head", "{:.4f}"),
         Metric("seam_limit_excess", "seam-limit excess Lex", "{:.3f}"),
         Metric("seam_limit_jump", "jump at the plane itself", "{:.3f}"),
+        Metric("s0_psnr_object", "s0 PSNR in the object (dB)", "{:.2f}"),
+        Metric("s1_rmse_object", "s1 RMSE in the object", "{:.4f}"),
+        Metric("s2_rmse_object", "s2 RMSE in the object", "{:.4f}"),
+        Metric("aolp_error_object_deg", "AoLP error in the object (deg)", "{:.2f}"),
+        Metric("aolp_pixels_object", "its pixels (DoLP > 0.1)", "{:d}"),
+        Metric("aolp_error_reference_deg", "AoLP error vs the capture's maps (deg)", "{:.2f}"),
+        Metric("aolp_pixels_reference", "its pixels", "{:d}"),
         Metric("train_seconds", "train seconds", "{:.0f}"),
         Metric("steps", "steps", "{:d}"),
         Metric("samples_per_ray", "samples / ray", "{:.1f}"),
@@ -74,8 +82,19 @@ FIELD_METRICS = (
     "jump_excess",
     "seam_limit_excess",
 )
-# The seam demo's side-by-side table: every metric.
-DEMO_METRICS = tuple(METRICS)
+# Inside a real capture's object masks (present only for views with View.object_mask).
+OBJECT_METRICS = (
+    "s0_psnr_object",
+    "s1_rmse_object",
+    "s2_rmse_object",
+    "aolp_error_object_deg",
+    "aolp_pixels_object",
+    "aolp_error_reference_deg",
+    "aolp_pixels_reference",
+)
+# The seam demo's side-by-side table: every metric but the object ones (its synthetic views
+# have no object masks).
+DEMO_METRICS = tuple(k for k in METRICS if k not in OBJECT_METRICS)
 # nesp-train's closing line.
 SUMMARY_METRICS = (
     "s0_psnr",

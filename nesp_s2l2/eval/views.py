@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from nesp_s2l2.data.rays import SplitRays
 from nesp_s2l2.data.types import View
-from nesp_s2l2.eval.metrics import MetricAccumulator
+from nesp_s2l2.eval.metrics import MetricAccumulator, ObjectAccumulator
 from nesp_s2l2.eval.seam_limit import SeamLimitAccumulator, SeamProbes, seam_probes
 from nesp_s2l2.fields.heads import singular_set
 from nesp_s2l2.model.pipeline import PolarRadianceModel
@@ -154,7 +154,10 @@ def render_probes(
 
 class ViewScorer:
     """Metrics of predicted Stokes images against views' ground truth (:mod:`.metrics`),
-    pooled and, with ``channel_names``, per channel (``per_channel``: ``{name: metrics}``).
+    pooled and, with ``channel_names``, per channel (``per_channel``: ``{name: metrics}``);
+    views with an ``object_mask`` add the metrics inside it (``s0_psnr_object`` …, the AoLP
+    errors against the measured AoLP and a ``reference_aolp``:
+    :class:`~nesp_s2l2.eval.metrics.ObjectAccumulator`), absent when no view has one.
 
     Args:
         singular: the singular set of the band metrics (``singular_set(head)``).
@@ -173,6 +176,7 @@ class ViewScorer:
         self.pooled = MetricAccumulator(band_degrees)
         self.per = [MetricAccumulator(band_degrees) for _ in self.channel_names or []]
         self.limit = SeamLimitAccumulator()
+        self.object = ObjectAccumulator()
 
     def add(self, view: View, stokes: torch.Tensor, directions: torch.Tensor) -> None:
         """One view's prediction ``stokes`` ``(H, W, C, 4)`` (camera frames), its camera ray
@@ -191,6 +195,8 @@ class ViewScorer:
         for c, acc in enumerate(self.per):
             mask = None if view.mask is None else view.mask[:, :, c : c + 1]
             acc.add(stokes[:, :, c : c + 1], target[:, :, c : c + 1], directions, mask)
+        if view.object_mask is not None:
+            self.object.add(stokes, target, view.object_mask, view.mask, view.reference_aolp)
 
     def add_probes(self, probes: SeamProbes, stokes: torch.Tensor) -> None:
         """One view's seam-limit probes and the prediction on them ``(2K, C, 4)``."""
@@ -200,6 +206,7 @@ class ViewScorer:
         out = self.pooled.result(self.singular)
         outside = out["bands"]["duff_plane"]["outside_rmse"]
         out.update(self.limit.result(outside))
+        out.update(self.object.result())
         if self.channel_names is not None:
             out["per_channel"] = {
                 name: acc.result(self.singular)
@@ -228,7 +235,10 @@ def evaluate_views(
     per channel) the result also holds ``per_channel``: ``{name: metrics of that channel
     alone}`` (e.g. per wavelength band). The result also holds ``seconds_per_view`` (mean wall
     seconds to render one full view; scoring and the seam-limit probes excluded) and
-    ``view_seconds`` (each view's);
+    ``view_seconds`` (each view's). Views with an ``object_mask`` add the metrics inside it
+    (``s0_psnr_object``, ``s1_rmse_object``, ``s2_rmse_object``, ``aolp_error_object_deg``,
+    ``aolp_pixels_object`` and, with a ``reference_aolp``, ``aolp_error_reference_deg``,
+    ``aolp_pixels_reference``: :class:`nesp_s2l2.eval.metrics.ObjectAccumulator`);
     ``progress`` shows one bar over all views' rays (None: on a terminal only)."""
     scorer = ViewScorer(singular_set(model.head.name), band_degrees, channel_names)
     for view in views:

@@ -47,12 +47,25 @@ with ``utils/rend_util.py`` (``load_polar_rgb``, ``load_mask``, ``load_K_Rt_from
   ``NNN_pseudo.png``), object where the luma is above ½ (``load_mask``: imageio's mode L,
   ``> .5``); kept as ``View.object_mask`` ``(H, W)``; ``mask_background`` marks the pixels
   outside them unobserved (as PANDORA's and NeRSP's readers);
+- **AoLP maps** (optional): ``params/AoLP/<view>.<ext>`` (8/16-bit grey PNG, TIFF or JPEG;
+  with ``params/AoLP/`` present every view needs one), the capture's own AoLP: PIR-VPR's
+  ``PIR.py`` reads them with ``rend_util.load_aolp_as_rgb`` (``skimage.img_as_float32``, code
+  / (2^bits − 1)) times π, an angle in [0, π], and ``model/loss.py``
+  ``IDRLoss.get_aolp_render_loss`` compares them with ``remainder(½ atan2(s2, s1), π)`` of its
+  Stokes (s1 = I0 − I90, s2 = I45 − I135): ½ atan2(I45 − I135, I0 − I90) mod π, counted in the
+  files' own angle sense. Kept as ``View.reference_aolp`` ``(H, W)`` float32 radians in
+  [0, π) in our camera frame: code / (2^bits − 1) · π for ``angle_sense`` ``up``, and
+  (π − that) mod π for ``down`` (which reads s2 → −s2). The maps are not used to fit anything:
+  they are a reference the held-out AoLP is scored against (:mod:`nesp_s2l2.eval.metrics`);
+  ``params/DoLP/`` is not read;
 - **pixels.** Our convention (centres at col + 0.5) with K's cx, cy as stored; PIR-VPR's rays
   go through integer pixel coordinates (``np.mgrid``), half a pixel from ours, as IDR's;
 - ``downscale`` d: the linear images are box-filtered over d × d pixels (after the response
   is inverted, before the fit, which is linear), the image cropped to a multiple of d at its
   right and bottom, K divided by d; a saturated source pixel leaves its block unobserved, an
-  object-mask block is object where at least half of it is;
+  object-mask block is object where at least half of it is, and an AoLP-map block's angle
+  is that of the mean of its pixels' doubled-angle unit vectors (cos 2a, sin 2a) (an angle
+  and the same angle + π are one AoLP, so raw angles cannot be averaged);
 - splits: ``holdout`` (comma-separated view names) are the ``test`` views; else the
   ``nesp_export.json`` record's; else every ``holdout_every``-th view (0, 8, 16, …; 0: none).
 """
@@ -464,6 +477,45 @@ def _object_mask(root: Path, name: str, size: tuple[int, int]) -> np.ndarray | N
     return grey / top > 0.5
 
 
+def _reference_aolp(
+    root: Path, name: str, size: tuple[int, int], d: int, angle_sense: str
+) -> np.ndarray | None:
+    """``(h, w)`` float32 AoLP of view ``name`` from ``params/AoLP/`` in radians in [0, π) of
+    our camera frame, box-filtered over d × d pixels (module docstring; None without the
+    folder); a one-line error naming the file when missing, doubled, colour or of another
+    size."""
+    folder = root / "params" / "AoLP"
+    if not folder.is_dir():
+        return None
+    found = sorted(
+        p
+        for p in folder.iterdir()
+        if p.is_file() and p.suffix.lower() in CODED_SUFFIXES and p.stem == name
+    )
+    if len(found) != 1:
+        what = "no map" if not found else f"{len(found)} maps ({', '.join(p.name for p in found)})"
+        raise FileNotFoundError(f"{folder / name}.jpg: {what} for view {name!r} in params/AoLP/")
+    raw = read_picture(found[0])
+    if (raw.shape[1], raw.shape[0]) != size:
+        raise ValueError(
+            f"{found[0]}: AoLP map is {raw.shape[1]}x{raw.shape[0]} pixels, its images "
+            f"{size[0]}x{size[1]}"
+        )
+    if raw.shape[2] > 1 and not (raw == raw[:, :, :1]).all():
+        raise ValueError(f"{found[0]}: AoLP map has colour, expected grey (value / max · π)")
+    top = 1.0 if raw.dtype.kind == "f" else float(np.iinfo(raw.dtype).max)
+    angle = raw[:, :, 0].astype(np.float64) / top * np.pi  # the file's sense, in [0, π]
+    sign = 1.0 if angle_sense == "up" else -1.0  # down: s2 → −s2, the angle → −angle
+    if d > 1:  # the mean of the doubled-angle unit vectors of each block
+        cos2, sin2 = _box(np.cos(2 * angle), d), _box(sign * np.sin(2 * angle), d)
+        angle = 0.5 * np.arctan2(sin2, cos2)
+    else:
+        angle = sign * angle
+    out = np.mod(angle, np.pi).astype(np.float32)
+    out[out >= np.float32(np.pi)] = 0.0  # π (in float32 rounding) is the same AoLP as 0
+    return out
+
+
 # ----------------------------------------------------------------------------- the cameras
 # A camera source: view index, name and image size (w, h) → (OpenGL c2w (4, 4) float64,
 # intrinsics of that image size).
@@ -639,7 +691,7 @@ def read(
     found_channels: list[str] | None = None
     views: list[View] = []
     for i, name in enumerate(names):
-        stokes = mask = object_mask = None
+        stokes = mask = object_mask = reference_aolp = None
         if load_images:
             stokes, unobserved, size = _view_stokes(
                 files[name], fit, response, d, scale, size, dtype
@@ -679,9 +731,20 @@ def read(
             mask_np = np.zeros(tuple(stokes.shape), bool)
             mask_np[..., :3] = (observed[:, :, None] & ~unobserved)[..., None]
             mask = torch.from_numpy(mask_np)
+            ref = _reference_aolp(root, name, size, d, angle_sense)
+            reference_aolp = None if ref is None else torch.from_numpy(ref)
         intr = _scaled(intr, d)
         view = View(
-            name, c2w, width, height, fov_x_of(intr, width), stokes, intr, mask, object_mask
+            name,
+            c2w,
+            width,
+            height,
+            fov_x_of(intr, width),
+            stokes,
+            intr,
+            mask,
+            object_mask,
+            reference_aolp,
         )
         views.append(view_in_channels(view, found_channels or CHANNELS, channels, str(root)))
     if scene_bbox is None:

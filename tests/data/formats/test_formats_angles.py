@@ -2,8 +2,8 @@
 partially polarized light of a known AoLP and DoLP seen by rolled cameras, written by these
 tests as a camera behind a polarizer records it (Malus's law, sRGB-coded 8/16-bit PNG, a power
 curve, linear floats; angles counted towards image up or down), and fitted back; PIR-VPR's
-closed form; cameras from IDR, transforms.json and COLMAP; splits, downscale, masks; the
-one-line errors."""
+closed form; cameras from IDR, transforms.json and COLMAP; splits, downscale, masks, the
+capture's own AoLP maps (``params/AoLP/``); the one-line errors."""
 
 from __future__ import annotations
 
@@ -465,3 +465,88 @@ def test_cameras_from_a_colmap_model(tmp_path, scene_tools):
         np.testing.assert_allclose(view.c2w.numpy(), scene.c2w, atol=1e-9)
         assert view.intrinsics.cx == pytest.approx(scene.cx)
         np.testing.assert_allclose(view.stokes[..., :3].numpy(), truth, atol=2e-6, rtol=0)
+
+
+def _write_aolp_maps(root: Path, count: int, suffix: str = ".png") -> list[np.ndarray]:
+    """``params/AoLP/NNN<suffix>`` as PIR-VPR's captures hold them: ½ atan2(I45 − I135,
+    I0 − I90) modulo π of the written files themselves (the colours summed; they share one
+    AoLP), in the files' own angle sense, stored as code = round(AoLP / π · 255); the codes."""
+    codes = []
+    for i in range(count):
+        image = {a: np.load(root / f"I-{a:02d}" / f"{i:03d}.npy").sum(-1) for a in ANGLES4}
+        angle = np.mod(0.5 * np.arctan2(image[45] - image[135], image[0] - image[90]), np.pi)
+        code = np.round(angle / np.pi * 255).astype(np.uint8)
+        (root / "params" / "AoLP").mkdir(parents=True, exist_ok=True)
+        iio.imwrite(root / "params" / "AoLP" / f"{i:03d}{suffix}", code)
+        codes.append(code)
+    return codes
+
+
+@pytest.mark.parametrize("sense", ["up", "down"])
+def test_reference_aolp_maps_are_the_aolp_in_our_frame(tmp_path, scene_tools, sense):
+    """Maps written from the files by PIR-VPR's formula, in the files' angle sense: read in that
+    sense they are the true AoLP of our camera frame (to the 8-bit step, 0.35°) and of the read
+    Stokes; read in the other sense they are mirrored ((π − a) mod π) and far from it."""
+    scenes = [scene_tools.camera_scene(roll) for roll in (30.0, -30.0)]
+    truths = _write_folder(tmp_path, scenes, scene_tools, sense=sense)
+    assert all(v.reference_aolp is None for v in _views(load_dataset(tmp_path)))
+    codes = _write_aolp_maps(tmp_path, 2)
+    views = _views(load_dataset(tmp_path, angle_sense=sense))
+    other = _views(load_dataset(tmp_path, angle_sense="down" if sense == "up" else "up"))
+    step = math.radians(0.5 * 180 / 255) + 1e-6
+    for view, wrong, truth, code in zip(views, other, truths, codes, strict=True):
+        ref = view.reference_aolp
+        assert ref.dtype == torch.float32 and ref.shape == (16, 16)
+        assert float(ref.min()) >= 0.0 and float(ref.max()) < math.pi
+        true = np.arctan2(truth[:, :, 0, 2], truth[:, :, 0, 1]) / 2  # our frame
+        assert scene_tools.aolp_difference(ref.double().numpy(), true).max() < step
+        s = view.stokes.double().numpy()
+        read = np.arctan2(s[:, :, 0, 2], s[:, :, 0, 1]) / 2
+        assert scene_tools.aolp_difference(ref.double().numpy(), read).max() < step
+        mirrored = wrong.reference_aolp.double().numpy()
+        np.testing.assert_allclose(
+            mirrored, np.mod(np.pi - ref.double().numpy(), np.pi), atol=1e-6, rtol=0
+        )
+        assert scene_tools.aolp_difference(mirrored, true).min() > math.radians(40)
+        expected = np.mod(code / 255 * np.pi * (1 if sense == "up" else -1), np.pi)
+        np.testing.assert_allclose(ref.double().numpy(), expected, atol=1e-6, rtol=0)
+
+
+def test_reference_aolp_downscale_averages_doubled_angles(tmp_path, scene_tools):
+    """2 × 2 blocks of codes 1 and 254 (0.7° and 179.3°: one AoLP either side of 0°) average
+    to 0°, not to the 90° of the raw angles; codes 10 and 20 to code 15's angle; read with
+    ``down``, π minus that; a map that is not the images' size, a view without a map, a
+    colour map: one-line errors naming the file; a JPEG map is found as PIR-VPR's are."""
+    scenes = [scene_tools.camera_scene(0.0), scene_tools.camera_scene(20.0)]
+    _write_folder(tmp_path, scenes, scene_tools)
+    code = np.where(np.add.outer(np.arange(16), np.arange(16)) % 2 == 0, 1, 254).astype(np.uint8)
+    code[:, 8:] = np.where(code[:, 8:] == 1, 10, 20)
+    folder = tmp_path / "params" / "AoLP"
+    folder.mkdir(parents=True)
+    for i in range(2):
+        iio.imwrite(folder / f"{i:03d}.png", code)
+    for sense, sign in (("up", 1.0), ("down", -1.0)):
+        ref = _views(load_dataset(tmp_path, downscale=2, angle_sense=sense))[0].reference_aolp
+        assert ref.shape == (8, 8) and float(ref.min()) >= 0.0 and float(ref.max()) < math.pi
+        got = ref.double().numpy()
+        assert scene_tools.aolp_difference(got[:, :4], np.zeros((8, 4))).max() < 1e-6
+        expected = np.full((8, 4), np.mod(sign * 15 / 255 * np.pi, np.pi))
+        np.testing.assert_allclose(got[:, 4:], expected, atol=1e-6, rtol=0)
+
+    iio.imwrite(folder / "001.png", code[:, :15])
+    with pytest.raises(ValueError) as info:
+        load_dataset(tmp_path)
+    assert _one_line(info) == f"{folder / '001.png'}: AoLP map is 15x16 pixels, its images 16x16"
+    (folder / "001.png").unlink()
+    with pytest.raises(FileNotFoundError) as info:
+        load_dataset(tmp_path)
+    assert _one_line(info).startswith(f"{folder / '001'}.jpg: no map for view '001'")
+    colour = np.stack([code, code, 255 - code], axis=-1)
+    iio.imwrite(folder / "001.png", colour)
+    with pytest.raises(ValueError) as info:
+        load_dataset(tmp_path)
+    assert _one_line(info).startswith(f"{folder / '001.png'}: AoLP map has colour")
+    (folder / "001.png").unlink()
+    iio.imwrite(folder / "001.jpg", np.full((16, 16), 100, np.uint8), quality=95)
+    ref = _views(load_dataset(tmp_path))[1].reference_aolp
+    np.testing.assert_allclose(ref.numpy(), 100 / 255 * np.pi, atol=np.pi / 255)
