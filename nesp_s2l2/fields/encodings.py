@@ -1,4 +1,6 @@
-"""Sin/cos positional encoding (NeRF), computed with one ``sin`` call per batch."""
+"""Encodings of a position or direction: the sin/cos positional encoding (NeRF, one ``sin``
+call per batch) and multi-resolution factorized planes (K-Planes' space planes), a learned
+encoding that converges in far fewer rays (docs/real_capture.md has the measurements)."""
 
 from __future__ import annotations
 
@@ -6,8 +8,11 @@ import math
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
-__all__ = ["PositionalEncoding"]
+__all__ = ["PositionalEncoding", "PlaneEncoding", "ENCODINGS"]
+
+ENCODINGS = ("positional", "planes")  # model.encoding
 
 
 class PositionalEncoding(nn.Module):
@@ -60,3 +65,65 @@ class PositionalEncoding(nn.Module):
             f"in_dim={self.in_dim}, num_frequencies={self.num_frequencies}, "
             f"include_input={self.include_input}"
         )
+
+
+class PlaneEncoding(nn.Module):
+    """Multi-resolution factorized planes (K-Planes, Fridovich-Keil et al. 2023, its three
+    space planes; TensoRF's plane factors): at each resolution r, three planes of C learned
+    features on r × r nodes spanning [−1, 1]², over the coordinate pairs (x, y), (x, z),
+    (y, z). A point's feature at a level is the product of its three bilinear lookups
+    (``F.grid_sample``, nodes at the corners: ``align_corners=True``); the levels are
+    concatenated after the point itself.
+
+    Args:
+        resolutions: nodes per side of each level's planes (each ≥ 2), coarse to fine.
+        features: C, features per plane and level.
+        init_range: the features start uniform in this range (K-Planes': (0.1, 0.5)), so the
+            products start away from 0 and every plane gets a gradient.
+
+    ``forward``: ``(..., 3)`` points in [−1, 1]³ (outside: clamped to the border) →
+    ``(..., out_dim)``, ``out_dim = 3 + C·len(resolutions)``: [x, level 0, level 1, …].
+    """
+
+    def __init__(
+        self,
+        resolutions: tuple[int, ...] | list[int] = (64, 128, 256, 512),
+        features: int = 4,
+        init_range: tuple[float, float] = (0.1, 0.5),
+    ) -> None:
+        super().__init__()
+        resolutions = [int(r) for r in resolutions]
+        if not resolutions or min(resolutions) < 2:
+            raise ValueError(f"resolutions: need one or more, each >= 2, got {resolutions}")
+        if features < 1:
+            raise ValueError(f"features: must be positive, got {features}")
+        self.resolutions = resolutions
+        self.features = int(features)
+        lo, hi = init_range
+        # planes[l] (3, C, r, r): batch index = plane (xy, xz, yz), grid_sample's (x, y) = the
+        # pair's (first, second) coordinate
+        self.planes = nn.ParameterList(
+            nn.Parameter(torch.empty(3, self.features, r, r).uniform_(lo, hi)) for r in resolutions
+        )
+
+    @property
+    def out_dim(self) -> int:
+        return 3 + self.features * len(self.resolutions)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.shape[-1] != 3:
+            raise ValueError(f"x: expected (..., 3), got {tuple(x.shape)}")
+        lead = x.shape[:-1]
+        flat = x.reshape(-1, 3).to(self.planes[0].dtype)
+        pairs = torch.stack((flat[:, [0, 1]], flat[:, [0, 2]], flat[:, [1, 2]])).unsqueeze(2)
+        out = [flat]
+        for plane in self.planes:
+            # (3, C, N, 1): the three lookups; their product is the level's feature (N, C)
+            looked = F.grid_sample(
+                plane, pairs, mode="bilinear", padding_mode="border", align_corners=True
+            )
+            out.append(looked.squeeze(-1).prod(0).t())
+        return torch.cat(out, dim=-1).reshape(*lead, self.out_dim)
+
+    def extra_repr(self) -> str:
+        return f"resolutions={self.resolutions}, features={self.features}"

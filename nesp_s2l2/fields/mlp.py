@@ -79,6 +79,9 @@ class RadianceField(nn.Module):
             the band-as-channel field; module docstring).
         wavelength_in_trunk: the encoded wavelength also enters the trunk's first layer (the
             density then depends on it; one wavelength per sample, ``m`` = 1).
+        pos_encoding: the position's encoding, a module ``(..., 3)`` → ``(..., out_dim)``
+            with an ``out_dim`` (e.g. :class:`~nesp_s2l2.fields.encodings.PlaneEncoding`);
+            None: the positional encoding of ``pos_frequencies``.
     """
 
     def __init__(
@@ -93,6 +96,7 @@ class RadianceField(nn.Module):
         density_bias: float = -1.0,
         wavelength_frequencies: int | None = None,
         wavelength_in_trunk: bool = False,
+        pos_encoding: nn.Module | None = None,
     ) -> None:
         super().__init__()
         if wavelength_in_trunk and wavelength_frequencies is None:
@@ -103,7 +107,9 @@ class RadianceField(nn.Module):
             )
         if skip is not None and not 1 <= skip < depth:
             raise ValueError(f"skip: must be in 1 .. depth-1 = {depth - 1} or None, got {skip}")
-        self.pos_encoding = PositionalEncoding(3, pos_frequencies)
+        self.pos_encoding = (
+            PositionalEncoding(3, pos_frequencies) if pos_encoding is None else pos_encoding
+        )
         self.dir_encoding = PositionalEncoding(3, dir_frequencies)
         self.skip = skip
         self.density_bias = float(density_bias)
@@ -192,8 +198,14 @@ class RadianceField(nn.Module):
         h = first(h).unsqueeze(-2) + self.view_wavelength(self.wavelength_encoding(wavelengths))
         return sigma, last(act(h))
 
+    def encoding_parameters(self) -> list[nn.Parameter]:
+        """The learned position encoding's parameters (a :class:`PlaneEncoding`'s planes;
+        none for the positional encoding): the optimizer gives them their own learning rate."""
+        return list(self.pos_encoding.parameters())
+
     def flops_per_sample(self) -> int:
-        """Multiply-adds ×2 of one forward pass of one sample (linear layers only)."""
+        """Multiply-adds ×2 of one forward pass of one sample (linear layers only; a plane
+        encoding's lookups are not counted)."""
         return 2 * sum(
             m.in_features * m.out_features for m in self.modules() if isinstance(m, nn.Linear)
         )

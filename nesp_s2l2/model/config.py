@@ -13,6 +13,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from nesp_s2l2.fields.encodings import ENCODINGS
 from nesp_s2l2.fields.heads import HEAD_NAMES
 from nesp_s2l2.io.config import Schema, config_problem
 from nesp_s2l2.render.samplers import CONTRACTIONS, GRID_REFRESHES
@@ -22,7 +23,14 @@ __all__ = ["ModelConfig", "SamplerConfig"]
 
 class ModelConfig(Schema):
     head: Literal[HEAD_NAMES] = "s2l2"  # polarimetric head: s2l2, duff, duff_linear, theta_phi
+    # The position's encoding. positional: NeRF's sin/cos of pos_frequencies. planes:
+    # multi-resolution factorized planes (K-Planes; fields/encodings.py PlaneEncoding), learned
+    # features that converge in far fewer rays, at plane_lr_scale times the lr
+    encoding: Literal[ENCODINGS] = "positional"
     pos_frequencies: int = Field(6, ge=0)  # positional-encoding frequencies L of position
+    plane_resolutions: list[int] = [64, 128, 256, 512]  # planes: nodes per side, per level
+    plane_features: int = Field(4, gt=0)  # planes: features per plane and level
+    plane_lr_scale: float = Field(4.0, gt=0)  # planes: their lr ÷ the network's (train.lr)
     dir_frequencies: int = Field(4, ge=0)  # positional-encoding frequencies L of direction
     width: int = Field(64, gt=0)  # trunk hidden width
     depth: int = Field(2, gt=0)  # trunk hidden layers
@@ -48,6 +56,9 @@ class ModelConfig(Schema):
             raise config_problem("skip", why)
         if self.spectral_trunk and not self.spectral:
             raise config_problem("spectral_trunk", "needs model.spectral: true")
+        if not self.plane_resolutions or min(self.plane_resolutions) < 2:
+            why = f"needs one or more resolutions, each >= 2, got {self.plane_resolutions}"
+            raise config_problem("plane_resolutions", why)
         return self
 
 
@@ -64,6 +75,10 @@ class SamplerConfig(Schema):
     # disparity (a ray through the box gets at most num_samples + outer_samples)
     outer_samples: int = Field(64, gt=0)
     far: float = Field(1000.0, gt=1)  # unbounded: where rays end, in box lengths (longest side)
+    # Unbounded: no samples closer than this to a ray's origin (world units; 0: from the
+    # camera on). Nothing lies that close to a camera in an object capture; the space just in
+    # front of the cameras, which few views see, then cannot hold floaters
+    near: float = Field(0.0, ge=0)
     warmup_samples: int = Field(32, gt=0)  # bins per ray until the first occupancy update
     box_padding: float = 0.02  # the dataset's scene box grown by this share of its size
     occupancy: bool = True  # skip samples in empty cells of an occupancy grid

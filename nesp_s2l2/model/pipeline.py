@@ -42,6 +42,7 @@ import torch
 from torch import nn
 
 from nesp_s2l2.data.spectral import check_wavelengths_nm
+from nesp_s2l2.fields.encodings import PlaneEncoding
 from nesp_s2l2.fields.heads import build_head
 from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.model.callbacks import TrainingCallback, TrainingCallbackLocation
@@ -134,7 +135,11 @@ class PolarRadianceModel(nn.Module):
             density_bias=model.density_bias,
             wavelength_frequencies=frequencies,
             wavelength_in_trunk=bool(model.spectral_trunk) and self.spectral,
+            pos_encoding=PlaneEncoding(model.plane_resolutions, model.plane_features)
+            if model.encoding == "planes"
+            else None,
         )
+        self.encoding_lr_scale = model.plane_lr_scale if model.encoding == "planes" else 1.0
         self.background = (
             BackgroundField(
                 self.head.num_outputs,
@@ -156,6 +161,7 @@ class PolarRadianceModel(nn.Module):
         self.contraction = sampler.contraction
         self.outer_samples = sampler.outer_samples
         self.far = sampler.far
+        self.near = sampler.near
         self.warming_up = False  # True: coarse sampling until the grid has been estimated
         self.early_stop_eps = sampler.early_stop_eps
         self.alpha_threshold = sampler.alpha_threshold
@@ -268,6 +274,7 @@ class PolarRadianceModel(nn.Module):
                 self.grid,
                 jitter,
                 generator,
+                near=self.near,
             )
         ri = samples.ray_indices
         sample_wl = None if wavelengths is None else wavelengths[ri]
@@ -376,6 +383,18 @@ class PolarRadianceModel(nn.Module):
                 flush=True,
             )
         return True
+
+    def optimizer_groups(self) -> list[dict]:
+        """The parameters in the optimizer's groups: the networks at the run's lr, a learned
+        position encoding's (planes) at ``lr_scale`` (``model.plane_lr_scale``) times it; the
+        trainer multiplies each group's scheduled lr by its ``lr_scale``."""
+        encoding = self.field.encoding_parameters()
+        ids = {id(p) for p in encoding}
+        networks = [p for p in self.parameters() if id(p) not in ids]
+        groups = [{"params": networks, "lr_scale": 1.0}]
+        if encoding:
+            groups.append({"params": encoding, "lr_scale": self.encoding_lr_scale})
+        return groups
 
     def get_training_callbacks(
         self, generator: torch.Generator | None = None

@@ -235,6 +235,7 @@ def sample_rays_unbounded(
     grid: OccupancyGrid | None = None,
     jitter: bool = True,
     generator: torch.Generator | None = None,
+    near: float = 0.0,
 ) -> RaySamples:
     """Stratified samples along whole rays of an unbounded scene, minus those in empty cells.
 
@@ -268,10 +269,15 @@ def sample_rays_unbounded(
         contraction: ``"inf"`` or ``"l2"`` (:func:`contract`).
         grid: an occupancy grid with the same contraction (None: keep every sample).
         jitter, generator: as :func:`sample_rays`.
+        near: samples closer to the ray origin than this (world units) are dropped, as if
+            that space were empty (no scene lies within ``near`` of a camera): the space just
+            in front of the cameras, which few views see, cannot hold floaters.
 
     Returns:
         Packed :class:`RaySamples` with ``contraction`` set.
     """
+    if not 0.0 <= near < math.inf:
+        raise ValueError(f"near: must be a finite distance >= 0 (world units), got {near}")
     if num_samples < 1:
         raise ValueError(f"num_samples: must be positive, got {num_samples}")
     if outer_samples < 1:
@@ -327,8 +333,10 @@ def sample_rays_unbounded(
         u = torch.full((n,), 0.5, device=origins.device, dtype=torch.float64)
     lower, upper = edges[:, :-1], edges[:, 1:]
     t_mid = distance(torch.addcmul(lower, u[:, None], upper - lower))  # (N, K)
-    valid = (lower < s_far[:, None]).reshape(-1)
-    flat = valid.nonzero().squeeze(1)
+    valid = lower < s_far[:, None]
+    if near > 0.0:
+        valid &= t_mid >= near
+    flat = valid.reshape(-1).nonzero().squeeze(1)
     ray_idx = torch.div(flat, count, rounding_mode="floor")
     t = t_mid.reshape(-1).index_select(0, flat)
     deltas = (t_edges[:, 1:] - t_edges[:, :-1]).reshape(-1).index_select(0, flat)

@@ -132,7 +132,7 @@ class Trainer:
             self.channels,
             self.train_wavelengths if self.spectral else None,
         ).to(self.device)
-        self.optimizer = adam(self.model.parameters(), config.train.lr)
+        self.optimizer = adam(self.model.optimizer_groups(), config.train.lr)
         self.ddp = wrap_ddp(self.model, self.device) if self.distributed else None
         # made when drawn: the training rays are never all held (data/rays.py, SplitRays)
         self.rays = SplitRays.of_split(self.dataset, config.data.train_split).to(self.device)
@@ -254,8 +254,9 @@ class Trainer:
         loss = self.model.loss(pred, batch.target, batch.mask)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        for group in self.optimizer.param_groups:
-            group["lr"] = lr_at(self.config, self.progress(), self.step)
+        lr = lr_at(self.config, self.progress(), self.step)
+        for group in self.optimizer.param_groups:  # a learned encoding's at its own scale
+            group["lr"] = lr * group.get("lr_scale", 1.0)
         self.optimizer.step()
         self.samples += stats["samples"]
         self.rays_done += len(batch)

@@ -288,3 +288,18 @@ def test_contracted_grid_cell_steps_are_the_world_bin_lengths():
     assert float(scale[1]) == pytest.approx(2.0 / (2.0 - rho_c) ** 2, rel=1e-6)
     grid.update(lambda f: torch.full(f.shape[:1], 0.05), step_size=0.05)
     assert not bool(grid.occupied[cells[0]]) and bool(grid.occupied[cells[1]])
+
+
+def test_near_drops_exactly_the_samples_closer_than_it_and_nothing_else():
+    o, d = _rays(300, 11)
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    full = sample_rays_unbounded(o, d, box, 32, 32, 1e3, "inf", jitter=False)
+    cut = sample_rays_unbounded(o, d, box, 32, 32, 1e3, "inf", jitter=False, near=1.5)
+    t_full = ((full.positions - o[full.ray_indices]) * d[full.ray_indices]).sum(-1)
+    keep = t_full >= 1.5
+    assert 0 < int((~keep).sum()) < len(full)  # some, not all, samples were that close
+    torch.testing.assert_close(cut.normalized, full.normalized[keep])
+    torch.testing.assert_close(cut.deltas, full.deltas[keep])
+    assert torch.equal(cut.ray_indices, full.ray_indices[keep])
+    with pytest.raises(ValueError, match="near: must be a finite distance >= 0"):
+        sample_rays_unbounded(o, d, box, 32, 32, 1e3, "inf", near=-1.0)
