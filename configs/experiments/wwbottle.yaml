@@ -22,6 +22,13 @@ train:
   # (nesp-train ... train.max_seconds=3600 for the hour), the steps are not the limit
   max_seconds: 900
   steps: 10000000
-  snapshot_seconds: [30, 60, 120, 240, 450, 900, 1800, 2700, 3600]
+  # ... counted in this process's CPU time: with one thread per head (the two heads side by
+  # side on the 2 cores), a run gets its whole budget even when a third job shares the cores
+  clock: process
+  snapshot_seconds: [120, 300, 900, 1800, 3600]
   checkpoint_every: 1000
   bare_mlp_every: 0          # no interleaved bare-network timing: the clock is training only
+eval:
+  # 612 x 512 views are rendered in chunks of 1024 rays: 2.5x faster per sample than the
+  # default 16384 on one CPU thread (the activations stay in cache), same images
+  chunk: 1024
