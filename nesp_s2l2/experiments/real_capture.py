@@ -1,5 +1,8 @@
-"""A real capture's own noise ceiling: how far its polarizer-angle images are from the Malus fit
-of their angles, and the s0 PSNR a perfect model could score against them.
+"""A real capture: its own noise ceiling, and the held-out quality of runs trained on it
+against training time (docs/real_capture.md).
+
+**Noise ceiling** (:func:`malus_noise_ceiling`): how far the polarizer-angle images are from
+the Malus fit of their angles, and the s0 PSNR a perfect model could score against them.
 
 With the four angles 0°, 45°, 90°, 135° a pixel's intensities I_θ = ½ (s0 + s1 cos 2θ +
 s2 sin 2θ) + n_θ fit Malus's law up to one residual direction: the least-squares residual of
@@ -10,19 +13,41 @@ model that predicts the true s0 exactly still scores against the measurement. So
 s0 PSNR = −10 log10(4 mean r²) (peak 1, the project's metric). Correlated noise (JPEG blocks, a
 polarizer that is not ideal) makes it an estimate, not a bound. ``scripts/real_capture_noise.py``
 is the command line (docs/real_capture.md).
+
+**Quality against time** (:func:`capture_curves`, :func:`capture_chart`,
+:func:`capture_table`): each head's run (``nesp-train`` with ``configs/experiments/
+wwbottle.yaml`` and ``train.snapshot_seconds``) scored at its time snapshots by
+:func:`~nesp_s2l2.experiments.time_to_quality.score_snapshots`, at the views' full
+resolution: the curve on a subset of the held-out views (each full view costs about half a
+minute of one CPU thread), the table's times on all of them. ``scripts/real_capture.py`` is
+the command line.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from nesp_s2l2.data.formats.angles import linearize, read_picture
+from nesp_s2l2.data.prepare import prepare_dataset
+from nesp_s2l2.experiments.time_to_quality import score_snapshots
+from nesp_s2l2.train.config import load_config
 
-__all__ = ["ANGLES", "malus_noise_ceiling"]
+__all__ = [
+    "ANGLES",
+    "TARGETS",
+    "malus_noise_ceiling",
+    "capture_curves",
+    "capture_chart",
+    "capture_table",
+]
+
+# The real-capture targets: S2L2's held-out s0 PSNR (dB) by a training time (s)
+TARGETS = ((900.0, 25.0), (3600.0, 27.0))
 
 ANGLES = (0, 45, 90, 135)
 
@@ -71,3 +96,128 @@ def malus_noise_ceiling(
         "s0_noise_rmse": 2.0 * math.sqrt(mean_sq),
         "s0_psnr_ceiling": math.inf if mean_sq == 0 else -10.0 * math.log10(4.0 * mean_sq),
     }
+
+
+def capture_curves(
+    runs: dict[str, str | os.PathLike],
+    curve_views: Sequence[str] | None = None,
+    table_seconds: Sequence[float] = (900.0, 3600.0),
+    device: str | None = "cpu",
+) -> dict[str, dict[str, list[dict]]]:
+    """Score each run of ``runs`` (``{label: run folder}``, e.g. ``{"s2l2": …, "duff": …}``)
+    at its time snapshots, on its own dataset (its ``config.yaml``'s ``data``, read once per
+    run): ``curve`` every snapshot on ``curve_views`` (names of held-out views; None: all),
+    ``table`` the snapshots at ``table_seconds`` on every held-out view. Points as
+    :data:`~nesp_s2l2.experiments.time_to_quality.CURVE_KEYS`; cached in each run's
+    ``snapshots/`` folder."""
+    out: dict[str, dict[str, list[dict]]] = {}
+    for label, run_dir in runs.items():
+        config = load_config(Path(run_dir) / "config.yaml")
+        dataset = prepare_dataset(config.data)
+        curve = score_snapshots(run_dir, dataset, device, views=curve_views)
+        table = score_snapshots(run_dir, dataset, device, seconds=table_seconds)
+        out[label] = {"curve": curve, "table": table}
+    return out
+
+
+def capture_chart(
+    scored: dict[str, dict[str, list[dict]]],
+    path: str | os.PathLike,
+    curve_views: int | None = None,
+    targets: Sequence[tuple[float, float]] = TARGETS,
+) -> Path:
+    """s0 PSNR (whole image, and inside the object mask where scored) against training
+    minutes for each run of ``scored`` (:func:`capture_curves`), with the targets (S2L2's
+    PSNR by a time) and the table's full-split points; ``curve_views``: how many views the
+    curve was scored on (for the legend). Written atomically as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nesp_s2l2.io.atomic import save_figure_atomic
+
+    colours = {"s2l2": "tab:blue", "duff": "tab:red"}
+    names = {"s2l2": "S2L2", "duff": "Duff"}
+    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    for label, runs in scored.items():
+        colour = colours.get(label, None)
+        name = names.get(label, label)
+        curve = runs["curve"]
+        t = [p["elapsed"] / 60.0 for p in curve]
+        subset = "" if curve_views is None else f", {curve_views} held-out views"
+        ax.plot(
+            t,
+            [p["s0_psnr"] for p in curve],
+            "-o",
+            ms=4,
+            color=colour,
+            label=f"{name}: whole image{subset}",
+        )
+        inside = [p.get("s0_psnr_object") for p in curve]
+        if any(v is not None for v in inside):
+            ax.plot(
+                t,
+                inside,
+                "--^",
+                ms=4,
+                color=colour,
+                alpha=0.7,
+                label=f"{name}: inside the object mask",
+            )
+        table = runs["table"]
+        ax.plot(
+            [p["elapsed"] / 60.0 for p in table],
+            [p["s0_psnr"] for p in table],
+            "s",
+            ms=8,
+            mfc="none",
+            color=colour,
+            label=f"{name}: all held-out views",
+        )
+    for seconds, psnr in targets:
+        ax.plot([seconds / 60.0], [psnr], "*", ms=14, color="gold", mec="k")
+        ax.annotate(
+            f"target: {psnr:g} dB by {seconds / 60:g} min",
+            (seconds / 60.0, psnr),
+            xytext=(-10, 8),
+            textcoords="offset points",
+            ha="right",
+            fontsize=8,
+        )
+    ax.set_xlabel("training time (minutes of one CPU thread)")
+    ax.set_ylabel("held-out s0 PSNR (dB)")
+    ax.set_title("A real capture (612 × 512, held-out views at full resolution)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="center right")
+    try:
+        return save_figure_atomic(fig, path)
+    finally:
+        plt.close(fig)
+
+
+TABLE_KEYS = (
+    ("s0_psnr", "s0 PSNR (dB)", "{:.2f}"),
+    ("s0_psnr_object", "s0 PSNR in the mask (dB)", "{:.2f}"),
+    ("stokes_psnr", "Stokes PSNR (dB)", "{:.2f}"),
+    ("s1_rmse", "s1 RMSE", "{:.4f}"),
+    ("s2_rmse", "s2 RMSE", "{:.4f}"),
+    ("aolp_error_object_deg", "AoLP error, bottle (°)", "{:.1f}"),
+    ("aolp_error_reference_deg", "AoLP error vs the maps (°)", "{:.1f}"),
+    ("jump_score", "J", "{:.2f}"),
+    ("jump_excess", "Jex", "{:.4f}"),
+)
+
+
+def capture_table(scored: dict[str, dict[str, list[dict]]]) -> str:
+    """Markdown table of the runs' full-split points (:func:`capture_curves`' ``table``):
+    one row per run and time."""
+    head = "| run | minutes | step | " + " | ".join(t for _, t, _ in TABLE_KEYS) + " |"
+    rows = [head, "|" + "---|" * (3 + len(TABLE_KEYS))]
+    for label, runs in scored.items():
+        for p in runs["table"]:
+            cells = ["–" if p.get(k) is None else fmt.format(p[k]) for k, _, fmt in TABLE_KEYS]
+            rows.append(
+                f"| {label} | {p['elapsed'] / 60:.1f} | {p['step']} | " + " | ".join(cells) + " |"
+            )
+    return "\n".join(rows) + "\n"

@@ -9,8 +9,10 @@ curve reaches a PSNR (linear between snapshots); :func:`mean_curve` averages see
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +42,11 @@ CURVE_KEYS = (
     "seam_limit_rmse",
     "seam_limit_excess",
     "seam_limit_jump",
+    "s1_rmse",
+    "s2_rmse",
+    "s0_psnr_object",
+    "aolp_error_object_deg",
+    "aolp_error_reference_deg",
 )
 
 
@@ -49,35 +56,67 @@ def score_snapshots(
     device: str | None = "cpu",
     progress=None,
     by: str = "time",
+    views: Sequence[str] | None = None,
+    seconds: Sequence[float] | None = None,
 ) -> list[dict]:
     """The run's quality curve: one point per snapshot, earliest first, each with
-    :data:`CURVE_KEYS` (the eval split of the run's config, all its views). Cached in
-    ``snapshots/scores.json`` (``step_scores.json`` for step snapshots; rescored when the
-    snapshot files change).
+    :data:`CURVE_KEYS` (the eval split of the run's config, all its views or ``views``).
+    Cached in ``snapshots/scores.json`` (``step_scores.json`` for step snapshots; a
+    selection of views or times in a file of its own; rescored when the snapshot files
+    change).
 
     Args:
         dataset: the run's dataset (its ``data.eval_split`` views are rendered).
         progress: optional callable ``progress(done, total)`` after each snapshot.
         by: ``"time"``: the snapshots of ``train.snapshot_seconds``; ``"step"``: those of
             ``train.snapshot_steps``.
+        views: names of the eval-split views to score (None: all of them).
+        seconds: only the time snapshots at these nominal times (``t<seconds>.pt``; None:
+            every snapshot).
     """
     run_dir = Path(run_dir)
     if by not in ("time", "step"):
         raise ValueError(f"by: expected 'time' or 'step', got {by!r}")
+    if seconds is not None and by != "time":
+        raise ValueError("seconds: selects time snapshots only (by='time')")
     paths = snapshot_paths(run_dir) if by == "time" else step_snapshot_paths(run_dir)
+    if seconds is not None:
+        wanted = {float(t) for t in seconds}
+        paths = [p for p in paths if float(p.stem[1:]) in wanted]
     if not paths:
         key = "snapshot_seconds" if by == "time" else "snapshot_steps"
-        raise ValueError(f"{run_dir}: no {by} snapshots (train with train.{key})")
+        chosen = "" if seconds is None else f" at {sorted(float(t) for t in seconds)} s"
+        raise ValueError(f"{run_dir}: no {by} snapshots{chosen} (train with train.{key})")
     stamp = [[p.name, p.stat().st_size, p.stat().st_mtime_ns] for p in paths]
-    cache = snapshot_dir(run_dir) / ("scores.json" if by == "time" else "step_scores.json")
+    name = "scores" if by == "time" else "step_scores"
+    selection = None
+    if views is not None or seconds is not None:
+        selection = {
+            "views": None if views is None else list(views),
+            "seconds": None if seconds is None else sorted(float(t) for t in seconds),
+        }
+        tag = hashlib.sha1(json.dumps(selection, sort_keys=True).encode()).hexdigest()[:10]
+        name = f"{name}_{tag}"
+    cache = snapshot_dir(run_dir) / f"{name}.json"
     if cache.is_file():
         saved = json.loads(cache.read_text())
-        if saved.get("files") == stamp:
+        if saved.get("files") == stamp and saved.get("selection") == selection:
             return saved["curve"]
     config, model = load_trained_model(run_dir, device)
-    views = dataset.splits.get(config.data.eval_split) or []
-    if not views:
+    split = dataset.splits.get(config.data.eval_split) or []
+    if not split:
         raise ValueError(f"data.eval_split = {config.data.eval_split!r}: no views to evaluate")
+    if views is None:
+        views = split
+    else:
+        by_name = {v.name: v for v in split}
+        missing = [n for n in views if n not in by_name]
+        if missing:
+            raise ValueError(
+                f"views: {missing} are not in the eval split {config.data.eval_split!r} "
+                f"(it holds {sorted(by_name)})"
+            )
+        views = [by_name[n] for n in views]
     curve = []
     for i, path in enumerate(paths):
         state = load_checkpoint(path, map_location=next(model.parameters()).device)
@@ -89,7 +128,7 @@ def score_snapshots(
         curve.append(point)
         if progress is not None:
             progress(i + 1, len(paths))
-    write_json_atomic(cache, {"files": stamp, "curve": curve})
+    write_json_atomic(cache, {"files": stamp, "selection": selection, "curve": curve})
     return curve
 
 

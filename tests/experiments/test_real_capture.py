@@ -61,3 +61,109 @@ def test_a_missing_image_is_named(tmp_path):
     (tmp_path / "I-90" / "000.npy").unlink()
     with pytest.raises(FileNotFoundError, match="I-90"):
         malus_noise_ceiling(tmp_path, ["000"], "linear")
+
+
+class _HalfSecondClock:
+    """A ``Trainer.clock`` that advances 0.5 s per call: a step is timed by two consecutive
+    calls, so each lasts 0.5 s of the trainer's clock (as tests/train/test_snapshots.py)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        self.t += 0.5
+        return self.t
+
+
+@pytest.mark.slow  # a 6-step run on an angles folder and 3 snapshot renders
+def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(tmp_path):
+    """An analytic scene written as a polarizer-angle capture with object masks, trained by
+    the Trainer with time snapshots: the curve is scored on one held-out view, the table on
+    all, each equal to rendering that snapshot's model directly; the chart and the table are
+    written."""
+    import imageio.v3 as iio
+    import torch
+
+    from nesp_s2l2.data.formats import export_dataset
+    from nesp_s2l2.data.synthetic import analytic_scene
+    from nesp_s2l2.eval.views import evaluate_views
+    from nesp_s2l2.experiments.real_capture import (
+        TABLE_KEYS,
+        capture_chart,
+        capture_curves,
+        capture_table,
+    )
+    from nesp_s2l2.train.checkpoints import load_checkpoint
+    from nesp_s2l2.train.config import config_from_dict
+    from nesp_s2l2.train.runs import load_run
+    from nesp_s2l2.train.snapshots import snapshot_paths
+    from nesp_s2l2.train.trainer import Trainer
+
+    capture = tmp_path / "capture"
+    capture.mkdir()
+    export_dataset(
+        analytic_scene(size=8, train_azimuths=4, test_azimuths=(22.0, 113.0)), "angles", capture
+    )
+    names = sorted(p.stem for p in (capture / "I-00").iterdir())
+    (capture / "masks").mkdir()
+    for name in names:  # the object: the image's middle
+        mask = np.zeros((8, 8), np.uint8)
+        mask[2:6, 2:6] = 255
+        iio.imwrite(capture / "masks" / f"{name}.png", mask)
+    model = {
+        "pos_frequencies": 2,
+        "dir_frequencies": 1,
+        "width": 8,
+        "depth": 1,
+        "view_width": 8,
+        "background_width": 8,
+        "background_depth": 1,
+        "background_frequencies": 1,
+    }
+    train = {
+        "steps": 6,
+        "max_seconds": None,
+        "batch_rays": 64,
+        "seed": 1,
+        "threads": 1,
+        "checkpoint_every": 0,
+        "log_every": 1,
+        "bare_mlp_every": 0,
+        "snapshot_seconds": [1.0, 2.0, 3.0],
+    }
+    config = config_from_dict(
+        {
+            "name": "capture",
+            "model": model,
+            "train": train,
+            "data": {
+                "root": str(capture),
+                "format": "angles",
+                "generate": None,
+                "format_options": {"response": "linear"},
+            },
+        }
+    )
+    run = tmp_path / "run"
+    trainer = Trainer(config, run, progress=False)
+    trainer.clock = _HalfSecondClock()
+    trainer.train()
+    _, trained, dataset = load_run(run)
+    test = dataset.splits["test"]
+    assert len(test) >= 2 and all(v.object_mask is not None for v in test)
+    scored = capture_curves({"s2l2": run}, curve_views=[test[1].name], table_seconds=[2.0])
+    curve, table = scored["s2l2"]["curve"], scored["s2l2"]["table"]
+    assert [p["step"] for p in curve] == [2, 4, 6] and [p["step"] for p in table] == [4]
+    paths = snapshot_paths(run)
+    for views, point, path in ((test[1:], curve[0], paths[0]), (test, table[0], paths[1])):
+        trained.load_state_dict(load_checkpoint(path)["model"])
+        with torch.no_grad():
+            direct = evaluate_views(trained, views, progress=False)
+        for key in ("s0_psnr", "s0_psnr_object", "stokes_psnr"):
+            assert point[key] == pytest.approx(direct[key], abs=1e-9)
+    png = capture_chart(scored, tmp_path / "chart.png", curve_views=1)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = capture_table(scored).splitlines()
+    assert len(lines) == 3 and lines[2].startswith("| s2l2 | 0.0 | 4 | ")
+    assert len(lines[2].split("|")) == len(TABLE_KEYS) + 5
+    assert f"{table[0]['s0_psnr']:.2f}" in lines[2]

@@ -12,10 +12,12 @@ import json
 import pytest
 
 from nesp_s2l2.data.synthetic import analytic_scene
+from nesp_s2l2.eval.views import evaluate_views
 from nesp_s2l2.experiments import time_to_quality
 from nesp_s2l2.experiments.time_to_quality import full_curve, score_snapshots
 from nesp_s2l2.train.checkpoints import load_checkpoint
 from nesp_s2l2.train.config import config_from_dict
+from nesp_s2l2.train.runs import load_trained_model
 from nesp_s2l2.train.snapshots import snapshot_paths, step_snapshot_paths
 from nesp_s2l2.train.trainer import Trainer
 
@@ -124,6 +126,22 @@ def test_scores_are_cached_until_the_snapshots_change(run, dataset, monkeypatch)
     path.write_bytes(path.read_bytes())  # rewritten: a new modification time
     with pytest.raises(AssertionError, match="rendered again"):
         score_snapshots(run, dataset)
+
+
+@pytest.mark.slow  # a 6-step training run and its renders
+def test_a_selection_of_views_and_times_scores_those_alone_in_its_own_cache(run, dataset):
+    full = score_snapshots(run, dataset)
+    names = [v.name for v in dataset.splits["test"]]
+    one = score_snapshots(run, dataset, views=names[1:], seconds=[1.0, 3.0])
+    assert [p["step"] for p in one] == [2, 6]  # t1.pt and t3.pt only
+    alone = evaluate_views(load_trained_model(run)[1], dataset.splits["test"][1:])
+    assert one[-1]["s0_psnr"] == pytest.approx(alone["s0_psnr"], abs=1e-9)
+    assert one[-1]["s0_psnr"] != pytest.approx(full[-1]["s0_psnr"], abs=1e-6)  # 1 view of 2
+    assert score_snapshots(run, dataset) == full  # the full curve's cache is untouched
+    with pytest.raises(ValueError, match=r"views: \['nope'\] are not in the eval split"):
+        score_snapshots(run, dataset, views=["nope"])
+    with pytest.raises(ValueError, match=r"no time snapshots at \[7.0\] s"):
+        score_snapshots(run, dataset, seconds=[7])
 
 
 @pytest.mark.slow  # a 6-step training run and its renders
