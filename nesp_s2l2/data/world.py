@@ -14,10 +14,14 @@ folder is read).
   need not).
 
 Turning the world by ``R`` (:func:`rotate_world`): each camera-to-world ``[C | c]`` becomes
-``[R C | R c]``, so every ray's origin and direction, and its Mitsuba camera frame, turn by
-``R``; the Stokes images (in those camera frames), masks and intrinsics are unchanged. The
-scene box becomes the axis-aligned box of its 8 turned corners (larger unless ``R`` permutes
-axes). World-space entries of ``meta`` follow: ``world_from_format`` (reader's world → the
+``[R C | R c]``, so every ray's origin and direction, and its Mitsuba camera frame, turn by ``R``;
+the Stokes images (in those camera frames), masks and intrinsics are unchanged. The scene box
+becomes the axis-aligned box of its 8 turned corners (larger unless ``R`` permutes axes), or,
+when ``meta["scene_ball"]`` (``{"centre", "radius"}``, e.g. IDR's unit sphere, which the
+``angles`` reader's box [−1, 1]³ stands for) says the box bounds a ball, the box of the turned
+ball: the same cube for a ball about the origin, so the sampler's box and contraction are those
+of the unturned world and only the frames turn (the world-invariance check then compares like
+with like). World-space entries of ``meta`` follow: ``world_from_format`` (reader's world → the
 files' world) becomes ``world_from_format · R⁻¹``, ``scene_bbox`` the turned box,
 ``camera_target`` (a point) and ``world_up`` (a vector) ``R ·`` themselves. Provenance records
 of how the files' world was made are left as they are: nesp-datagen's ``world_pose`` and the
@@ -124,6 +128,12 @@ def _rotated_meta(meta: dict[str, Any], rotation: torch.Tensor, world: str) -> d
     for key in ("camera_target", "world_up"):
         if key in meta:
             out[key] = (r @ np.asarray(meta[key], np.float64)).tolist()
+    if "scene_ball" in meta:
+        ball = meta["scene_ball"]
+        out["scene_ball"] = {
+            "centre": (r @ np.asarray(ball["centre"], np.float64)).tolist(),
+            "radius": float(ball["radius"]),
+        }
     before = np.asarray(meta.get("world_rotation", np.eye(3)), np.float64)
     out["world_rotation"] = (r @ before).tolist()
     out["world_setting"] = world
@@ -143,12 +153,17 @@ def rotate_world(
         split: [_rotated_view(v, rotation) for v in views]
         for split, views in dataset.splits.items()
     }
-    return dataclasses.replace(
-        dataset,
-        splits=splits,
-        scene_bbox=rotated_box(dataset.scene_bbox, rotation),
-        meta=_rotated_meta(dataset.meta, rotation, world),
-    )
+    meta = _rotated_meta(dataset.meta, rotation, world)
+    if "scene_ball" in meta:  # the box of the turned ball (module docstring)
+        centre = torch.tensor(meta["scene_ball"]["centre"], dtype=torch.float64)
+        radius = float(meta["scene_ball"]["radius"])
+        box = torch.stack((centre - radius, centre + radius))
+        box = box.to(torch.as_tensor(dataset.scene_bbox).dtype)
+        if "scene_bbox" in meta:
+            meta["scene_bbox"] = box.tolist()
+    else:
+        box = rotated_box(dataset.scene_bbox, rotation)
+    return dataclasses.replace(dataset, splits=splits, scene_bbox=box, meta=meta)
 
 
 def apply_world(dataset: PolarDataset, world: str) -> PolarDataset:

@@ -156,6 +156,29 @@ def test_scene_box_is_the_box_of_the_turned_corners(capture):
     np.testing.assert_allclose(turned.meta["scene_bbox"], box, atol=1e-6)
 
 
+def test_a_box_that_stands_for_a_ball_is_the_box_of_the_turned_ball(capture):
+    """IDR's unit sphere (the angles reader's box [-1, 1]^3 and meta scene_ball): turned
+    about the origin it is the same ball, so the box stays the same cube (not the sqrt(3)
+    larger box of its turned corners); a ball off the origin moves with the rotation."""
+    import dataclasses
+
+    base = load_dataset(capture)
+    rot = random_rotations(1, seed=5, include_identity=False)[0]
+    for centre, radius in (([0.0, 0.0, 0.0], 1.0), ([0.5, -0.2, 0.1], 0.7)):
+        meta = {**base.meta, "scene_ball": {"centre": centre, "radius": radius}}
+        c = np.asarray(centre)
+        ball = dataclasses.replace(
+            base, meta=meta, scene_bbox=torch.tensor(np.stack((c - radius, c + radius)))
+        )
+        turned = rotate_world(ball, rot)
+        moved = rot.numpy() @ c
+        want = np.stack((moved - radius, moved + radius))
+        np.testing.assert_allclose(turned.scene_bbox.double().numpy(), want, atol=1e-12)
+        np.testing.assert_allclose(turned.meta["scene_ball"]["centre"], moved, atol=1e-12)
+        corners_box = rotate_world(base, rot).scene_bbox  # no ball: the turned corners
+        assert not torch.allclose(corners_box.double(), turned.scene_bbox.double())
+
+
 def test_world_space_meta_follows_the_rotation(capture):
     base = load_dataset(capture)
     rot = random_rotations(1, seed=8, include_identity=False)[0].numpy()

@@ -769,6 +769,8 @@ def read(
     }
     if kind == "idr" and normalize:
         meta["world_from_format"] = scale_mats[0].tolist()
+        if "scene_bbox" not in record:  # the box stands for IDR's unit sphere
+            meta["scene_ball"] = {"centre": [0.0, 0.0, 0.0], "radius": 1.0}
     wanted = list(channels or found_channels or CHANNELS)
     split_names = None if holdout is None else [n.strip() for n in holdout.split(",") if n.strip()]
     return make_dataset(
