@@ -36,6 +36,7 @@ from nesp_s2l2.data.formats.angles import linearize, read_picture
 from nesp_s2l2.data.prepare import prepare_dataset
 from nesp_s2l2.experiments.time_to_quality import score_snapshots
 from nesp_s2l2.train.config import load_config
+from nesp_s2l2.train.snapshots import snapshot_paths
 
 __all__ = [
     "ANGLES",
@@ -108,14 +109,28 @@ def capture_curves(
     at its time snapshots, on its own dataset (its ``config.yaml``'s ``data``, read once per
     run): ``curve`` every snapshot on ``curve_views`` (names of held-out views; None: all),
     ``table`` the snapshots at ``table_seconds`` on every held-out view. Points as
-    :data:`~nesp_s2l2.experiments.time_to_quality.CURVE_KEYS`; cached in each run's
-    ``snapshots/`` folder."""
+    :data:`~nesp_s2l2.experiments.time_to_quality.CURVE_KEYS`. Each snapshot is scored and
+    cached on its own (in the run's ``snapshots/``), so a call while the run is still
+    training scores what is there and a later call only the snapshots added since."""
     out: dict[str, dict[str, list[dict]]] = {}
     for label, run_dir in runs.items():
         config = load_config(Path(run_dir) / "config.yaml")
+        times = [float(p.stem[1:]) for p in snapshot_paths(run_dir)]
+        if not times:
+            raise ValueError(f"{run_dir}: no time snapshots (train with train.snapshot_seconds)")
         dataset = prepare_dataset(config.data)
-        curve = score_snapshots(run_dir, dataset, device, views=curve_views)
-        table = score_snapshots(run_dir, dataset, device, seconds=table_seconds)
+        curve = [
+            point
+            for t in times
+            for point in score_snapshots(run_dir, dataset, device, views=curve_views, seconds=[t])
+        ]
+        wanted = {float(t) for t in table_seconds}
+        table = [
+            point
+            for t in times
+            if t in wanted
+            for point in score_snapshots(run_dir, dataset, device, seconds=[t])
+        ]
         out[label] = {"curve": curve, "table": table}
     return out
 

@@ -94,3 +94,13 @@ class SamplerConfig(Schema):
     grid_refresh: Literal[GRID_REFRESHES] = "random"
     early_stop_eps: float = Field(0.0, ge=0)  # skip samples the light reaching them is below
     alpha_threshold: float = Field(0.0, ge=0)  # skip samples of lower opacity (0: keep)
+
+    @model_validator(mode="after")
+    def _near_needs_unbounded(self) -> SamplerConfig:
+        if self.near > 0 and self.contraction == "none":
+            why = (
+                f"{self.near} needs an unbounded scene (sampler.contraction: inf or l2); a "
+                "bounded one samples the scene box only"
+            )
+            raise config_problem("near", why)
+        return self

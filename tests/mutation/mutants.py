@@ -731,4 +731,32 @@ MUTANTS: list[Mutant] = [
         "        if True:\n",
         MODEL,
     ),
+    # ------------------------------------------------------------ real captures
+    _m(
+        "planes_summed_not_multiplied",
+        "fields",
+        "the plane encoding adds its three plane reads instead of multiplying them (K-Planes')",
+        "nesp_s2l2/fields/encodings.py",
+        "            out.append(looked.squeeze(-1).prod(0).t())\n",
+        "            out.append(looked.squeeze(-1).sum(0).t())\n",
+        ("tests/fields/test_plane_encoding.py",),
+    ),
+    _m(
+        "near_keeps_the_close_samples",
+        "renderer",
+        "sampler.near drops the samples beyond it instead of those closer than it",
+        "nesp_s2l2/render/samplers.py",
+        "        valid &= t_mid >= near\n",
+        "        valid &= t_mid <= near\n",
+        ("tests/render/test_contraction.py",),
+    ),
+    _m(
+        "turned_ball_box_of_the_corners",
+        "loader",
+        "a turned world boxes the turned corners of a box that stands for a ball (√3 larger)",
+        "nesp_s2l2/data/world.py",
+        '    if "scene_ball" in meta:  # the box of the turned ball (module docstring)\n',
+        "    if False:\n",
+        ("tests/data/test_world.py",),
+    ),
 ]

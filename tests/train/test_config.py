@@ -173,6 +173,9 @@ def test_unknown_older_key_and_range_errors_name_key_and_value(tmp_path):
         ("eval:\n  bands_nm: [500]\n", "eval.bands_nm: needs model.spectral: true"),
         ("data:\n  bands_nm: [500, 0.6]\n", "data.bands_nm[1] = 0.6: mixes units"),
         ("train:\n  lr: .inf\n", "train.lr: expected a finite number"),
+        ("sampler:\n  near: 2.0\n", "sampler.near: 2.0 needs an unbounded scene"),
+        ("model:\n  plane_resolutions: [64, 1]\n", "model.plane_resolutions: needs one or"),
+        ("model:\n  encoding: hash\n", "model.encoding: "),
     ]:
         p.write_text(text)
         with pytest.raises(ValueError) as info:

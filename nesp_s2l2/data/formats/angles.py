@@ -31,8 +31,9 @@ with ``utils/rend_util.py`` (``load_polar_rgb``, ``load_mask``, ``load_K_Rt_from
 - **angle sense** (option ``angle_sense``): ``up`` (default) reads a file's polarizer angle θ
   from image right towards image UP, the angle from x towards y of our camera frame (as the
   DoFP sensors of :mod:`nesp_s2l2.data.dofp`); ``down`` counts towards image DOWN (image
-  coordinates), read as −θ, i.e. s2 → −s2. PIR-VPR's code does not say which its captures use:
-  ``up`` is a default the data could not decide (docs/formats.md);
+  coordinates), read as −θ, i.e. s2 → −s2. PIR-VPR's code does not say which its captures use;
+  on its wwbottle capture ``up`` is settled by a physical cue, the tilt of the AoLP of light
+  off the table (:mod:`nesp_s2l2.experiments.angle_sense`, docs/formats.md);
 - **cameras**, the first found: an IDR ``cameras*.npz`` (``cameras_new.npz``, PIR-VPR's
   default, then ``cameras.npz``, ``cameras_sphere.npz``, else the only ``cameras*.npz``):
   ``P = world_mat_i @ scale_mat_i`` (``normalize``, default: IDR's unit-sphere world, as
