@@ -98,7 +98,7 @@ from nesp_s2l2.data.formats.common import (
     npz_array,
     read_export_record,
 )
-from nesp_s2l2.data.formats.nesp import _estimate_bbox, _read_json
+from nesp_s2l2.data.formats.nesp import estimate_scene_box, read_frames_json
 from nesp_s2l2.data.rays import opencv_to_opengl
 from nesp_s2l2.data.training_set import view_in_channels
 from nesp_s2l2.data.transforms import (
@@ -555,7 +555,7 @@ def _idr_cameras(
 
 
 def _transforms_cameras(path: Path, names: list[str]) -> tuple[CameraFn, dict[str, Any]]:
-    doc = _read_json(path)
+    doc = read_frames_json(path)
     frames: dict[str, dict[str, Any]] = {}
     for fr in doc["frames"]:
         stem = Path(str(fr.get("file_path", ""))).name
@@ -756,7 +756,7 @@ def read(
         elif "scene_bbox" in doc:
             scene_bbox = doc["scene_bbox"]
         else:
-            scene_bbox = _estimate_bbox([v.c2w for v in views])
+            scene_bbox = estimate_scene_box([v.c2w for v in views])
         if kind == "idr" and not normalize:
             scene_bbox = box_through(scene_bbox, scale_mats[0])
     meta: dict[str, Any] = {

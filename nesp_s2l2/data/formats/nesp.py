@@ -57,7 +57,7 @@ from nesp_s2l2.data.types import IMAGE_KEYS, MONO, SPLITS, STOKES_FRAME, PolarDa
 from nesp_s2l2.io.exr import read_stokes_exr_with_channels
 from nesp_s2l2.io.raw import RAW_SUFFIXES
 
-__all__ = ["detect", "read"]
+__all__ = ["detect", "read", "read_frames_json", "estimate_scene_box"]
 
 
 def detect(root: Path) -> bool:
@@ -65,7 +65,9 @@ def detect(root: Path) -> bool:
     return (root / "transforms.json").is_file() or any(root.glob("transforms_*.json"))
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+def read_frames_json(path: Path) -> dict[str, Any]:
+    """A transforms.json-style document: an object with a ``frames`` list (one-line
+    ValueError naming ``path`` otherwise)."""
     try:
         with open(path) as f:
             doc = json.load(f)
@@ -199,7 +201,7 @@ def _read_mask_file(root: Path, rel: str, shape: tuple[int, ...], source: Path) 
     return np.broadcast_to((grey > 0)[:, :, None, None], shape).copy()
 
 
-def _estimate_bbox(c2ws: list[torch.Tensor]) -> torch.Tensor:
+def estimate_scene_box(c2ws: list[torch.Tensor]) -> torch.Tensor:
     """A box around the point closest to all optical axes (for files without scene_bbox)."""
     centres = torch.stack([c[:3, 3] for c in c2ws])
     axes = torch.stack([-c[:3, 2] for c in c2ws])
@@ -245,7 +247,7 @@ def read(
     single = root / "transforms.json"
     if single.is_file():
         layout = "transforms.json"
-        doc = _read_json(single)
+        doc = read_frames_json(single)
         docs["all"] = (single, doc)
         for fr in doc["frames"]:
             split = fr.get("split", "train")
@@ -257,7 +259,7 @@ def read(
         for split in SPLITS:
             path = root / f"transforms_{split}.json"
             if path.is_file():
-                doc = _read_json(path)
+                doc = read_frames_json(path)
                 docs[split] = (path, doc)
                 frames.extend((split, path, doc, fr) for fr in doc["frames"])
         if not docs:
@@ -353,7 +355,7 @@ def read(
     elif "scene_bbox" in meta:
         box = _bbox(meta["scene_bbox"], next(iter(docs.values()))[0])
     else:
-        box = _estimate_bbox([v.c2w for v in all_views])
+        box = estimate_scene_box([v.c2w for v in all_views])
         meta["scene_bbox_estimated"] = True
     if not math.isfinite(float(box.abs().max())):
         raise ValueError(f"{root}: scene_bbox is not finite: {box.tolist()}")
