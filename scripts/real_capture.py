@@ -51,6 +51,12 @@ def main() -> int:
         default=[900.0, 3600.0],
         help="snapshot times scored on every held-out view, for the table",
     )
+    parser.add_argument(
+        "--ceiling",
+        type=float,
+        default=None,
+        help="the data's noise ceiling in dB, drawn as a line (scripts/real_capture_noise.py)",
+    )
     parser.add_argument("--out", required=True, help="chart PNG to write")
     parser.add_argument("--json", default=None, help="also write the scores as JSON here")
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto")
@@ -62,7 +68,7 @@ def main() -> int:
         print(f"real_capture: {exc}", file=sys.stderr)
         return 2
     n = None if args.curve_views is None else len(args.curve_views)
-    capture_chart(scored, args.out, curve_views=n)
+    capture_chart(scored, args.out, curve_views=n, ceiling=args.ceiling)
     if args.json:
         write_json_atomic(args.json, scored)
     print(capture_table(scored), end="")

@@ -34,7 +34,7 @@ import numpy as np
 
 from nesp_s2l2.data.formats.angles import linearize, read_picture
 from nesp_s2l2.data.prepare import prepare_dataset
-from nesp_s2l2.experiments.time_to_quality import score_snapshots
+from nesp_s2l2.experiments.time_to_quality import final_point, score_snapshots
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.snapshots import snapshot_paths
 
@@ -102,13 +102,16 @@ def malus_noise_ceiling(
 def capture_curves(
     runs: dict[str, str | os.PathLike],
     curve_views: Sequence[str] | None = None,
-    table_seconds: Sequence[float] = (900.0, 3600.0),
+    table_seconds: Sequence[float] = (900.0,),
     device: str | None = "cpu",
+    final: bool = True,
 ) -> dict[str, dict[str, list[dict]]]:
     """Score each run of ``runs`` (``{label: run folder}``, e.g. ``{"s2l2": …, "duff": …}``)
     at its time snapshots, on its own dataset (its ``config.yaml``'s ``data``, read once per
     run): ``curve`` every snapshot on ``curve_views`` (names of held-out views; None: all),
-    ``table`` the snapshots at ``table_seconds`` on every held-out view. Points as
+    ``table`` the snapshots at ``table_seconds`` on every held-out view, then (``final``)
+    the run's own final metrics (``metrics.json``: every held-out view at the end of its
+    budget, the model of its last snapshot, not rendered again). Points as
     :data:`~nesp_s2l2.experiments.time_to_quality.CURVE_KEYS`. Each snapshot is scored and
     cached on its own (in the run's ``snapshots/``), so a call while the run is still
     training scores what is there and a later call only the snapshots added since."""
@@ -131,6 +134,8 @@ def capture_curves(
             if t in wanted
             for point in score_snapshots(run_dir, dataset, device, seconds=[t])
         ]
+        if final and (Path(run_dir) / "metrics.json").is_file():
+            table.append(final_point(run_dir))  # every held-out view, the end of the budget
         out[label] = {"curve": curve, "table": table}
     return out
 
@@ -140,11 +145,14 @@ def capture_chart(
     path: str | os.PathLike,
     curve_views: int | None = None,
     targets: Sequence[tuple[float, float]] = TARGETS,
+    ceiling: float | None = None,
 ) -> Path:
     """s0 PSNR (whole image, and inside the object mask where scored) against training
     minutes for each run of ``scored`` (:func:`capture_curves`), with the targets (S2L2's
-    PSNR by a time) and the table's full-split points; ``curve_views``: how many views the
-    curve was scored on (for the legend). Written atomically as PNG."""
+    PSNR by a time), how far S2L2's full-split point at each target's time is from it, and
+    the table's full-split points; ``curve_views``: how many views the curve was scored on
+    (for the legend); ``ceiling``: the data's noise ceiling (dB, :func:`malus_noise_ceiling`)
+    as a line. Written atomically as PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -190,15 +198,45 @@ def capture_chart(
             color=colour,
             label=f"{name}: all held-out views",
         )
+    reached = {p["elapsed"]: p["s0_psnr"] for p in scored.get("s2l2", {}).get("table", [])}
     for seconds, psnr in targets:
-        ax.plot([seconds / 60.0], [psnr], "*", ms=14, color="gold", mec="k")
+        minutes = seconds / 60.0
+        ax.plot([minutes], [psnr], "*", ms=14, color="gold", mec="k")
         ax.annotate(
-            f"target: {psnr:g} dB by {seconds / 60:g} min",
-            (seconds / 60.0, psnr),
-            xytext=(-10, 8),
+            f"S2L2 target: {psnr:g} dB by {minutes:g} min",
+            (minutes, psnr),
+            xytext=(0, 9),
             textcoords="offset points",
-            ha="right",
+            ha="center",
             fontsize=8,
+        )
+        # the S2L2 point scored on every view at about this time: how far off it is
+        near = [t for t in reached if abs(t - seconds) <= 0.05 * seconds]
+        if near:
+            got = reached[near[0]]
+            ax.annotate(
+                "",
+                (minutes, got),
+                xytext=(minutes, psnr),
+                arrowprops={"arrowstyle": "<->", "color": "0.4", "lw": 0.9},
+            )
+            ax.annotate(
+                f"{got - psnr:+.1f} dB",
+                (minutes, 0.5 * (got + psnr)),
+                xytext=(5, 0),
+                textcoords="offset points",
+                fontsize=8,
+                color="0.3",
+            )
+    if ceiling is not None:
+        ax.axhline(ceiling, ls=":", color="0.3", lw=0.9)
+        ax.annotate(
+            f"the data's noise ceiling, {ceiling:g} dB",
+            (0.0, ceiling),
+            xytext=(2, -11),
+            textcoords="offset points",
+            fontsize=8,
+            color="0.3",
         )
     ax.set_xlabel("training time (minutes of one CPU thread)")
     ax.set_ylabel("held-out s0 PSNR (dB)")

@@ -27,7 +27,14 @@ from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.runs import load_trained_model
 from nesp_s2l2.train.snapshots import snapshot_dir, snapshot_paths, step_snapshot_paths
 
-__all__ = ["CURVE_KEYS", "score_snapshots", "time_to_reach", "mean_curve"]
+__all__ = [
+    "CURVE_KEYS",
+    "score_snapshots",
+    "final_point",
+    "full_curve",
+    "time_to_reach",
+    "mean_curve",
+]
 
 # What each point of a curve holds: the training clock (s), the step and the eval metrics.
 CURVE_KEYS = (
@@ -207,6 +214,15 @@ def plan_study(
     return runs
 
 
+def final_point(run_dir: str | os.PathLike) -> dict:
+    """The run's final metrics (``metrics.json``: its whole eval split at the end of its
+    budget) as a curve point (:data:`CURVE_KEYS`)."""
+    m = json.loads((Path(run_dir) / "metrics.json").read_text())
+    point = {"elapsed": float(m["train_seconds"]), "step": int(m["steps"])}
+    point.update({k: m.get(k) for k in CURVE_KEYS[2:]})
+    return point
+
+
 def full_curve(
     run_dir: str | os.PathLike,
     dataset: PolarDataset,
@@ -217,9 +233,7 @@ def full_curve(
     its final metrics (``metrics.json``, at the end of its budget)."""
     run_dir = Path(run_dir)
     curve = list(score_snapshots(run_dir, dataset, device, by=by))
-    m = json.loads((run_dir / "metrics.json").read_text())
-    final = {"elapsed": float(m["train_seconds"]), "step": int(m["steps"])}
-    final.update({k: m.get(k) for k in CURVE_KEYS[2:]})
+    final = final_point(run_dir)
     if not curve or curve[-1]["step"] < final["step"]:
         curve.append(final)
     return curve

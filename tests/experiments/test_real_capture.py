@@ -4,6 +4,7 @@ breach of Malus's law in one image."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -153,7 +154,10 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
     assert len(test) >= 2 and all(v.object_mask is not None for v in test)
     scored = capture_curves({"s2l2": run}, curve_views=[test[1].name], table_seconds=[2.0])
     curve, table = scored["s2l2"]["curve"], scored["s2l2"]["table"]
-    assert [p["step"] for p in curve] == [2, 4, 6] and [p["step"] for p in table] == [4]
+    # the table: the 2 s snapshot on every view, then the run's final metrics.json
+    assert [p["step"] for p in curve] == [2, 4, 6] and [p["step"] for p in table] == [4, 6]
+    final = json.loads((run / "metrics.json").read_text())
+    assert table[1]["s0_psnr"] == final["s0_psnr"] and table[1]["elapsed"] == 3.0
     paths = snapshot_paths(run)
     for views, point, path in ((test[1:], curve[0], paths[0]), (test, table[0], paths[1])):
         trained.load_state_dict(load_checkpoint(path)["model"])
@@ -161,9 +165,10 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
             direct = evaluate_views(trained, views, progress=False)
         for key in ("s0_psnr", "s0_psnr_object", "stokes_psnr"):
             assert point[key] == pytest.approx(direct[key], abs=1e-9)
-    png = capture_chart(scored, tmp_path / "chart.png", curve_views=1)
+    png = capture_chart(scored, tmp_path / "chart.png", curve_views=1, ceiling=30.0)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = capture_table(scored).splitlines()
-    assert len(lines) == 3 and lines[2].startswith("| s2l2 | 0.0 | 4 | ")
+    assert len(lines) == 4 and lines[2].startswith("| s2l2 | 0.0 | 4 | ")
+    assert lines[3].startswith("| s2l2 | 0.1 | 6 | ")
     assert len(lines[2].split("|")) == len(TABLE_KEYS) + 5
     assert f"{table[0]['s0_psnr']:.2f}" in lines[2]
