@@ -1,7 +1,9 @@
 #!/usr/bin/env python
-"""The noise ceiling of a real polarizer-angle capture (docs/real_capture.md):
+"""The noise ceiling of a real polarizer-angle capture and the PSNR of guesses that know no
+geometry (docs/real_capture.md):
 
 python scripts/real_capture_noise.py <wwbottle folder> --views 000 008 016 024 032 040 048 056
+python scripts/real_capture_noise.py <wwbottle folder> --views 000 --baselines
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ import argparse
 import json
 import sys
 
-from nesp_s2l2.experiments.real_capture import malus_noise_ceiling
+from nesp_s2l2.data.formats import load_dataset
+from nesp_s2l2.experiments.real_capture import malus_noise_ceiling, trivial_baselines
 
 
 def main() -> int:
@@ -22,9 +25,17 @@ def main() -> int:
     parser.add_argument(
         "--response", nargs="+", default=["srgb", "linear"], help="camera responses to undo"
     )
+    parser.add_argument(
+        "--baselines",
+        action="store_true",
+        help="also the held-out s0 PSNR of a constant, the mean training image and the nearest "
+        "training view (the capture read by the angles reader: sRGB, every 8th view held out)",
+    )
     args = parser.parse_args()
     try:
         out = {r: malus_noise_ceiling(args.root, args.views, r) for r in args.response}
+        if args.baselines:
+            out["baselines"] = trivial_baselines(load_dataset(args.root, format="angles"))
     except (FileNotFoundError, ValueError) as exc:
         print(f"real_capture_noise: {exc}", file=sys.stderr)
         return 2

@@ -31,9 +31,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from nesp_s2l2.data.formats.angles import linearize, read_picture
 from nesp_s2l2.data.prepare import prepare_dataset
+from nesp_s2l2.data.types import PolarDataset
+from nesp_s2l2.eval.metrics import psnr
 from nesp_s2l2.experiments.time_to_quality import final_point, score_snapshots
 from nesp_s2l2.train.config import load_config
 from nesp_s2l2.train.snapshots import snapshot_paths
@@ -42,6 +45,7 @@ __all__ = [
     "ANGLES",
     "TARGETS",
     "malus_noise_ceiling",
+    "trivial_baselines",
     "capture_curves",
     "capture_chart",
     "capture_table",
@@ -97,6 +101,35 @@ def malus_noise_ceiling(
         "s0_noise_rmse": 2.0 * math.sqrt(mean_sq),
         "s0_psnr_ceiling": math.inf if mean_sq == 0 else -10.0 * math.log10(4.0 * mean_sq),
     }
+
+
+def trivial_baselines(dataset: PolarDataset) -> dict[str, float]:
+    """Held-out s0 PSNR (the project's metric: linear s0, peak 1, observed entries of every
+    ``test`` view pooled) of predictions that know no geometry, from the ``train`` views:
+    ``constant`` (their mean s0 per colour), ``mean_image`` (their per-pixel mean s0) and
+    ``nearest_view`` (the s0 image of the training camera nearest to each test camera). The
+    floor a radiance field has to clear."""
+    train, test = dataset.splits.get("train") or [], dataset.splits.get("test") or []
+    if not train or not test:
+        raise ValueError("trivial_baselines: the dataset needs train and test views")
+    total = sum(v.stokes[..., 0].double() for v in train)
+    mean_image = total / len(train)  # (H, W, C)
+    constant = mean_image.mean(dim=(0, 1))  # (C,)
+    centres = torch.stack([v.c2w[:3, 3].double() for v in train])
+    sq = {"constant": 0.0, "mean_image": 0.0, "nearest_view": 0.0}
+    count = 0
+    for view in test:
+        s0 = view.stokes[..., 0].double()
+        seen = torch.ones_like(s0, dtype=torch.bool) if view.mask is None else view.mask[..., 0]
+        nearest = train[int((centres - view.c2w[:3, 3].double()).norm(dim=-1).argmin())]
+        for key, guess in (
+            ("constant", constant.expand_as(s0)),
+            ("mean_image", mean_image),
+            ("nearest_view", nearest.stokes[..., 0].double()),
+        ):
+            sq[key] += float(((s0 - guess)[seen] ** 2).sum())
+        count += int(seen.sum())
+    return {key: psnr(value / count) for key, value in sq.items()}
 
 
 def capture_curves(
@@ -199,12 +232,12 @@ def capture_chart(
             label=f"{name}: all held-out views",
         )
     reached = {p["elapsed"]: p["s0_psnr"] for p in scored.get("s2l2", {}).get("table", [])}
-    for seconds, psnr in targets:
+    for seconds, target_db in targets:
         minutes = seconds / 60.0
-        ax.plot([minutes], [psnr], "*", ms=14, color="gold", mec="k")
+        ax.plot([minutes], [target_db], "*", ms=14, color="gold", mec="k")
         ax.annotate(
-            f"S2L2 target: {psnr:g} dB by {minutes:g} min",
-            (minutes, psnr),
+            f"S2L2 target: {target_db:g} dB by {minutes:g} min",
+            (minutes, target_db),
             xytext=(0, 9),
             textcoords="offset points",
             ha="center",
@@ -217,12 +250,12 @@ def capture_chart(
             ax.annotate(
                 "",
                 (minutes, got),
-                xytext=(minutes, psnr),
+                xytext=(minutes, target_db),
                 arrowprops={"arrowstyle": "<->", "color": "0.4", "lw": 0.9},
             )
             ax.annotate(
-                f"{got - psnr:+.1f} dB",
-                (minutes, 0.5 * (got + psnr)),
+                f"{got - target_db:+.1f} dB",
+                (minutes, 0.5 * (got + target_db)),
                 xytext=(5, 0),
                 textcoords="offset points",
                 fontsize=8,

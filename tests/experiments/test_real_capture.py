@@ -172,3 +172,35 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
     assert lines[3].startswith("| s2l2 | 0.1 | 6 | ")
     assert len(lines[2].split("|")) == len(TABLE_KEYS) + 5
     assert f"{table[0]['s0_psnr']:.2f}" in lines[2]
+
+
+def test_trivial_baselines_against_hand_computed_errors():
+    """Two training views of constant s0 a and b, one test view at the first camera seeing a
+    (and, where unobserved, garbage): the nearest view is exact, the mean image and the
+    constant both miss by (a − b)/2 everywhere observed."""
+    import dataclasses
+
+    import torch
+
+    from nesp_s2l2.data.synthetic import analytic_scene
+    from nesp_s2l2.experiments.real_capture import trivial_baselines
+
+    data = analytic_scene(size=6, train_azimuths=2, test_azimuths=(0.0,))
+    first, second = data.splits["train"][:2]
+    a, b = 0.8, 0.2
+
+    def filled(view, value, mask=None):
+        stokes = torch.zeros_like(view.stokes)
+        stokes[..., 0] = value
+        return dataclasses.replace(view, stokes=stokes, mask=mask)
+
+    mask = torch.ones_like(first.stokes, dtype=torch.bool)
+    mask[0, :, :, :] = False  # the top row unobserved
+    test = filled(dataclasses.replace(data.splits["test"][0], c2w=first.c2w.clone()), a, mask)
+    test.stokes[0, :, :, 0] = 99.0  # never counted
+    splits = {"train": [filled(first, a), filled(second, b)], "test": [test]}
+    out = trivial_baselines(dataclasses.replace(data, splits=splits))
+    assert out["nearest_view"] == math.inf
+    want = -10 * math.log10(((a - b) / 2) ** 2)
+    assert out["mean_image"] == pytest.approx(want, abs=1e-5)  # a, b in float32
+    assert out["constant"] == pytest.approx(want, abs=1e-5)
