@@ -275,7 +275,7 @@ def capture_chart(
     ax.set_ylabel("held-out s0 PSNR (dB)")
     ax.set_title("A real capture (612 × 512, held-out views at full resolution)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="center right")
+    ax.legend(fontsize=7, loc="center", bbox_to_anchor=(0.62, 0.5))
     try:
         return save_figure_atomic(fig, path)
     finally:
