@@ -180,25 +180,21 @@ class View:
     object_mask: torch.Tensor | None = None
     reference_aolp: torch.Tensor | None = None
 
+    def _check_pixel_map(self, name: str, dtype: torch.dtype) -> None:
+        """ValueError unless the attribute ``name`` is None or a ``dtype`` tensor (H, W)."""
+        value = getattr(self, name)
+        if value is not None and (
+            value.dtype != dtype or tuple(value.shape) != (self.height, self.width)
+        ):
+            raise ValueError(
+                f"view {self.name!r}: {name} must be a {str(dtype).removeprefix('torch.')} "
+                f"tensor (H, W) = "
+                f"{(self.height, self.width)}, got {value.dtype} {tuple(value.shape)}"
+            )
+
     def __post_init__(self) -> None:
-        if self.reference_aolp is not None and (
-            self.reference_aolp.dtype != torch.float32
-            or tuple(self.reference_aolp.shape) != (self.height, self.width)
-        ):
-            raise ValueError(
-                f"view {self.name!r}: reference_aolp must be a float32 tensor (H, W) = "
-                f"{(self.height, self.width)}, got {self.reference_aolp.dtype} "
-                f"{tuple(self.reference_aolp.shape)}"
-            )
-        if self.object_mask is not None and (
-            self.object_mask.dtype != torch.bool
-            or tuple(self.object_mask.shape) != (self.height, self.width)
-        ):
-            raise ValueError(
-                f"view {self.name!r}: object_mask must be a bool tensor (H, W) = "
-                f"{(self.height, self.width)}, got {self.object_mask.dtype} "
-                f"{tuple(self.object_mask.shape)}"
-            )
+        self._check_pixel_map("reference_aolp", torch.float32)
+        self._check_pixel_map("object_mask", torch.bool)
         if self.mask is None:
             return
         shape = tuple(self.mask.shape)

@@ -91,6 +91,21 @@ def _pair_masks(straddle: torch.Tensor, dim: int) -> torch.Tensor:
     return away & ~straddle
 
 
+def _check_view_stokes(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None) -> None:
+    """One-line ValueError unless ``pred`` and ``target`` are equal ``(H, W, C, 4)`` shapes and
+    ``mask`` is None or a bool tensor of that shape (the accumulators' common input)."""
+    if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
+        raise ValueError(
+            f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
+            f"{tuple(target.shape)}"
+        )
+    if mask is not None and (mask.shape != target.shape or mask.dtype != torch.bool):
+        raise ValueError(
+            f"mask: expected a bool tensor shaped like the target {tuple(target.shape)}, "
+            f"got {mask.dtype} {tuple(mask.shape)}"
+        )
+
+
 class _SetStats:
     def __init__(self) -> None:
         self.band_sq = 0.0
@@ -131,16 +146,7 @@ class MetricAccumulator:
         """One view: ``pred``, ``target`` ``(H, W, C, 4)`` camera-frame Stokes;
         ``ray_directions`` ``(H, W, 3)`` camera ray directions d (into the scene); ``mask``
         ``(H, W, C, 4)`` bool, True where ``target`` is observed (None: everywhere)."""
-        if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
-            raise ValueError(
-                f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
-                f"{tuple(target.shape)}"
-            )
-        if mask is not None and (mask.shape != target.shape or mask.dtype != torch.bool):
-            raise ValueError(
-                f"mask: expected a bool tensor shaped like the target {tuple(target.shape)}, "
-                f"got {mask.dtype} {tuple(mask.shape)}"
-            )
+        _check_view_stokes(pred, target, mask)
         pred = pred.detach().double().cpu()
         z = -ray_directions.detach().double().cpu()  # propagation directions
         if mask is None:
@@ -287,21 +293,12 @@ class ObjectAccumulator:
         ``object_mask`` ``(H, W)`` bool, ``mask`` ``(H, W, C, 4)`` bool (True where ``target``
         is observed; None: everywhere), ``reference_aolp`` ``(H, W)`` radians in the same
         camera frames (or None)."""
-        if pred.shape != target.shape or pred.dim() != 4 or pred.shape[-1] != 4:
-            raise ValueError(
-                f"pred, target: expected equal (H, W, C, 4) shapes, got {tuple(pred.shape)}, "
-                f"{tuple(target.shape)}"
-            )
+        _check_view_stokes(pred, target, mask)
         hw = tuple(target.shape[:2])
         if tuple(object_mask.shape) != hw or object_mask.dtype != torch.bool:
             raise ValueError(
                 f"object_mask: expected a bool tensor {hw} (H, W), got {object_mask.dtype} "
                 f"{tuple(object_mask.shape)}"
-            )
-        if mask is not None and (mask.shape != target.shape or mask.dtype != torch.bool):
-            raise ValueError(
-                f"mask: expected a bool tensor shaped like the target {tuple(target.shape)}, "
-                f"got {mask.dtype} {tuple(mask.shape)}"
             )
         if reference_aolp is not None and tuple(reference_aolp.shape) != hw:
             raise ValueError(
