@@ -114,6 +114,20 @@ def _rotated_view(view: View, rotation: torch.Tensor) -> View:
     return dataclasses.replace(view, c2w=m.to(c2w.dtype))
 
 
+def _turned_box(
+    box: torch.Tensor, rotation: torch.Tensor, ball: dict[str, Any] | None
+) -> torch.Tensor:
+    """``(2, 3)`` scene box in the turned world (in ``box``'s dtype): the box of the turned
+    ball when the box stands for one (``ball``: the turned ``meta["scene_ball"]``, module
+    docstring), else the box of ``box``'s turned corners (:func:`rotated_box`)."""
+    box = torch.as_tensor(box)
+    if ball is None:
+        return rotated_box(box, rotation)
+    centre = torch.tensor(ball["centre"], dtype=torch.float64)
+    radius = float(ball["radius"])
+    return torch.stack((centre - radius, centre + radius)).to(box.dtype)
+
+
 def _rotated_meta(meta: dict[str, Any], rotation: torch.Tensor, world: str) -> dict[str, Any]:
     """A copy of ``meta`` with its world-space entries turned (module docstring)."""
     r = rotation.to(torch.float64).cpu().numpy()
@@ -122,9 +136,6 @@ def _rotated_meta(meta: dict[str, Any], rotation: torch.Tensor, world: str) -> d
         inverse = np.eye(4)
         inverse[:3, :3] = r.T
         out["world_from_format"] = (np.asarray(meta["world_from_format"]) @ inverse).tolist()
-    if "scene_bbox" in meta:
-        box = torch.as_tensor(np.asarray(meta["scene_bbox"], np.float64))
-        out["scene_bbox"] = rotated_box(box, rotation).tolist()
     for key in ("camera_target", "world_up"):
         if key in meta:
             out[key] = (r @ np.asarray(meta[key], np.float64)).tolist()
@@ -134,6 +145,9 @@ def _rotated_meta(meta: dict[str, Any], rotation: torch.Tensor, world: str) -> d
             "centre": (r @ np.asarray(ball["centre"], np.float64)).tolist(),
             "radius": float(ball["radius"]),
         }
+    if "scene_bbox" in meta:
+        box = torch.as_tensor(np.asarray(meta["scene_bbox"], np.float64))
+        out["scene_bbox"] = _turned_box(box, rotation, out.get("scene_ball")).tolist()
     before = np.asarray(meta.get("world_rotation", np.eye(3)), np.float64)
     out["world_rotation"] = (r @ before).tolist()
     out["world_setting"] = world
@@ -154,15 +168,7 @@ def rotate_world(
         for split, views in dataset.splits.items()
     }
     meta = _rotated_meta(dataset.meta, rotation, world)
-    if "scene_ball" in meta:  # the box of the turned ball (module docstring)
-        centre = torch.tensor(meta["scene_ball"]["centre"], dtype=torch.float64)
-        radius = float(meta["scene_ball"]["radius"])
-        box = torch.stack((centre - radius, centre + radius))
-        box = box.to(torch.as_tensor(dataset.scene_bbox).dtype)
-        if "scene_bbox" in meta:
-            meta["scene_bbox"] = box.tolist()
-    else:
-        box = rotated_box(dataset.scene_bbox, rotation)
+    box = _turned_box(dataset.scene_bbox, rotation, meta.get("scene_ball"))
     return dataclasses.replace(dataset, splits=splits, scene_bbox=box, meta=meta)
 
 

@@ -755,8 +755,8 @@ MUTANTS: list[Mutant] = [
         "loader",
         "a turned world boxes the turned corners of a box that stands for a ball (√3 larger)",
         "nesp_s2l2/data/world.py",
-        '    if "scene_ball" in meta:  # the box of the turned ball (module docstring)\n',
-        "    if False:\n",
+        "    if ball is None:\n        return rotated_box(box, rotation)\n",
+        "    if True:\n        return rotated_box(box, rotation)\n",
         ("tests/data/test_world.py",),
     ),
 ]
