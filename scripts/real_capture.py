@@ -8,7 +8,8 @@ python scripts/real_capture.py --run s2l2=runs/wwbottle_s2l2 --run duff=runs/wwb
 
 Each run is a nesp-train folder trained with train.snapshot_seconds (wwbottle.yaml has them);
 its snapshots are rendered at the views' full resolution with a progress bar and cached in
-<run>/snapshots/, so a second call only redraws.
+<run>/snapshots/: a second call renders nothing again (it reads the capture once more
+and redraws).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Encodings of a position or direction: the sin/cos positional encoding (NeRF, one ``sin``
 call per batch) and multi-resolution factorized planes (K-Planes' space planes), a learned
-encoding that converges in far fewer rays (docs/real_capture.md has the measurements)."""
+encoding (its measurements, and why it needs K-Planes' regularizers on an unbounded scene:
+docs/real_capture.md)."""
 
 from __future__ import annotations
 
