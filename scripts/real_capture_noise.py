@@ -4,6 +4,7 @@ geometry (docs/real_capture.md):
 
 python scripts/real_capture_noise.py <wwbottle folder> --views 000 008 016 024 032 040 048 056
 python scripts/real_capture_noise.py <wwbottle folder> --views 000 --baselines
+python scripts/real_capture_noise.py <wwbottle folder> --views 000 008 016 024 --resolution 2 4 8
 """
 
 from __future__ import annotations
@@ -13,7 +14,11 @@ import json
 import sys
 
 from nesp_s2l2.data.formats import load_dataset
-from nesp_s2l2.experiments.real_capture import malus_noise_ceiling, trivial_baselines
+from nesp_s2l2.experiments.real_capture import (
+    malus_noise_ceiling,
+    resolution_ceiling,
+    trivial_baselines,
+)
 
 
 def main() -> int:
@@ -31,11 +36,24 @@ def main() -> int:
         help="also the held-out s0 PSNR of a constant, the mean training image and the nearest "
         "training view (the capture read by the angles reader: sRGB, every 8th view held out)",
     )
+    parser.add_argument(
+        "--resolution",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="D",
+        help="also the s0 PSNR of each view box-filtered over D x D pixels and scaled back up "
+        "(the first --response)",
+    )
     args = parser.parse_args()
     try:
         out = {r: malus_noise_ceiling(args.root, args.views, r) for r in args.response}
         if args.baselines:
             out["baselines"] = trivial_baselines(load_dataset(args.root, format="angles"))
+        if args.resolution:
+            out["resolution"] = resolution_ceiling(
+                args.root, args.views, args.resolution, args.response[0]
+            )
     except (FileNotFoundError, ValueError) as exc:
         print(f"real_capture_noise: {exc}", file=sys.stderr)
         return 2

@@ -29,7 +29,7 @@ train:
   checkpoint_every: 1000
   bare_mlp_every: 0          # no interleaved bare-network timing: the clock is training only
 eval:
-  # 612 x 512 views are rendered in chunks of 1024 rays: 2.5x faster per sample than the
+  # 612 x 512 views are rendered in chunks of 1024 rays: 2.5-3.3x faster per sample than the
   # default 16384 on one CPU thread (the activations stay in cache); the same images to float
   # rounding (2e-7 of s0 up to 2)
   chunk: 1024

@@ -46,6 +46,7 @@ __all__ = [
     "TARGETS",
     "malus_noise_ceiling",
     "trivial_baselines",
+    "resolution_ceiling",
     "capture_curves",
     "capture_chart",
     "capture_table",
@@ -101,6 +102,32 @@ def malus_noise_ceiling(
         "s0_noise_rmse": 2.0 * math.sqrt(mean_sq),
         "s0_psnr_ceiling": math.inf if mean_sq == 0 else -10.0 * math.log10(4.0 * mean_sq),
     }
+
+
+def resolution_ceiling(
+    root: str | os.PathLike,
+    views: list[str],
+    factors: Sequence[int] = (2, 4, 8),
+    response: str = "srgb",
+) -> dict[int, dict[str, float]]:
+    """How much resolution a PSNR needs: each view's measured s0 ``(H, W, C)`` (ΣI / 2 of its
+    ``I-00 … I-135`` images, ``response`` undone) box-filtered over d × d pixels and scaled
+    back up bilinearly, scored against itself (s0 PSNR, peak 1): ``{d: {view: dB}}``. A model
+    that holds no detail finer than d pixels scores about this at best."""
+    import torch.nn.functional as F
+
+    root = Path(root)
+    out: dict[int, dict[str, float]] = {int(d): {} for d in factors}
+    for view in views:
+        s0 = sum(_linear(_angle_path(root, a, view), response) for a in ANGLES) / 2.0
+        image = torch.from_numpy(np.ascontiguousarray(s0)).permute(2, 0, 1)[None]
+        for d in out:
+            if d < 1:
+                raise ValueError(f"factors: each must be >= 1, got {d}")
+            low = F.avg_pool2d(image, d)
+            up = F.interpolate(low, size=image.shape[-2:], mode="bilinear", align_corners=False)
+            out[d][view] = psnr(float(((up - image) ** 2).mean()))
+    return out
 
 
 def trivial_baselines(dataset: PolarDataset) -> dict[str, float]:

@@ -64,18 +64,6 @@ def test_a_missing_image_is_named(tmp_path):
         malus_noise_ceiling(tmp_path, ["000"], "linear")
 
 
-class _HalfSecondClock:
-    """A ``Trainer.clock`` that advances 0.5 s per call: a step is timed by two consecutive
-    calls, so each lasts 0.5 s of the trainer's clock (as tests/train/test_snapshots.py)."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def __call__(self) -> float:
-        self.t += 0.5
-        return self.t
-
-
 @pytest.mark.slow  # a 6-step run on an angles folder and 3 snapshot renders
 def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(tmp_path):
     """An analytic scene written as a polarizer-angle capture with object masks, trained by
@@ -99,6 +87,7 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
     from nesp_s2l2.train.runs import load_run
     from nesp_s2l2.train.snapshots import snapshot_paths
     from nesp_s2l2.train.trainer import Trainer
+    from tests.train.train_helpers import TINY_MODEL, HalfSecondClock
 
     capture = tmp_path / "capture"
     capture.mkdir()
@@ -111,16 +100,6 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
         mask = np.zeros((8, 8), np.uint8)
         mask[2:6, 2:6] = 255
         iio.imwrite(capture / "masks" / f"{name}.png", mask)
-    model = {
-        "pos_frequencies": 2,
-        "dir_frequencies": 1,
-        "width": 8,
-        "depth": 1,
-        "view_width": 8,
-        "background_width": 8,
-        "background_depth": 1,
-        "background_frequencies": 1,
-    }
     train = {
         "steps": 6,
         "max_seconds": None,
@@ -135,7 +114,7 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
     config = config_from_dict(
         {
             "name": "capture",
-            "model": model,
+            "model": TINY_MODEL,
             "train": train,
             "data": {
                 "root": str(capture),
@@ -147,7 +126,7 @@ def test_capture_curves_score_snapshots_on_the_chosen_views_and_draw_the_chart(t
     )
     run = tmp_path / "run"
     trainer = Trainer(config, run, progress=False)
-    trainer.clock = _HalfSecondClock()
+    trainer.clock = HalfSecondClock().perf_counter
     trainer.train()
     _, trained, dataset = load_run(run)
     test = dataset.splits["test"]
@@ -204,3 +183,19 @@ def test_trivial_baselines_against_hand_computed_errors():
     want = -10 * math.log10(((a - b) / 2) ** 2)
     assert out["mean_image"] == pytest.approx(want, abs=1e-5)  # a, b in float32
     assert out["constant"] == pytest.approx(want, abs=1e-5)
+
+
+def test_resolution_ceiling_of_a_flat_image_and_a_pixel_checkerboard(tmp_path):
+    """A constant s0 survives any box filter (inf dB); a checkerboard of 1-pixel squares
+    m ± a averages to m over every even block, so the error is a everywhere: −10 log10 a²."""
+    from nesp_s2l2.experiments.real_capture import resolution_ceiling
+
+    flat = np.full((8, 8, 3), 0.3)
+    board = 0.4 + 0.1 * np.where(np.indices((8, 8)).sum(0) % 2 == 0, 1.0, -1.0)[..., None]
+    for view, s0 in (("000", flat), ("001", np.repeat(board, 3, axis=2))):
+        _write(tmp_path, view, [s0 / 2.0] * 4)  # unpolarized: I = s0 / 2 behind each polarizer
+    out = resolution_ceiling(tmp_path, ["000", "001"], (2, 4), "linear")
+    assert set(out) == {2, 4}
+    for d in (2, 4):
+        assert out[d]["000"] == math.inf
+        assert out[d]["001"] == pytest.approx(-10 * math.log10(0.1**2), abs=1e-4)
