@@ -13,21 +13,12 @@ from nesp_s2l2.data import load_dataset, pixel_directions, split_rays, view_rays
 from nesp_s2l2.data.types import View
 from nesp_s2l2.frames import camera_frame
 from nesp_s2l2.io.exr import write_exr_channels, write_stokes_exr
-
-
-def _look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    back = (eye - target) / np.linalg.norm(eye - target)
-    right = np.cross(up, back)
-    right /= np.linalg.norm(right)
-    c2w = np.eye(4)
-    c2w[:3, 0], c2w[:3, 1], c2w[:3, 2], c2w[:3, 3] = right, np.cross(back, right), back, eye
-    return c2w
+from tests.data.data_helpers import look_at
 
 
 def _poses(n: int) -> list[np.ndarray]:
     return [
-        _look_at([4 * math.cos(a), 4 * math.sin(a), 1.0 + 0.3 * i], [0, 0, 1])
+        look_at([4 * math.cos(a), 4 * math.sin(a), 1.0 + 0.3 * i], [0, 0, 1])
         for i, a in enumerate(np.linspace(0.3, 5.0, n))
     ]
 
@@ -105,7 +96,7 @@ def test_split_rays_is_view_major_and_row_major(tmp_path):
 
 def test_ray_conventions():
     """Row 0 at the top, column 0 at the left, pixel centres, OpenGL pose, Mitsuba frames."""
-    c2w = torch.tensor(_look_at([3.0, -2.0, 1.5], [0.0, 0.5, 1.0]))
+    c2w = torch.tensor(look_at([3.0, -2.0, 1.5], [0.0, 0.5, 1.0]))
     h, w, fov = 5, 9, 0.8
     view = View("v", c2w, w, h, fov)
     rays = view_rays(view, torch.float64)

@@ -22,19 +22,10 @@ from nesp_s2l2.io.config import ConfigError
 from nesp_s2l2.io.exr import write_stokes_exr
 from nesp_s2l2.rotations import random_rotations
 from nesp_s2l2.train.config import ExperimentConfig, config_from_dict, load_config, save_config
+from tests.data.data_helpers import look_at
 
 BOX = [[-1.0, -0.5, -0.2], [1.0, 1.5, 0.8]]
 WORLD_FROM_FORMAT = [[2.0, 0, 0, 0.5], [0, 2.0, 0, -1.0], [0, 0, 2.0, 0.25], [0, 0, 0, 1.0]]
-
-
-def _camera(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """OpenGL c2w (columns right, up, back, centre) built here, not by the library."""
-    back = (eye - target) / np.linalg.norm(eye - target)
-    right = np.cross(up, back)
-    right /= np.linalg.norm(right)
-    c2w = np.eye(4)
-    c2w[:3, 0], c2w[:3, 1], c2w[:3, 2], c2w[:3, 3] = right, np.cross(back, right), back, eye
-    return c2w
 
 
 def _write_capture(root, h: int = 4, w: int = 5) -> None:
@@ -43,7 +34,7 @@ def _write_capture(root, h: int = 4, w: int = 5) -> None:
     frames = []
     for i, a in enumerate(np.linspace(0.2, 5.5, 5)):
         eye = np.array([3 * math.cos(a), -0.4 - 0.3 * i, 3 * math.sin(a)])
-        c2w = _camera(eye, np.array([0.0, -0.2, 0.0]), np.array([0.05 * i, -1.0, 0.1]))
+        c2w = look_at(eye, np.array([0.0, -0.2, 0.0]), np.array([0.05 * i, -1.0, 0.1]))
         split = "test" if i in (1, 3) else "train"
         name = f"{split}_{i:03d}"
         rng = np.random.default_rng(i)

@@ -202,24 +202,11 @@ def test_evaluate_views_scores_a_rendered_view_inside_its_mask():
     from nesp_s2l2.data.synthetic import analytic_scene
     from nesp_s2l2.train.config import config_from_dict
     from nesp_s2l2.train.experiment import model_of
+    from tests.eval.eval_helpers import SMALL
 
-    small = {
-        "model": {
-            "head": "s2l2",
-            "pos_frequencies": 2,
-            "dir_frequencies": 2,
-            "width": 16,
-            "depth": 1,
-            "skip": None,
-            "view_width": 16,
-            "background_width": 8,
-            "background_depth": 1,
-        },
-        "sampler": {"num_samples": 8, "warmup_samples": 4, "occupancy": False},
-    }
     scene = analytic_scene(size=12, train_azimuths=2, test_azimuths=(22.0, 113.0))
     torch.manual_seed(0)
-    model = model_of(config_from_dict(small, "object test"), scene.scene_bbox, 3).eval()
+    model = model_of(config_from_dict(SMALL, "object test"), scene.scene_bbox, 3).eval()
     views = list(scene.splits["test"])
     plain = evaluate_views(model, views, chunk=100, progress=False)
     assert not any(k in plain for k in KEYS)

@@ -13,21 +13,7 @@ from nesp_s2l2.eval.export import png_upscale
 from nesp_s2l2.eval.views import evaluate_views, render_view
 from nesp_s2l2.train.config import config_from_dict
 from nesp_s2l2.train.experiment import model_of
-
-SMALL = {
-    "model": {
-        "head": "s2l2",
-        "pos_frequencies": 2,
-        "dir_frequencies": 2,
-        "width": 16,
-        "depth": 1,
-        "skip": None,
-        "view_width": 16,
-        "background_width": 8,
-        "background_depth": 1,
-    },
-    "sampler": {"num_samples": 8, "warmup_samples": 4, "occupancy": False},
-}
+from tests.eval.eval_helpers import SMALL
 
 
 @pytest.fixture(scope="module")

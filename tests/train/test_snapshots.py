@@ -20,17 +20,8 @@ from nesp_s2l2.train.config import config_from_dict
 from nesp_s2l2.train.runs import load_trained_model
 from nesp_s2l2.train.snapshots import snapshot_paths, step_snapshot_paths
 from nesp_s2l2.train.trainer import Trainer
+from tests.train.train_helpers import TINY_MODEL, HalfSecondClock
 
-MODEL = {
-    "pos_frequencies": 2,
-    "dir_frequencies": 1,
-    "width": 8,
-    "depth": 1,
-    "view_width": 8,
-    "background_width": 8,
-    "background_depth": 1,
-    "background_frequencies": 1,
-}
 TRAIN = {
     "steps": 6,
     "max_seconds": None,
@@ -46,19 +37,6 @@ TRAIN = {
 }
 
 
-class HalfSecondClock:
-    """A ``Trainer.clock`` that advances 0.5 s per call: a training step is timed by two
-    consecutive calls (its start and its end), so every step lasts exactly 0.5 s of the
-    trainer's clock."""
-
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def perf_counter(self) -> float:
-        self.now += 0.5
-        return self.now
-
-
 @pytest.fixture(scope="module")
 def dataset():
     return analytic_scene(size=8, train_azimuths=4, test_azimuths=(22.0, 113.0))
@@ -68,7 +46,7 @@ def dataset():
 def run(dataset, tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("snapshots") / "run"
     config = config_from_dict(
-        {"name": "snap", "model": MODEL, "train": TRAIN, "data": {"eval_split": "test"}}
+        {"name": "snap", "model": TINY_MODEL, "train": TRAIN, "data": {"eval_split": "test"}}
     )
     trainer = Trainer(config, run_dir, dataset=dataset, progress=False)
     trainer.clock = HalfSecondClock().perf_counter
@@ -150,7 +128,11 @@ def test_a_fresh_run_in_the_folder_drops_the_old_snapshots(dataset, tmp_path):
     (run_dir / "snapshots").mkdir(parents=True)
     (run_dir / "snapshots" / "t5.pt").write_bytes(b"old")
     config = config_from_dict(
-        {"name": "snap", "model": MODEL, "train": {**TRAIN, "steps": 1, "snapshot_seconds": [1e6]}}
+        {
+            "name": "snap",
+            "model": TINY_MODEL,
+            "train": {**TRAIN, "steps": 1, "snapshot_seconds": [1e6]},
+        }
     )
     Trainer(config, run_dir, dataset=dataset, progress=False).train()
     assert snapshot_paths(run_dir) == []
