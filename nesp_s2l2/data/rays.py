@@ -23,7 +23,9 @@ One way to make rays. :func:`pixel_rays` computes origins, directions and frames
 pixels of any cameras (each ray its own pose and intrinsics); :func:`pixel_directions`,
 :func:`view_rays` (every pixel of a view) and :class:`SplitRays` (the pixels a training batch
 or a render chunk draws, made when drawn: a split's rays are never all held at once) call it,
-so the rays of a pixel are the same bits whichever way they were asked for.
+so the rays of a pixel are the same bits whichever way they were asked for;
+:class:`DownscaledRays` (the split at 1/f of its resolution, for coarse-to-fine training)
+calls it at the centres of f × f pixel blocks.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ __all__ = [
     "split_rays",
     "split_views",
     "SplitRays",
+    "DownscaledRays",
     "CameraTable",
     "distort_normalized",
     "undistort_normalized",
@@ -603,3 +606,106 @@ def _pixels(
     """``(N, C, 4)``: ``image[row, col]`` of an ``(H, W, C, 4)`` image, by one
     ``index_select`` of the flat pixel indices ``pixel`` when it folds (``flat``)."""
     return image[row, col] if flat is None else flat.index_select(0, pixel)
+
+
+class DownscaledRays:
+    """A split's rays at 1/f of its views' resolution, made when drawn: view v's image
+    box-filtered over blocks of f × f pixels (a last partial block of rows or columns is
+    dropped, as ``F.avg_pool2d`` drops it), each block's ray through its centre — the ray of
+    pixel (f·r + (f − 1)/2, f·c + (f − 1)/2) in the view's own pixel coordinates, so its pose
+    and intrinsics are the view's (:func:`pixel_rays`). A block's target is the mean of its
+    f² pixels' Stokes vectors (each in its own pixel's camera frame: neighbouring frames
+    differ by the angle between neighbouring rays, about f pixels' worth), observed where
+    all f² pixels are. Coarse-to-fine training draws from it first (``train.coarse_to_fine``).
+
+    Flat index i: view-major, then block-row-major, as :class:`SplitRays`'s pixels.
+
+    Args:
+        rays: the split's full-resolution rays.
+        factor: f ≥ 1 (1: the same rays and targets as ``rays``).
+    """
+
+    def __init__(self, rays: SplitRays, factor: int) -> None:
+        factor = int(factor)
+        if factor < 1:
+            raise ValueError(f"factor: must be >= 1, got {factor}")
+        sizes = rays.cameras.sizes
+        if factor > int(sizes.min()):
+            h, w = (int(x) for x in sizes[int(sizes.min(1).values.argmin())])
+            raise ValueError(
+                f"factor: {factor} is more than the smallest view's {w}x{h} pixels of split "
+                f"{rays.name!r}"
+            )
+        self.rays, self.factor = rays, factor
+        self.blocks = torch.div(sizes, factor, rounding_mode="floor")  # (V, 2) rows, columns
+        counts = self.blocks[:, 0] * self.blocks[:, 1]
+        self.offsets = torch.cat((counts.new_zeros(1), counts.cumsum(0)))
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    @property
+    def device(self) -> torch.device:
+        return self.rays.device
+
+    @property
+    def has_targets(self) -> bool:
+        return self.rays.has_targets
+
+    def any_observed(self) -> bool:
+        return self.rays.any_observed()
+
+    def index(self, idx: torch.Tensor | slice, targets: bool = True) -> RayBundle:
+        """The block rays (and, with ``targets``, their box-filtered targets and masks) at
+        flat block indices ``idx`` (an ``(N,)`` integer tensor or a slice)."""
+        n_all, f = len(self), self.factor
+        if isinstance(idx, slice):
+            idx = torch.arange(n_all)[idx]
+        idx = idx.to(device=self.device, dtype=torch.int64)
+        if idx.numel() and not (0 <= int(idx.min()) and int(idx.max()) < n_all):
+            raise IndexError(
+                f"split {self.rays.name!r} at 1/{f}: block indices must be in [0, {n_all}), "
+                f"got {int(idx.min())} … {int(idx.max())}"
+            )
+        offsets, blocks = self.offsets.to(self.device), self.blocks.to(self.device)
+        view = torch.searchsorted(offsets, idx, right=True) - 1
+        local = idx - offsets[view]
+        block_row = torch.div(local, blocks[view, 1], rounding_mode="floor")
+        block_col = local % blocks[view, 1]
+        cameras = self.rays.cameras
+        centre = 0.5 * (f - 1)
+        origins, d, frames = pixel_rays(
+            cameras.c2w[view],
+            cameras.intrinsics[view],
+            (f * block_row).to(torch.float64) + centre,
+            (f * block_col).to(torch.float64) + centre,
+        )
+        dtype = self.rays.dtype
+        stokes = mask = None
+        if targets and self.has_targets:
+            stokes, mask = self._targets(view, block_row, block_col)
+        return RayBundle(origins.to(dtype), d.to(dtype), frames.to(dtype), stokes, mask)
+
+    def _targets(
+        self, view: torch.Tensor, block_row: torch.Tensor, block_col: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """``(N, C, 4)`` the mean of each block's f² pixels' targets, ``(N, C, 4)`` bool
+        observed where all of them are (None when the split has no masks)."""
+        f, n = self.factor, view.shape[0]
+        step = torch.arange(f, device=self.device)
+        rows = (f * block_row)[:, None, None] + step[None, :, None]  # (N, f, 1)
+        cols = (f * block_col)[:, None, None] + step[None, None, :]  # (N, 1, f)
+        rows, cols = (t.expand(n, f, f).reshape(-1) for t in (rows, cols))
+        views = view.repeat_interleave(f * f)
+        cameras = self.rays.cameras
+        width = cameras.sizes.to(self.device)[views, 1]
+        flat = cameras.offsets.to(self.device)[views] + rows * width + cols
+        stokes, mask = self.rays._targets(flat, views, rows, cols)
+        stokes = stokes.unflatten(0, (n, f * f))
+        if mask is None:
+            return stokes.mean(1), None
+        mask = mask.unflatten(0, (n, f * f))
+        zero = torch.zeros((), dtype=stokes.dtype, device=stokes.device)
+        # unobserved pixels may hold anything (NaN): they do not enter the mean
+        mean = torch.where(mask, stokes, zero).sum(1) / f**2
+        return mean, mask.all(1)

@@ -85,7 +85,7 @@ def _step(tr: Trainer) -> int:
     with record_function("forward"):
         pred, stats = tr.model(rays.origins, rays.directions, rays.camera_frames, True, tr.ray_gen)
     with record_function("loss"):
-        loss = tr.model.loss(pred, rays.target, rays.mask)
+        loss = tr.model.loss(pred, rays.target, rays.mask, stats)
     with record_function("backward"):
         tr.optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -126,5 +126,18 @@ class PlaneEncoding(nn.Module):
             out.append(looked.squeeze(-1).prod(0).t())
         return torch.cat(out, dim=-1).reshape(*lead, self.out_dim)
 
+    def total_variation(self) -> torch.Tensor:
+        """K-Planes' total variation of the planes (scalar), as nerfstudio's ``space_tv_loss``
+        (``nerfstudio/models/kplanes.py``): each plane's mean squared difference of
+        neighbouring nodes along its first axis plus that along its second, averaged over the
+        three planes and the levels. 0 for constant planes; it penalizes features that change
+        from node to node, the texture a field memorizes single rays with."""
+        total = self.planes[0].new_zeros(())
+        for plane in self.planes:  # (3, C, r, r): the three planes' means are alike in size
+            across = (plane[..., 1:, :] - plane[..., :-1, :]).pow(2).mean(dim=(1, 2, 3))
+            along = (plane[..., 1:] - plane[..., :-1]).pow(2).mean(dim=(1, 2, 3))
+            total = total + (across + along).sum()
+        return total / (3 * len(self.planes))
+
     def extra_repr(self) -> str:
         return f"resolutions={self.resolutions}, features={self.features}"

@@ -48,7 +48,7 @@ from nesp_s2l2.fields.mlp import BackgroundField, RadianceField
 from nesp_s2l2.model.callbacks import TrainingCallback, TrainingCallbackLocation
 from nesp_s2l2.model.config import ModelConfig, SamplerConfig
 from nesp_s2l2.render.samplers import OccupancyGrid, sample_rays, sample_rays_unbounded
-from nesp_s2l2.render.volume import render_weights, transmittance_before
+from nesp_s2l2.render.volume import distortion, render_weights, transmittance_before
 
 __all__ = ["PolarRadianceModel", "padded_box", "stokes_loss", "build_model"]
 
@@ -67,6 +67,7 @@ def stokes_loss(
     target: torch.Tensor,
     weights: torch.Tensor,
     mask: torch.Tensor | None = None,
+    per_ray: bool = False,
 ) -> torch.Tensor:
     """Weighted mean squared error of camera-frame Stokes vectors.
 
@@ -76,9 +77,12 @@ def stokes_loss(
         mask: optional ``(N, C, 4)`` bool, True where the target was observed; unobserved
             entries carry no loss and no gradient whatever their target value (NaN
             included), and the mean is over observed entries only (0 when there are none).
+        per_ray: each ray's own mean over its observed entries, ``(N,)`` (0 for a ray with
+            none), instead of the batch's scalar.
     """
     if mask is None:
-        return ((pred - target) ** 2 * weights).mean()
+        sq = (pred - target) ** 2 * weights
+        return sq.flatten(1).mean(1) if per_ray else sq.mean()
     if mask.shape != pred.shape or mask.dtype != torch.bool:
         raise ValueError(
             f"mask: expected a bool tensor shaped like pred {tuple(pred.shape)}, got "
@@ -86,7 +90,10 @@ def stokes_loss(
         )
     # where() on the difference, not on the square: its gradient never touches the target
     diff = torch.where(mask, pred - target, torch.zeros((), dtype=pred.dtype, device=pred.device))
-    return (diff**2 * weights).sum() / mask.sum().clamp_min(1)
+    sq = diff**2 * weights
+    if per_ray:
+        return sq.flatten(1).sum(1) / mask.flatten(1).sum(1).clamp_min(1)
+    return sq.sum() / mask.sum().clamp_min(1)
 
 
 class PolarRadianceModel(nn.Module):
@@ -99,6 +106,10 @@ class PolarRadianceModel(nn.Module):
         channels: colour channels C (1 for a spectral model).
         wavelengths_nm: a spectral model's training wavelengths (nm); None otherwise.
         loss_weights: the loss weight of s0, s1, s2, s3 (default: all 1).
+        distortion_weight: the weight of the distortion loss of the rays' weights
+            (:func:`nesp_s2l2.render.volume.distortion`, mean over the rays; 0: off).
+        plane_tv_weight: the weight of the planes' total variation
+            (:meth:`PlaneEncoding.total_variation`; needs ``model.encoding: planes``; 0: off).
     """
 
     def __init__(
@@ -109,6 +120,8 @@ class PolarRadianceModel(nn.Module):
         channels: int,
         wavelengths_nm: list[float] | None = None,
         loss_weights: list[float] | None = None,
+        distortion_weight: float = 0.0,
+        plane_tv_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.spectral = bool(model.spectral)
@@ -187,6 +200,18 @@ class PolarRadianceModel(nn.Module):
             raise ValueError(f"loss_weights: needs 4 weights (s0, s1, s2, s3), got {weights}")
         # not persistent: a run's weights come from its config, not from its checkpoint
         self.register_buffer("loss_weights", torch.tensor(weights), persistent=False)
+        if not distortion_weight >= 0 or not plane_tv_weight >= 0:
+            raise ValueError(
+                f"distortion_weight, plane_tv_weight: must be >= 0, got {distortion_weight}, "
+                f"{plane_tv_weight}"
+            )
+        if plane_tv_weight > 0 and not isinstance(self.field.pos_encoding, PlaneEncoding):
+            raise ValueError(
+                f"plane_tv_weight: {plane_tv_weight} needs a plane encoding "
+                "(model.encoding: planes)"
+            )
+        self.distortion_weight = float(distortion_weight)
+        self.plane_tv_weight = float(plane_tv_weight)
 
     @property
     def wavelength_range_nm(self) -> tuple[float, float] | None:
@@ -239,7 +264,9 @@ class PolarRadianceModel(nn.Module):
         wavelengths: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict]:
         """Composited head quantity ``(N, K)`` of rays ``(N, 3)``, and render statistics
-        (``samples``: network evaluations, ``opacity`` ``(N,)``). A spectral model takes
+        (``samples``: network evaluations, ``opacity`` ``(N,)``; while gradients are on and
+        the distortion loss is weighted, ``distortion`` ``(N,)``, each ray's
+        :func:`~nesp_s2l2.render.volume.distortion`). A spectral model takes
         ``wavelengths`` ``(N, m)`` nm and returns ``(N, m·K₁)`` (K₁ per wavelength,
         wavelength-major, like colour channels)."""
         n = origins.shape[0]
@@ -254,6 +281,8 @@ class PolarRadianceModel(nn.Module):
                 wavelengths.reshape(-1, 1),
             )
             stats["opacity"] = stats["opacity"].reshape(n, m).mean(-1)
+            if "distortion" in stats:
+                stats["distortion"] = stats["distortion"].reshape(n, m).mean(-1)
             return out.reshape(n, -1), stats
         z = -directions
         count = self.warmup_samples if self.warming_up else self.num_samples
@@ -288,6 +317,9 @@ class PolarRadianceModel(nn.Module):
         else:
             sigma, raw = self.field(samples.normalized, zs, sample_wl)
         weights, trans = render_weights(sigma, samples.deltas, ri, n)
+        stats = {"samples": len(samples), "opacity": 1.0 - trans}
+        if self.distortion_weight > 0 and torch.is_grad_enabled():
+            stats["distortion"] = distortion(weights, samples.spans, ri, n)
         if self.background is not None:
             # The background is each ray's last sample, weighted by the light that is left:
             # one packed compositing pass over the M samples and the N background values.
@@ -298,7 +330,7 @@ class PolarRadianceModel(nn.Module):
             ri = torch.cat((ri, torch.arange(n, device=ri.device)))
         # raw (M, outputs), or (M, m, outputs) spectral: composited wavelength-major
         out = self.head.composite(raw, zs, weights, ri, n)
-        return out, {"samples": len(samples), "opacity": 1.0 - trans}
+        return out, stats
 
     def forward(
         self,
@@ -346,10 +378,24 @@ class PolarRadianceModel(nn.Module):
         pred: torch.Tensor,
         target: torch.Tensor,
         mask: torch.Tensor | None = None,
+        stats: dict | None = None,
     ) -> torch.Tensor:
         """The training loss of a batch: :func:`stokes_loss` with the model's
-        ``loss_weights`` (shapes there)."""
-        return stokes_loss(pred, target, self.loss_weights, mask)
+        ``loss_weights`` (shapes there), plus the regularizers the model weights: the rays'
+        mean distortion (from ``stats``, the render statistics of ``pred``: needed when
+        ``distortion_weight`` > 0) and the planes' total variation."""
+        loss = stokes_loss(pred, target, self.loss_weights, mask)
+        if self.distortion_weight > 0:
+            if stats is None or "distortion" not in stats:
+                raise ValueError(
+                    "stats: the distortion loss is weighted (distortion_weight "
+                    f"{self.distortion_weight}) but the render statistics have no "
+                    "'distortion' (render with gradients on and pass forward()'s stats)"
+                )
+            loss = loss + self.distortion_weight * stats["distortion"].mean()
+        if self.plane_tv_weight > 0:
+            loss = loss + self.plane_tv_weight * self.field.pos_encoding.total_variation()
+        return loss
 
     def before_train_step(self, step: int, generator: torch.Generator | None = None) -> None:
         """Called before training step ``step`` (0-based): the occupancy grid's schedule
@@ -454,10 +500,13 @@ def build_model(
     channels: int,
     wavelengths_nm: list[float] | None = None,
     loss_weights: list[float] | None = None,
+    distortion_weight: float = 0.0,
+    plane_tv_weight: float = 0.0,
 ) -> PolarRadianceModel:
     """The model of a config over a dataset's ``(2, 3)`` scene box (grown by
     ``sampler.box_padding``), for ``channels`` colour channels (a spectral model: 1 channel
-    and its training ``wavelengths_nm``), with the loss weights of s0..s3."""
+    and its training ``wavelengths_nm``), with the loss weights of s0..s3 and the
+    regularizers' weights (:class:`PolarRadianceModel`)."""
     return PolarRadianceModel(
         model,
         sampler,
@@ -465,4 +514,6 @@ def build_model(
         channels,
         wavelengths_nm,
         loss_weights,
+        distortion_weight,
+        plane_tv_weight,
     )

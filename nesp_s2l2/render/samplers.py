@@ -73,6 +73,11 @@ class RaySamples:
         num_rays: N.
         aabb: ``(2, 3)`` the box of the box coordinates.
         contraction: ``"none"`` (bounded), ``"inf"`` or ``"l2"`` (:func:`contract`).
+        spans: ``(M, 2)`` each sample's bin on its ray's normalized sampling axis s ∈ [0, 1]
+            (start, end): the sampler's K bins per ray are each 1/K long on it (the bin index
+            ÷ K in the box; mip-NeRF 360's s-space, even in disparity, outside it). What the
+            distortion loss measures distances in (:func:`nesp_s2l2.render.volume.distortion`);
+            None where a sampler gives none.
 
     ``positions`` ``(M, 3)``: the world positions, computed from ``normalized`` on demand
     (through :func:`uncontract` for an unbounded scene).
@@ -84,6 +89,7 @@ class RaySamples:
     num_rays: int
     aabb: torch.Tensor
     contraction: str = "none"
+    spans: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.deltas.shape[0])
@@ -105,6 +111,7 @@ class RaySamples:
             self.num_rays,
             self.aabb,
             self.contraction,
+            None if self.spans is None else self.spans[keep],
         )
 
 
@@ -191,7 +198,8 @@ def sample_rays(
         generator: random generator for the jitter.
 
     Returns:
-        Packed :class:`RaySamples`; δ of each sample is its bin length.
+        Packed :class:`RaySamples`; δ of each sample is its bin length, its span its bin
+        ``[k, k + 1] / num_samples``.
     """
     if num_samples < 1:
         raise ValueError(f"num_samples: must be positive, got {num_samples}")
@@ -221,7 +229,8 @@ def sample_rays(
         d_box.index_select(0, ray_idx),
         t[:, None],
     )
-    return RaySamples(normalized, deltas, ray_idx, n, aabb)
+    spans = torch.stack((bin_idx, bin_idx + 1.0), -1) / num_samples
+    return RaySamples(normalized, deltas, ray_idx, n, aabb, spans=spans)
 
 
 def sample_rays_unbounded(
@@ -343,10 +352,11 @@ def sample_rays_unbounded(
     x = torch.addcmul(o.index_select(0, ray_idx), d.index_select(0, ray_idx), t[:, None])
     normalized = (0.5 * contract(x, contraction)).to(dtype)
     deltas = deltas.to(dtype)
-    if grid is not None:
-        keep = grid.occupied_at_field(normalized)
-        normalized, deltas, ray_idx = normalized[keep], deltas[keep], ray_idx[keep]
-    return RaySamples(normalized, deltas, ray_idx, n, aabb, contraction)
+    # each bin on the ray's s-axis [0, 1]: its S-interval from the origin's, ÷ the K bins
+    span_s = torch.stack((lower, upper), -1) - s_near[:, None, None]
+    spans = (span_s / count).reshape(-1, 2).index_select(0, flat).to(dtype)
+    samples = RaySamples(normalized, deltas, ray_idx, n, aabb, contraction, spans)
+    return samples if grid is None else samples.subset(grid.occupied_at_field(normalized))
 
 
 class OccupancyGrid(nn.Module):

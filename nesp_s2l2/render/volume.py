@@ -8,13 +8,22 @@ and interval lengths δ:
 
 and the ray's remaining transmittance after its last sample is T_N = exp(−Σ_j σ_j δ_j) — the
 weight of whatever lies behind (the background). Σ_i w_i + T_N = 1 exactly.
+
+:func:`distortion` is mip-NeRF 360's distortion loss of the weights along each ray (eq. 15 of
+Barron et al. 2022), in O(M) with segmented cumulative sums (their eq. 16's form).
 """
 
 from __future__ import annotations
 
 import torch
 
-__all__ = ["render_weights", "render_weights_dense", "transmittance_before", "accumulate"]
+__all__ = [
+    "render_weights",
+    "render_weights_dense",
+    "transmittance_before",
+    "accumulate",
+    "distortion",
+]
 
 
 def _check_packed(sigmas, deltas, ray_indices) -> None:
@@ -26,12 +35,13 @@ def _check_packed(sigmas, deltas, ray_indices) -> None:
 
 
 def _depth_before(tau: torch.Tensor, ray_indices: torch.Tensor, num_rays: int) -> torch.Tensor:
-    """Σ_{j<i} τ_j within each ray, as a float64 segmented exclusive cumulative sum ``(M,)``."""
+    """Σ_{j<i} τ_j within each ray, as a float64 segmented exclusive cumulative sum ``(M,)``
+    (``tau`` ``(M,)`` or ``(M, K)``: K sums at once)."""
     csum = torch.cumsum(tau.double(), 0)
     exclusive = csum - tau.double()
     counts = torch.bincount(ray_indices, minlength=num_rays)
     starts = torch.cumsum(counts, 0) - counts  # first sample of each ray (or M)
-    first = exclusive[starts.clamp(max=tau.numel() - 1)]
+    first = exclusive[starts.clamp(max=tau.shape[0] - 1)]
     return exclusive - first[ray_indices]
 
 
@@ -90,3 +100,34 @@ def accumulate(
     """Σ_i w_i v_i per ray: ``values (M, K)``, ``weights (M,)`` → ``(N, K)``."""
     out = values.new_zeros((num_rays, values.shape[-1]))
     return out.index_add(0, ray_indices, weights.unsqueeze(-1) * values)
+
+
+def distortion(
+    weights: torch.Tensor, spans: torch.Tensor, ray_indices: torch.Tensor, num_rays: int
+) -> torch.Tensor:
+    """mip-NeRF 360's distortion loss of each ray ``(N,)`` (layout as :func:`render_weights`):
+
+        L = Σ_i Σ_j w_i w_j |m_i − m_j| + ⅓ Σ_i w_i² (e_i − b_i),
+
+    the bins [b_i, e_i] (``spans`` ``(M, 2)``, on the ray's normalized axis s, in order along
+    the ray and not overlapping), their midpoints m_i, the weights w_i ``(M,)``. It is the
+    weights' spread along the ray: small when they gather in one short stretch (a surface),
+    large for a fog spread along it. The double sum is 2 Σ_i w_i (m_i W_i − (wm)_i), with
+    W_i, (wm)_i the exclusive cumulative sums of w and w·m within the ray, so it costs O(M);
+    float64 sums. 0 for rays without samples. Differentiable in the weights."""
+    if spans.shape != (*weights.shape, 2) or weights.dim() != 1:
+        raise ValueError(
+            f"weights, spans: expected (M,) and (M, 2), got {tuple(weights.shape)} and "
+            f"{tuple(spans.shape)}"
+        )
+    _check_packed(weights, weights, ray_indices)
+    out = torch.zeros(num_rays, dtype=torch.float64, device=weights.device)
+    if weights.numel() == 0:
+        return out.to(weights.dtype)
+    w = weights.double()
+    begin, end = spans.double().unbind(-1)
+    mid = 0.5 * (begin + end)
+    before = _depth_before(torch.stack((w, w * mid), -1), ray_indices, num_rays)  # (M, 2)
+    inter = 2.0 * w * (mid * before[:, 0] - before[:, 1])
+    intra = w * w * (end - begin) / 3.0
+    return out.index_add(0, ray_indices, inter + intra).to(weights.dtype)

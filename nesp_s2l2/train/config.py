@@ -39,6 +39,7 @@ __all__ = [
 ]
 
 LR_SCHEDULES = ("exponential", "cosine")
+BudgetShare = Annotated[float, Field(gt=0, lt=1)]  # a share of the training budget, in (0, 1)
 
 
 class TrainConfig(Schema):
@@ -56,6 +57,23 @@ class TrainConfig(Schema):
     lr_warmup_steps: int = Field(0, ge=0)  # linear ramp from lr/100 to lr (0: none)
     # Loss weights of s0, s1, s2, s3
     loss_weights: Annotated[list[float], Field(min_length=4, max_length=4)] = [1.0, 1.0, 1.0, 1.0]
+    # Regularizers added to the loss (0: off). distortion_weight: mip-NeRF 360's distortion
+    # loss of each ray's weights (their spread along the ray's s-axis, render/volume.py
+    # distortion), mean over the rays: it gathers a fog into surfaces. plane_tv_weight:
+    # K-Planes' total variation of the planes (model.encoding: planes only)
+    distortion_weight: float = Field(0.0, ge=0)
+    plane_tv_weight: float = Field(0.0, ge=0)
+    # Coarse-to-fine: [[f, until], ...] trains on the views box-filtered over f x f pixel
+    # blocks (one ray through each block's centre, data/rays.py DownscaledRays) until that
+    # share of the budget (steps or seconds, whichever is further), then on the next stage;
+    # factors descending (> 1), shares ascending in (0, 1); full resolution after the last.
+    # []: full resolution throughout
+    coarse_to_fine: list[tuple[Annotated[int, Field(gt=1)], BudgetShare]] = []
+    # Error-driven rays: this share of each full-resolution batch is drawn from tiles of
+    # error_tile x error_tile pixels with probability by their running loss (data/batches.py
+    # ErrorTiles), the rest uniformly; the loss is not reweighted. 0: all uniform
+    error_sampling: float = Field(0.0, ge=0, le=1)
+    error_tile: int = Field(16, gt=0)
     seed: int = 0
     device: str = Field("auto", pattern=r"^(auto|cpu|cuda(:\d+)?)$")  # auto: CUDA when present
     threads: int | None = Field(None, gt=0)  # torch CPU threads (None: torch's default)
@@ -70,6 +88,18 @@ class TrainConfig(Schema):
     # Optimizer steps after which the model is saved to <run_dir>/snapshots/ (quality-vs-steps
     # curves of a step budget, nesp_s2l2.experiments.seam_steps); ascending
     snapshot_steps: list[Annotated[int, Field(gt=0)]] = []
+
+    @model_validator(mode="after")
+    def _coarse_to_fine_descends(self) -> TrainConfig:
+        stages = self.coarse_to_fine
+        for (f0, u0), (f1, u1) in zip(stages, stages[1:], strict=False):
+            if not (f1 < f0 and u1 > u0):
+                why = (
+                    f"stages must have descending factors and ascending shares, got "
+                    f"{[list(s) for s in stages]}"
+                )
+                raise config_problem("coarse_to_fine", why)
+        return self
 
     @model_validator(mode="after")
     def _snapshots_ascend(self) -> TrainConfig:
@@ -99,6 +129,16 @@ class ExperimentConfig(Schema):
     sampler: SamplerConfig = SamplerConfig()
     train: TrainConfig = TrainConfig()
     eval: EvalConfig = EvalConfig()
+
+    @model_validator(mode="after")
+    def _plane_tv_needs_planes(self) -> ExperimentConfig:
+        if self.train.plane_tv_weight > 0 and self.model.encoding != "planes":
+            why = (
+                f"{self.train.plane_tv_weight} needs model.encoding: planes (the positional "
+                f"encoding, here {self.model.encoding!r}, has no planes)"
+            )
+            raise config_problem("train.plane_tv_weight", why)
+        return self
 
     @model_validator(mode="after")
     def _bands_need_a_spectral_model(self) -> ExperimentConfig:

@@ -21,7 +21,8 @@ def model_of(
 ) -> PolarRadianceModel:
     """The (untrained) model of an experiment config over a dataset's scene box (a spectral
     model: 1 channel and its training ``wavelengths_nm``), with the loss weights
-    ``train.loss_weights``."""
+    ``train.loss_weights`` and the regularizers' ``train.distortion_weight`` and
+    ``train.plane_tv_weight``."""
     return build_model(
         config.model,
         config.sampler,
@@ -29,6 +30,8 @@ def model_of(
         channels,
         wavelengths_nm,
         loss_weights=config.train.loss_weights,
+        distortion_weight=config.train.distortion_weight,
+        plane_tv_weight=config.train.plane_tv_weight,
     )
 
 

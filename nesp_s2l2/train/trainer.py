@@ -48,7 +48,7 @@ from nesp_s2l2.data.rays import SplitRays
 from nesp_s2l2.data.spectral import band_indices, select_bands
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.io.atomic import write_json_atomic
-from nesp_s2l2.model import TrainingCallbackLocation, adam
+from nesp_s2l2.model import TrainingCallbackLocation, adam, stokes_loss
 from nesp_s2l2.train.callbacks import Measurement
 from nesp_s2l2.train.checkpoints import (
     checkpoint_path,
@@ -152,6 +152,8 @@ class Trainer:
             band_nm=lam,
             bands_per_ray=config.train.bands_per_ray,
             split=config.data.train_split,
+            error_share=config.train.error_sampling,
+            error_tile=config.train.error_tile,
         )
         self.step = 0
         self.elapsed = 0.0  # training seconds so far (all sessions), evaluation excluded
@@ -189,6 +191,9 @@ class Trainer:
             "wavelengths_nm": self.train_wavelengths if self.spectral else None,
             "scene_bbox": torch.as_tensor(self.dataset.scene_bbox).cpu(),
             "world_size": self.world_size,
+            "error_tiles": None
+            if self.batcher.error_tiles is None
+            else self.batcher.error_tiles.state_dict(),
         }
 
     def save(self) -> None:
@@ -215,6 +220,8 @@ class Trainer:
         if self.world_size == int(state.get("world_size", 1)):
             self.ray_gen.set_state(state["ray_gen"].cpu())
         self.grid_gen.set_state(state["grid_gen"].cpu())
+        if self.batcher.error_tiles is not None and state.get("error_tiles") is not None:
+            self.batcher.error_tiles.load_state_dict(state["error_tiles"])
 
     # ---------------------------------------------------------------- training
     def _log(self, record: dict) -> None:
@@ -238,10 +245,18 @@ class Trainer:
             p = max(p, self.elapsed / self.config.train.max_seconds)
         return p
 
+    def resolution_factor(self) -> int:
+        """The coarse-to-fine stage's factor f at the budget's current share
+        (:meth:`progress`): the first stage of ``train.coarse_to_fine`` whose share is not
+        yet reached, else 1 (full resolution)."""
+        p = self.progress()
+        return next((f for f, until in self.config.train.coarse_to_fine if p < until), 1)
+
     def train_step(self) -> float:
         """One optimizer step on the batcher's next batch (this rank's share of
-        ``train.batch_rays``); returns the loss. The caller runs the callbacks before it."""
-        batch = self.batcher.next_train(self.step)
+        ``train.batch_rays``, at the coarse-to-fine stage's resolution); returns the loss. The
+        caller runs the callbacks before it."""
+        batch = self.batcher.next_train(self.step, self.resolution_factor())
         net = self.ddp if self.ddp is not None else self.model
         pred, stats = net(
             batch.origins,
@@ -251,7 +266,10 @@ class Trainer:
             self.batcher.generator,
             batch.wavelengths,
         )
-        loss = self.model.loss(pred, batch.target, batch.mask)
+        loss = self.model.loss(pred, batch.target, batch.mask, stats)
+        if self.batcher.error_tiles is not None:  # each ray's own loss, for the error tiles
+            weights, target = self.model.loss_weights, batch.target
+            self.batcher.observe(stokes_loss(pred.detach(), target, weights, batch.mask, True))
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         lr = lr_at(self.config, self.progress(), self.step)

@@ -1,8 +1,11 @@
 """Rays made on demand (:class:`SplitRays`): the same bits as the precomputed ones, the same
-batches from the same seed, compact masks, and the memory the dataset → batches path takes."""
+batches from the same seed, compact masks, and the memory the dataset → batches path takes;
+the split at a coarser resolution (:class:`DownscaledRays`) against a smaller camera and an
+average pool."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -11,6 +14,7 @@ import torch
 from nesp_s2l2.data.batches import RayBatcher
 from nesp_s2l2.data.poses import look_at
 from nesp_s2l2.data.rays import (
+    DownscaledRays,
     SplitRays,
     intrinsics_vector,
     pixel_directions,
@@ -304,3 +308,71 @@ def _dataset_to_batches(grows_by_at_most: float, overhead_mib: float) -> None:
     assert len(rays) == views * h * w and batch.target.shape == (4096, 3, 4)
     bound = grows_by_at_most * image_bytes + overhead_mib * 2**20
     assert grown <= bound, f"grew {grown / 2**20:.1f} MiB, bound {bound / 2**20:.1f} MiB"
+
+
+@pytest.mark.parametrize("factor", [2, 3])
+def test_downscaled_rays_are_a_smaller_cameras_rays_through_box_filtered_images(factor):
+    """At 1/f, a view's block (r, c) is pixel (r, c) of the same camera with f-times smaller
+    intrinsics (focal lengths and principal point ÷ f, the lens unchanged: the normalized
+    coordinates of the block centre f·(c + ½) are those of the small pixel's c + ½), and its
+    target is the f × f average pool of the image, observed where the whole block is."""
+    views = _views()
+    coarse = DownscaledRays(SplitRays(views, torch.float64), factor)
+    got = coarse.index(slice(None))
+    start = 0
+    for v in views:
+        h, w = v.height // factor, v.width // factor
+        i = v.camera_intrinsics()
+        small = View(
+            v.name,
+            v.c2w,
+            w,
+            h,
+            0.9,
+            None,
+            dataclasses.replace(
+                i, fl_x=i.fl_x / factor, fl_y=i.fl_y / factor, cx=i.cx / factor, cy=i.cy / factor
+            ),
+        )
+        ref = view_rays(small, torch.float64)
+        part = slice(start, start + h * w)
+        start += h * w
+        for a, b in ((got.origins, ref.origins), (got.directions, ref.directions)):
+            torch.testing.assert_close(a[part], b, rtol=0, atol=1e-12)
+        torch.testing.assert_close(got.camera_frames[part], ref.camera_frames, rtol=0, atol=1e-12)
+        image = v.stokes.double().flatten(2).permute(2, 0, 1)  # (C·4, H, W)
+        pooled = torch.nn.functional.avg_pool2d(image, factor).permute(1, 2, 0)
+        expect = pooled.reshape(h * w, -1, 4)
+        if v.mask is None:
+            torch.testing.assert_close(got.stokes[part], expect.to(got.stokes.dtype))
+            assert got.mask is None or bool(got.mask[part].all())
+        else:
+            m = v.mask.flatten(2).permute(2, 0, 1).double()
+            whole = -torch.nn.functional.max_pool2d(-m, factor)  # 1 where all f² are observed
+            block_mask = whole.permute(1, 2, 0).reshape(h * w, -1, 4) > 0.5
+            assert torch.equal(got.mask[part], block_mask) and bool(block_mask.any())
+            torch.testing.assert_close(got.stokes[part][block_mask], expect[block_mask])
+    assert start == len(coarse)
+    one = DownscaledRays(SplitRays(views, torch.float64), 1).index(torch.arange(20))
+    full = SplitRays(views, torch.float64).index(torch.arange(20))
+    assert torch.equal(one.directions, full.directions) and torch.equal(one.stokes, full.stokes)
+    with pytest.raises(ValueError, match="factor: 6 is more than the smallest view's 5x6 pixels"):
+        DownscaledRays(SplitRays(views), 6)
+    with pytest.raises(IndexError, match=r"at 1/2: block indices must be in \[0, "):
+        DownscaledRays(SplitRays(views), 2).index(torch.tensor([10**6]))
+
+
+def test_batches_at_a_coarser_resolution_come_from_the_downscaled_rays():
+    views = _views()
+    rays = SplitRays(views)
+    batcher = RayBatcher(rays, 64, torch.Generator().manual_seed(3))
+    batch = batcher.next_train(0, factor=2)
+    coarse = DownscaledRays(rays, 2)
+    idx = torch.randint(len(coarse), (64,), generator=torch.Generator().manual_seed(3))
+    expect = coarse.index(idx)
+    assert torch.equal(batch.directions, expect.directions)
+    assert torch.equal(batch.target, expect.stokes)
+    assert batcher.source(2) is batcher.source(2)  # made once
+    bundle = RayBatcher(split_rays(_dataset(views), "train"), 8, torch.Generator())
+    with pytest.raises(ValueError, match="factor 2: coarse-to-fine draws need the split's"):
+        bundle.next_train(0, factor=2)

@@ -101,3 +101,28 @@ def test_the_planes_get_their_own_learning_rate_group():
     assert sorted(every) == sorted(id(p) for p in model.parameters())  # each once
     plain = build_model(ModelConfig(), SamplerConfig(), box, 3).optimizer_groups()
     assert len(plain) == 1 and plain[0]["lr_scale"] == 1.0
+
+
+def test_total_variation_of_planar_features_is_their_squared_slope_per_node():
+    """Planes holding a + b·u + c·v on nodes h = 2 / (r − 1) apart change by b·h from node to
+    node along u and by c·h along v: the total variation is the mean over the levels, planes
+    and features of (b² + c²)·h², 0 for constant planes, and training on it alone flattens
+    the planes."""
+    enc = PlaneEncoding((3, 9), features=2)
+    coeffs = torch.randn(3, 2, 4, generator=torch.Generator().manual_seed(2))
+    coeffs[..., 3] = 0.0  # no u·v term: the slopes are the same on every row
+    _bilinear_planes(enc, coeffs)
+    slopes = (coeffs[..., 1] ** 2 + coeffs[..., 2] ** 2).mean()
+    expect = slopes * ((2 / 2) ** 2 + (2 / 8) ** 2) / 2
+    torch.testing.assert_close(enc.total_variation(), expect)
+    coeffs[..., 1:] = 0.0
+    _bilinear_planes(enc, coeffs)
+    assert float(enc.total_variation().detach()) == 0.0
+    rough = PlaneEncoding((8,), features=3)
+    before = float(rough.total_variation().detach())
+    opt = torch.optim.Adam(rough.parameters(), lr=0.02)
+    for _ in range(50):
+        opt.zero_grad()
+        rough.total_variation().backward()
+        opt.step()
+    assert float(rough.total_variation().detach()) < before / 10

@@ -185,3 +185,74 @@ def test_the_unbounded_pipeline_trains_a_few_steps_without_nan(contraction):
     with torch.no_grad():
         pred, stats = model(o, d, frames)  # rendering: bin centres, the grid in use
     assert bool(torch.isfinite(pred).all()) and bool((stats["opacity"] <= 1).all())
+
+
+def _trained_distortion(weight: float) -> tuple[float, float]:
+    """The tiny unbounded pipeline trained 25 steps from one initial state with the distortion
+    loss at ``weight``: (the mean distortion of its rays after, the loss's distortion term
+    at the first step divided by its weight, or 0)."""
+    torch.manual_seed(0)
+    sampler = SamplerConfig(contraction="inf", num_samples=16, outer_samples=16, occupancy=False)
+    model = build_model(
+        ModelConfig(width=16, depth=2, skip=None, view_width=16, density_bias=0.0),
+        sampler,
+        BOX,
+        3,
+        distortion_weight=weight,
+    )
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    gen = torch.Generator().manual_seed(1)
+    o, d, frames = _rays(128, 4)
+    target = torch.rand(128, 3, 4, generator=gen) * torch.tensor([1.0, 0.2, 0.2, 0.05])
+    first = 0.0
+    for step in range(25):
+        pred, stats = model(o, d, frames, True, torch.Generator().manual_seed(step))
+        loss = model.loss(pred, target, stats=stats)
+        if step == 0 and weight > 0:
+            data_term = ((pred - target) ** 2).mean()
+            first = float((loss - data_term).detach()) / weight
+            torch.testing.assert_close(
+                loss - data_term, weight * stats["distortion"].mean(), rtol=1e-6, atol=0
+            )
+            assert stats["distortion"].shape == (128,) and bool((stats["distortion"] >= 0).all())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.distortion_weight = 1.0  # so that the render statistics report it, for both
+    pred, stats = model(o, d, frames, True, torch.Generator().manual_seed(99))
+    return float(stats["distortion"].detach().mean()), first
+
+
+def test_the_distortion_loss_is_added_with_its_weight_and_gathers_the_weights():
+    spread_plain, _ = _trained_distortion(0.0)
+    spread_regular, first = _trained_distortion(1.0)
+    assert first > 0.0
+    # the same start, the same rays: the weighted loss gathers each ray's weights into one
+    # bin (of 32 on the ray's axis: one bin's own spread is (1/32) / 3), the plain one not
+    assert spread_regular < 0.7 * spread_plain
+    assert spread_regular == pytest.approx(1 / 96, rel=1e-3)
+    model = build_model(TINY, SamplerConfig(), BOX, 3, distortion_weight=0.1)
+    o, d, frames = _rays(8)
+    pred, stats = model(o, d, frames, True, torch.Generator())
+    with pytest.raises(ValueError, match="render statistics have no 'distortion'"):
+        model.loss(pred, torch.zeros_like(pred))
+    with torch.no_grad():  # rendering computes no distortion
+        assert "distortion" not in model(o, d, frames)[1]
+
+
+def test_plane_total_variation_needs_planes_and_is_added_with_its_weight():
+    with pytest.raises(ValueError, match=r"train\.plane_tv_weight: 0\.1 needs model\.encoding"):
+        config_from_dict({"train": {"plane_tv_weight": 0.1}})
+    config_from_dict({"model": {"encoding": "planes"}, "train": {"plane_tv_weight": 0.1}})
+    with pytest.raises(ValueError, match="plane_tv_weight: 0.1 needs a plane encoding"):
+        build_model(TINY, SamplerConfig(), BOX, 3, plane_tv_weight=0.1)
+    planes = TINY.model_copy(update={"encoding": "planes", "plane_resolutions": [4, 8]})
+    model = build_model(planes, SamplerConfig(), BOX, 3, plane_tv_weight=0.5)
+    o, d, frames = _rays(8)
+    pred, stats = model(o, d, frames, True, torch.Generator())
+    target = torch.zeros_like(pred)
+    tv = model.field.pos_encoding.total_variation()
+    assert float(tv.detach()) > 0
+    torch.testing.assert_close(
+        model.loss(pred, target, stats=stats), (pred**2).mean() + 0.5 * tv, rtol=1e-6, atol=0
+    )

@@ -303,3 +303,48 @@ def test_near_drops_exactly_the_samples_closer_than_it_and_nothing_else():
     assert torch.equal(cut.ray_indices, full.ray_indices[keep])
     with pytest.raises(ValueError, match="near: must be a finite distance >= 0"):
         sample_rays_unbounded(o, d, box, 32, 32, 1e3, "inf", near=-1.0)
+
+
+def test_unbounded_spans_are_the_bins_on_the_rays_s_axis():
+    """Each sample's span is its bin of S (the sampler's coordinate) from the ray's origin,
+    ÷ the K bins per ray. On a ray along −x from x = 5 through the unit box with 32 + 32
+    bins (a = b = 16), S(t) = −16·δ/(1 + δ) in front of the box (δ = 4 − t), 16·(t − 4)
+    across it and 32 + 16·δ/(1 + δ) behind it (δ = t − 6), and S(0) = −12.8: the rendering
+    samples (no jitter) sit at their spans' midpoints m = (S(t) + 12.8) / 64."""
+    o = torch.tensor([[5.0, 0.1, 0.2]], dtype=torch.float64)
+    d = torch.tensor([[-1.0, 0.0, 0.0]], dtype=torch.float64)
+    s = sample_rays_unbounded(o, d, UNIT.double(), 32, 32, 1e4, "inf", jitter=False)
+    t = 5.0 - s.positions[:, 0]
+    front, behind = (4.0 - t).clamp_min(0.0), (t - 6.0).clamp_min(0.0)
+    big_s = torch.where(
+        t < 4.0,
+        -16.0 * front / (1.0 + front),
+        torch.where(t > 6.0, 32.0 + 16.0 * behind / (1.0 + behind), 16.0 * (t - 4.0)),
+    )
+    torch.testing.assert_close(s.spans.mean(-1), (big_s + 12.8) / 64.0, rtol=0, atol=1e-9)
+    # on random rays, with jitter: the spans tile each ray's axis from 0 in bins of 1/K (the
+    # last one cut at far), in order; a near plane and a grid keep the kept samples' spans
+    o, d = _rays(300, 7)
+    for order in ("inf", "l2"):
+        full = sample_rays_unbounded(o, d, UNIT, 24, 40, 1e3, order, generator=torch.Generator())
+        first = torch.ones(len(full), dtype=torch.bool)
+        first[1:] = full.ray_indices[1:] != full.ray_indices[:-1]
+        assert bool((full.spans[first, 0] == 0).all())
+        torch.testing.assert_close(full.spans[1:, 0][~first[1:]], full.spans[:-1, 1][~first[1:]])
+        lengths = full.spans[:, 1] - full.spans[:, 0]
+        last = torch.ones_like(first)
+        last[:-1] = first[1:]
+        torch.testing.assert_close(lengths[~last], torch.full_like(lengths[~last], 1 / 64))
+        assert bool((lengths[last] > 0).all() and (lengths[last] <= 1 / 64 + 1e-6).all())
+    full = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False)
+    cut = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False, near=1.5)
+    t_full = ((full.positions - o[full.ray_indices]) * d[full.ray_indices]).sum(-1)
+    torch.testing.assert_close(cut.spans, full.spans[t_full >= 1.5])
+    grid = OccupancyGrid(UNIT, 8, contraction="inf")
+    inside = full.normalized.abs().amax(-1) < 0.5  # the box: contracted ÷ 2 within 1/2
+    grid.occupied.zero_()
+    grid.occupied[grid.field_cell_index(full.normalized[inside])] = True
+    kept = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", grid, jitter=False)
+    occupied = grid.occupied_at_field(full.normalized)
+    assert 0 < len(kept) == int(occupied.sum()) < len(full)
+    torch.testing.assert_close(kept.spans, full.spans[occupied])

@@ -1,5 +1,6 @@
 """Volume rendering: weights and transmittance against hand-computed values and a dense
-reference; ray/box intersection; stratified + occupancy-grid sampling."""
+reference; ray/box intersection; stratified + occupancy-grid sampling; the distortion loss
+against its integral definition."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import torch
 from nesp_s2l2.render import (
     OccupancyGrid,
     accumulate,
+    distortion,
     ray_aabb,
     render_weights,
     render_weights_dense,
@@ -253,3 +255,81 @@ def test_occupancy_grid_schedule_updates_at_warmup_plus_multiples_of_every():
     assert grid.occupied_fraction == 0.0  # the zero density was estimated everywhere
     with pytest.raises(ValueError, match="update_every: must be positive, got 0"):
         OccupancyGrid(box, update_every=0)
+
+
+def _distortion_by_definition(w: torch.Tensor, spans: torch.Tensor) -> float:
+    """mip-NeRF 360's eq. 15 for one ray's step-function weights, by its integral: the
+    weights spread evenly over their bins (density w_i / l_i on [b_i, e_i]), ∫∫ |u − v| of
+    that density with itself, by the midpoint rule on 1000 cells per bin (an oracle that
+    knows nothing of the closed form; its error is 1e-6 of each bin's own part)."""
+    cells = 1000
+    points, masses = [], []
+    for wi, (b, e) in zip(w.tolist(), spans.tolist(), strict=True):
+        edges = torch.linspace(b, e, cells + 1, dtype=torch.float64)
+        points.append(0.5 * (edges[1:] + edges[:-1]))
+        masses.append(torch.full((cells,), wi / cells, dtype=torch.float64))
+    u, m = torch.cat(points), torch.cat(masses)
+    return float((m[:, None] * m[None, :] * (u[:, None] - u[None, :]).abs()).sum())
+
+
+def test_distortion_is_the_double_integral_of_the_weights_spread():
+    gen = torch.Generator().manual_seed(3)
+    counts = [3, 0, 5, 1]  # ray 1 has no samples
+    ray_indices = torch.repeat_interleave(torch.arange(4), torch.tensor(counts))
+    w = torch.rand(sum(counts), generator=gen, dtype=torch.float64) * 0.5
+    spans = []
+    for c in counts:  # non-overlapping bins with gaps between them (samples the grid dropped)
+        edges = torch.sort(torch.rand(2 * c, generator=gen, dtype=torch.float64)).values
+        spans.append(edges.reshape(c, 2))
+    spans = torch.cat(spans)
+    got = distortion(w, spans, ray_indices, 4)
+    for r in range(4):
+        sel = ray_indices == r
+        expect = _distortion_by_definition(w[sel], spans[sel]) if counts[r] else 0.0
+        assert float(got[r]) == pytest.approx(expect, rel=1e-5, abs=1e-12)
+    # One bin of length l holding all the weight: its own spread only, l / 3
+    one = distortion(torch.ones(1), torch.tensor([[0.2, 0.5]]), torch.zeros(1, dtype=torch.long), 1)
+    assert float(one) == pytest.approx(0.1, rel=1e-6)
+    # Two thin bins of weight ½ each at distance D: w w |D| counted twice, (½)(½)·2D = D/2
+    two = torch.tensor([[0.1, 0.1 + 1e-9], [0.7, 0.7 + 1e-9]])
+    d = distortion(torch.full((2,), 0.5), two, torch.zeros(2, dtype=torch.long), 1)
+    assert float(d) == pytest.approx(0.3, rel=1e-6)
+
+
+def test_distortion_falls_as_the_weights_gather_and_its_gradient_says_so():
+    k = 16
+    spans = torch.stack((torch.arange(k) / k, (torch.arange(k) + 1.0) / k), -1)
+    ri = torch.zeros(k, dtype=torch.long)
+    fog = torch.full((k,), 0.9 / k, requires_grad=True)  # the same opacity spread along
+    surface = torch.zeros(k)
+    surface[7] = 0.9  # ... or in one bin
+    spread = distortion(fog, spans, ri, 1)
+    assert float(distortion(surface, spans, ri, 1)) < float(spread.detach()) / 10
+    spread.sum().backward()
+    # moving weight from the ends towards the middle lowers it: the gradient is largest at
+    # the ends, smallest in the middle, and symmetric
+    g = fog.grad
+    assert float(g[0]) > float(g[k // 2]) and float(g[-1]) > float(g[k // 2 - 1])
+    torch.testing.assert_close(g, g.flip(0))
+    with pytest.raises(ValueError, match=r"expected \(M,\) and \(M, 2\)"):
+        distortion(fog.detach(), spans[:, :1], ri, 1)
+
+
+def test_sample_spans_are_each_samples_bin_on_the_rays_axis():
+    box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    o = torch.tensor([[-3.0, 0.2, 0.1], [-3.0, 2.0, 0.0], [0.0, -3.0, 0.3]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    s = sample_rays(o, d, box, 16, jitter=True, generator=torch.Generator().manual_seed(0))
+    assert s.spans.shape == (len(s), 2)
+    # bin k of the ray's chord is [k, k + 1] / 16: found from where the sample lies
+    t = ((s.positions - o[s.ray_indices]) * d[s.ray_indices]).sum(-1)
+    k = torch.floor((t - 2.0) / 2.0 * 16)  # both hitting rays enter at t = 2, chord 2
+    torch.testing.assert_close(s.spans, torch.stack((k, k + 1), -1) / 16)
+    # a grid that keeps the half x < 0 only: the kept samples keep their own bins
+    grid = OccupancyGrid(box, 4, 0.01, 0.3)
+    front = s.positions[:, 0] < 0
+    grid.occupied.zero_()
+    grid.occupied[grid.cell_index(s.positions[front])] = True
+    kept = sample_rays(o, d, box, 16, grid, True, torch.Generator().manual_seed(0))
+    assert len(kept) == int(front.sum()) == 8
+    torch.testing.assert_close(kept.spans, s.spans[front])
