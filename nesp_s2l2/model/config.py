@@ -26,7 +26,7 @@ class ModelConfig(Schema):
     # The position's encoding. positional: NeRF's sin/cos of pos_frequencies. planes:
     # multi-resolution factorized planes (K-Planes; fields/encodings.py PlaneEncoding), learned
     # features at plane_lr_scale times the lr (as good as positional on the seam demo; on an
-    # unbounded capture they need regularizers not built yet: docs/real_capture.md)
+    # unbounded capture only coarse levels with train.plane_tv_weight: docs/real_capture.md)
     encoding: Literal[ENCODINGS] = "positional"
     pos_frequencies: int = Field(6, ge=0)  # positional-encoding frequencies L of position
     plane_resolutions: list[int] = [64, 128, 256, 512]  # planes: nodes per side, per level

@@ -801,8 +801,8 @@ MUTANTS: list[Mutant] = [
         "trainer",
         "a coarse-to-fine stage goes on at its own share of the budget",
         "nesp_s2l2/train/trainer.py",
-        "        return next((f for f, until in self.config.train.coarse_to_fine if p < until), 1)\n",
-        "        return next((f for f, until in self.config.train.coarse_to_fine if p <= until), 1)\n",
+        " if p < until), 1)\n",
+        " if p <= until), 1)\n",
         ("tests/train/test_ray_draws.py",),
     ),
     _m(
