@@ -47,10 +47,14 @@ def eval_split(
 
 
 def quick_metrics(
-    config: ExperimentConfig, model: PolarRadianceModel, split: EvalSplit, device: torch.device
+    config: ExperimentConfig,
+    model: PolarRadianceModel,
+    split: EvalSplit,
+    device: torch.device,
+    progress: bool | None = None,
 ) -> dict:
     """``s0_psnr`` and ``stokes_psnr`` on the split's first view (the quick evaluations of
-    the training log)."""
+    the training log); ``progress``: the render bar (None: on a terminal only, False: none)."""
     m = evaluate_views(
         model,
         split.views[:1],
@@ -59,6 +63,7 @@ def quick_metrics(
         device,
         wavelengths_nm=split.wavelengths_nm,
         extrapolate=config.eval.extrapolate,
+        progress=progress,
     )
     return {"s0_psnr": m["s0_psnr"], "stokes_psnr": m["stokes_psnr"]}
 
@@ -70,10 +75,12 @@ def run_metrics(
     device: torch.device,
     counters: dict,
     train_wavelengths: list[float] | None,
+    progress: bool | None = None,
 ) -> dict:
     """The contents of ``metrics.json``: :func:`nesp_s2l2.eval.views.evaluate_views` on
     ``split`` plus the run's facts. ``counters``: ``steps``, ``elapsed`` (training seconds),
-    ``samples`` and ``rays`` (this rank's), ``world_size``, ``losses`` (the logged ones)."""
+    ``samples`` and ``rays`` (this rank's), ``world_size``, ``losses`` (the logged ones).
+    ``progress``: the render bar (None: on a terminal only, False: none)."""
     if not split.views:
         raise ValueError(f"data.eval_split = {config.data.eval_split!r}: no views to evaluate")
     metrics = evaluate_views(
@@ -85,6 +92,7 @@ def run_metrics(
         wavelengths_nm=split.wavelengths_nm,
         extrapolate=config.eval.extrapolate,
         channel_names=split.channel_names,
+        progress=progress,
     )
     if train_wavelengths is not None:
         metrics["spectral"] = model.spectral

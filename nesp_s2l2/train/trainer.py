@@ -280,6 +280,11 @@ class Trainer:
         self.rays_done += len(batch)
         return float(loss.detach())
 
+    def _bar_shown(self) -> bool | None:
+        """The render bars of the evaluations: on a terminal only (None) when this run shows
+        progress, else none (False: ``progress=False``, ``nesp-train --no-progress``)."""
+        return None if self.show_progress else False
+
     def eval_split(self) -> EvalSplit:
         """The views of the eval split, as :func:`nesp_s2l2.train.run_metrics.eval_split`."""
         return eval_split(self.config, self.dataset, self.spectral, self.train_wavelengths)
@@ -289,7 +294,7 @@ class Trainer:
         split = self.eval_split()
         if not split.views or not self.is_main:
             return None
-        m = quick_metrics(self.config, self.model, split, self.device)
+        m = quick_metrics(self.config, self.model, split, self.device, self._bar_shown())
         return {"step": self.step, "elapsed": self.elapsed, **m}
 
     def train(self) -> dict:
@@ -378,7 +383,13 @@ class Trainer:
             counters.update(rays=self.rays_done, world_size=self.world_size, losses=self.losses)
             split = self.eval_split()
             metrics = run_metrics(
-                self.config, self.model, split, self.device, counters, self.train_wavelengths
+                self.config,
+                self.model,
+                split,
+                self.device,
+                counters,
+                self.train_wavelengths,
+                self._bar_shown(),
             )
             for m in self.measurements:
                 metrics.update(m.metrics())

@@ -1,6 +1,7 @@
 """How a run draws its rays: ``train.coarse_to_fine`` (the stage a step trains at, by the
 share of its budget, and the checks of the schedule) and ``train.error_sampling`` (the error
-tiles a run learns and its checkpoint keeps)."""
+tiles a run learns and its checkpoint keeps); and that a run without progress bars scores its
+views without one."""
 
 from __future__ import annotations
 
@@ -78,3 +79,22 @@ def test_a_run_learns_its_error_tiles_and_its_checkpoint_keeps_them(tmp_path):
     assert 1 <= int(seen.sum()) <= 64 and bool((tiles.error[seen] >= 0).all())
     resumed = _trainer(tmp_path, [[2, 0.5]], resume=True, error_sampling=0.5, error_tile=2)
     assert torch.equal(resumed.batcher.error_tiles.error.nan_to_num(-1), tiles.error.nan_to_num(-1))
+
+
+def test_a_run_without_progress_scores_without_a_render_bar(tmp_path, monkeypatch):
+    import nesp_s2l2.train.run_metrics as run_metrics
+
+    asked = []
+    evaluate = run_metrics.evaluate_views
+
+    def recording(*args, **kwargs):
+        asked.append(kwargs.get("progress", "not passed"))
+        return evaluate(*args, **kwargs)
+
+    monkeypatch.setattr(run_metrics, "evaluate_views", recording)
+    _trainer(tmp_path, [], steps=2).train()  # progress=False, as nesp-train --no-progress
+    assert asked == [False]
+    shown = _trainer(tmp_path / "shown", [], steps=2)
+    shown.show_progress = True
+    shown.train()
+    assert asked == [False, None]  # a bar on a terminal only
