@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 from nesp_s2l2.eval.report import METRICS, metric_value
 
-__all__ = ["SEED_METRICS", "TARGETS", "seed_table"]
+__all__ = ["SEED_METRICS", "SEAM_TARGETS", "TARGETS", "seam_holds", "seed_table"]
 
 SEED_METRICS = (
     "s0_psnr",
@@ -42,15 +42,25 @@ def _get(head: str, key: str) -> Check:
     return lambda run: metric_value(run.get(head, {}), key)
 
 
-# (label, value of one run, passes?)
-TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
-    ("S2L2 s0 PSNR ≥ 30 dB", _get("s2l2", "s0_psnr"), lambda v: v >= 30.0),
+# (label, value of one run, passes?). The seam itself: Duff's jump shows, S2L2's does not
+SEAM_TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
     ("Duff J ≥ 2", _get("duff", "jump_score"), lambda v: v >= 2.0),
     ("Duff Jex ≥ 0.12", _get("duff", "jump_excess"), lambda v: v >= 0.12),
     ("−0.05 ≤ S2L2 Jex ≤ 0.05", _get("s2l2", "jump_excess"), lambda v: abs(v) <= 0.05),
+)
+TARGETS: tuple[tuple[str, Check, Callable[[float], bool]], ...] = (
+    ("S2L2 s0 PSNR ≥ 30 dB", _get("s2l2", "s0_psnr"), lambda v: v >= 30.0),
+    *SEAM_TARGETS,
     ("Duff Lex ≥ 0.12", _get("duff", "seam_limit_excess"), lambda v: v >= 0.12),
     ("−0.05 ≤ S2L2 Lex ≤ 0.05", _get("s2l2", "seam_limit_excess"), lambda v: abs(v) <= 0.05),
 )
+
+
+def seam_holds(run: dict[str, dict]) -> bool:
+    """Whether one seed's run (``{"s2l2": metrics, "duff": metrics}``) meets every
+    :data:`SEAM_TARGETS` criterion (a missing metric does not)."""
+    values = [(value(run), ok) for _, value, ok in SEAM_TARGETS]
+    return all(v is not None and ok(v) for v, ok in values)
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:

@@ -20,6 +20,7 @@ import torch
 
 from nesp_s2l2.data.types import PolarDataset
 from nesp_s2l2.eval.views import evaluate_views
+from nesp_s2l2.experiments.seam_seeds import seam_holds
 from nesp_s2l2.experiments.study import PlannedRun, run_study
 from nesp_s2l2.io.atomic import write_json_atomic
 from nesp_s2l2.train.checkpoints import load_checkpoint
@@ -239,16 +240,6 @@ def full_curve(
     return curve
 
 
-def seam_holds(s2l2: dict, duff: dict) -> bool:
-    """The seam demo's seam criteria on one seed's final metrics: Duff J ≥ 2 and Jex ≥ 0.12,
-    |Jex| of S2L2 ≤ 0.05 (docs/quality.md)."""
-    return (
-        (duff.get("jump_score") or 0.0) >= 2.0
-        and (duff.get("jump_excess") or 0.0) >= 0.12
-        and abs(s2l2.get("jump_excess") or 0.0) <= 0.05
-    )
-
-
 def summarize(curves: dict[str, list[dict]], seeds: list[int], target_db: float = 30.0) -> dict:
     """The study's numbers from its runs' curves (``{run name: curve}``, names as
     :func:`plan_study`): per head the final metrics of each seed with their mean ± std,
@@ -265,7 +256,8 @@ def summarize(curves: dict[str, list[dict]], seeds: list[int], target_db: float 
         }
     out["s2l2_time_to_target"] = [time_to_reach(curves[f"s2l2_seed{s}"], target_db) for s in seeds]
     out["seam_holds"] = [
-        seam_holds(curves[f"s2l2_seed{s}"][-1], curves[f"duff_seed{s}"][-1]) for s in seeds
+        seam_holds({"s2l2": curves[f"s2l2_seed{s}"][-1], "duff": curves[f"duff_seed{s}"][-1]})
+        for s in seeds
     ]
     if "peer" in curves:
         peer = curves["peer"][-1]

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nesp_s2l2.experiments.seam_seeds import seam_holds
 from nesp_s2l2.experiments.time_to_quality import (
     mean_curve,
     plan_study,
-    seam_holds,
     summarize,
     summary_markdown,
     time_to_reach,
@@ -60,7 +60,7 @@ def test_mean_curve_averages_seeds_on_their_common_snapshots():
 )
 def test_seam_criteria(duff_j, duff_jex, s2l2_jex, holds):
     duff = {"jump_score": duff_j, "jump_excess": duff_jex}
-    assert seam_holds({"jump_excess": s2l2_jex}, duff) is holds
+    assert seam_holds({"s2l2": {"jump_excess": s2l2_jex}, "duff": duff}) is holds
 
 
 def test_summary_ratio_is_the_peer_time_over_the_time_beside_it(tmp_path):
