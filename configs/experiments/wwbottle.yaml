@@ -3,6 +3,8 @@
 # no licence: it is fetched, never committed (docs/real_capture.md says where it comes from and
 # how to fetch it). The data path is one argument:
 #   nesp-train --config configs/experiments/wwbottle.yaml data.root=<the wwbottle folder>
+# Its field is the demo's (positional encoding); wwbottle_planes.yaml is the same with coarse
+# factorized planes, +0.5 dB at 15 minutes and +1.2 dB at 60 (docs/real_capture.md).
 # Every setting that differs from the demo (demo.yaml), and why:
 base: demo.yaml
 name: wwbottle
