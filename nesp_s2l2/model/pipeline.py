@@ -286,9 +286,11 @@ class PolarRadianceModel(nn.Module):
             return out.reshape(n, -1), stats
         z = -directions
         count = self.warmup_samples if self.warming_up else self.num_samples
+        # the samples' bins on their rays, for the distortion loss: only while it trains
+        spans = self.distortion_weight > 0 and torch.is_grad_enabled()
         if self.contraction == "none":
             samples = sample_rays(
-                origins, directions, self.aabb, count, self.grid, jitter, generator
+                origins, directions, self.aabb, count, self.grid, jitter, generator, spans
             )
         else:  # the outside coarser in the same proportion while warming up
             outer = max(1, round(self.outer_samples * count / self.num_samples))
@@ -304,6 +306,7 @@ class PolarRadianceModel(nn.Module):
                 jitter,
                 generator,
                 near=self.near,
+                spans=spans,
             )
         ri = samples.ray_indices
         sample_wl = None if wavelengths is None else wavelengths[ri]
@@ -318,7 +321,7 @@ class PolarRadianceModel(nn.Module):
             sigma, raw = self.field(samples.normalized, zs, sample_wl)
         weights, trans = render_weights(sigma, samples.deltas, ri, n)
         stats = {"samples": len(samples), "opacity": 1.0 - trans}
-        if self.distortion_weight > 0 and torch.is_grad_enabled():
+        if spans:
             stats["distortion"] = distortion(weights, samples.spans, ri, n)
         if self.background is not None:
             # The background is each ray's last sample, weighted by the light that is left:

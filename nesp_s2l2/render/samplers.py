@@ -186,6 +186,7 @@ def sample_rays(
     grid: OccupancyGrid | None = None,
     jitter: bool = True,
     generator: torch.Generator | None = None,
+    spans: bool = False,
 ) -> RaySamples:
     """Stratified samples inside the box, minus those in empty occupancy cells.
 
@@ -196,10 +197,12 @@ def sample_rays(
         grid: occupancy grid to skip empty cells (None: keep every sample).
         jitter: a uniform random point in each bin (training) or the bin centre (rendering).
         generator: random generator for the jitter.
+        spans: also give each sample's bin on the ray's s-axis (``RaySamples.spans``, for the
+            distortion loss; None without).
 
     Returns:
-        Packed :class:`RaySamples`; δ of each sample is its bin length, its span its bin
-        ``[k, k + 1] / num_samples``.
+        Packed :class:`RaySamples`; δ of each sample is its bin length, its span (with
+        ``spans``) its bin ``[k, k + 1] / num_samples``.
     """
     if num_samples < 1:
         raise ValueError(f"num_samples: must be positive, got {num_samples}")
@@ -229,8 +232,8 @@ def sample_rays(
         d_box.index_select(0, ray_idx),
         t[:, None],
     )
-    spans = torch.stack((bin_idx, bin_idx + 1.0), -1) / num_samples
-    return RaySamples(normalized, deltas, ray_idx, n, aabb, spans=spans)
+    bins = torch.stack((bin_idx, bin_idx + 1.0), -1) / num_samples if spans else None
+    return RaySamples(normalized, deltas, ray_idx, n, aabb, spans=bins)
 
 
 def sample_rays_unbounded(
@@ -245,6 +248,7 @@ def sample_rays_unbounded(
     jitter: bool = True,
     generator: torch.Generator | None = None,
     near: float = 0.0,
+    spans: bool = False,
 ) -> RaySamples:
     """Stratified samples along whole rays of an unbounded scene, minus those in empty cells.
 
@@ -281,6 +285,8 @@ def sample_rays_unbounded(
         near: samples closer to the ray origin than this (world units) are dropped, as if
             that space were empty (no scene lies within ``near`` of a camera): the space just
             in front of the cameras, which few views see, cannot hold floaters.
+        spans: also give each sample's bin on the ray's s-axis (``RaySamples.spans``: its
+            S-interval from S(0), ÷ the bins per ray; None without).
 
     Returns:
         Packed :class:`RaySamples` with ``contraction`` set.
@@ -352,10 +358,11 @@ def sample_rays_unbounded(
     x = torch.addcmul(o.index_select(0, ray_idx), d.index_select(0, ray_idx), t[:, None])
     normalized = (0.5 * contract(x, contraction)).to(dtype)
     deltas = deltas.to(dtype)
-    # each bin on the ray's s-axis [0, 1]: its S-interval from the origin's, ÷ the K bins
-    span_s = torch.stack((lower, upper), -1) - s_near[:, None, None]
-    spans = (span_s / count).reshape(-1, 2).index_select(0, flat).to(dtype)
-    samples = RaySamples(normalized, deltas, ray_idx, n, aabb, contraction, spans)
+    bins = None
+    if spans:  # each bin on the ray's s-axis [0, 1]: its S-interval from the origin's, ÷ K
+        span_s = torch.stack((lower, upper), -1) - s_near[:, None, None]
+        bins = (span_s / count).reshape(-1, 2).index_select(0, flat).to(dtype)
+    samples = RaySamples(normalized, deltas, ray_idx, n, aabb, contraction, bins)
     return samples if grid is None else samples.subset(grid.occupied_at_field(normalized))
 
 

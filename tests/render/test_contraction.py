@@ -313,7 +313,7 @@ def test_unbounded_spans_are_the_bins_on_the_rays_s_axis():
     samples (no jitter) sit at their spans' midpoints m = (S(t) + 12.8) / 64."""
     o = torch.tensor([[5.0, 0.1, 0.2]], dtype=torch.float64)
     d = torch.tensor([[-1.0, 0.0, 0.0]], dtype=torch.float64)
-    s = sample_rays_unbounded(o, d, UNIT.double(), 32, 32, 1e4, "inf", jitter=False)
+    s = sample_rays_unbounded(o, d, UNIT.double(), 32, 32, 1e4, "inf", jitter=False, spans=True)
     t = 5.0 - s.positions[:, 0]
     front, behind = (4.0 - t).clamp_min(0.0), (t - 6.0).clamp_min(0.0)
     big_s = torch.where(
@@ -326,7 +326,9 @@ def test_unbounded_spans_are_the_bins_on_the_rays_s_axis():
     # last one cut at far), in order; a near plane and a grid keep the kept samples' spans
     o, d = _rays(300, 7)
     for order in ("inf", "l2"):
-        full = sample_rays_unbounded(o, d, UNIT, 24, 40, 1e3, order, generator=torch.Generator())
+        full = sample_rays_unbounded(
+            o, d, UNIT, 24, 40, 1e3, order, generator=torch.Generator(), spans=True
+        )
         first = torch.ones(len(full), dtype=torch.bool)
         first[1:] = full.ray_indices[1:] != full.ray_indices[:-1]
         assert bool((full.spans[first, 0] == 0).all())
@@ -336,15 +338,16 @@ def test_unbounded_spans_are_the_bins_on_the_rays_s_axis():
         last[:-1] = first[1:]
         torch.testing.assert_close(lengths[~last], torch.full_like(lengths[~last], 1 / 64))
         assert bool((lengths[last] > 0).all() and (lengths[last] <= 1 / 64 + 1e-6).all())
-    full = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False)
-    cut = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False, near=1.5)
+    full = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False, spans=True)
+    assert sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False).spans is None
+    cut = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", jitter=False, near=1.5, spans=True)
     t_full = ((full.positions - o[full.ray_indices]) * d[full.ray_indices]).sum(-1)
     torch.testing.assert_close(cut.spans, full.spans[t_full >= 1.5])
     grid = OccupancyGrid(UNIT, 8, contraction="inf")
     inside = full.normalized.abs().amax(-1) < 0.5  # the box: contracted ÷ 2 within 1/2
     grid.occupied.zero_()
     grid.occupied[grid.field_cell_index(full.normalized[inside])] = True
-    kept = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", grid, jitter=False)
+    kept = sample_rays_unbounded(o, d, UNIT, 32, 32, 1e3, "inf", grid, jitter=False, spans=True)
     occupied = grid.occupied_at_field(full.normalized)
     assert 0 < len(kept) == int(occupied.sum()) < len(full)
     torch.testing.assert_close(kept.spans, full.spans[occupied])

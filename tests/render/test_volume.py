@@ -319,8 +319,10 @@ def test_sample_spans_are_each_samples_bin_on_the_rays_axis():
     box = torch.tensor([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
     o = torch.tensor([[-3.0, 0.2, 0.1], [-3.0, 2.0, 0.0], [0.0, -3.0, 0.3]])
     d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    s = sample_rays(o, d, box, 16, jitter=True, generator=torch.Generator().manual_seed(0))
+    gen = torch.Generator().manual_seed(0)
+    s = sample_rays(o, d, box, 16, jitter=True, generator=gen, spans=True)
     assert s.spans.shape == (len(s), 2)
+    assert sample_rays(o, d, box, 16, jitter=False).spans is None  # only when asked
     # bin k of the ray's chord is [k, k + 1] / 16: found from where the sample lies
     t = ((s.positions - o[s.ray_indices]) * d[s.ray_indices]).sum(-1)
     k = torch.floor((t - 2.0) / 2.0 * 16)  # both hitting rays enter at t = 2, chord 2
@@ -330,6 +332,6 @@ def test_sample_spans_are_each_samples_bin_on_the_rays_axis():
     front = s.positions[:, 0] < 0
     grid.occupied.zero_()
     grid.occupied[grid.cell_index(s.positions[front])] = True
-    kept = sample_rays(o, d, box, 16, grid, True, torch.Generator().manual_seed(0))
+    kept = sample_rays(o, d, box, 16, grid, True, torch.Generator().manual_seed(0), spans=True)
     assert len(kept) == int(front.sum()) == 8
     torch.testing.assert_close(kept.spans, s.spans[front])
