@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 import torch
 
-from nesp_s2l2.data.rays import CameraTable, DownscaledRays, SplitRays
+from nesp_s2l2.data.rays import (
+    CameraTable,
+    DownscaledRays,
+    SplitRays,
+    grid_offsets,
+    locate_in_grids,
+)
 from nesp_s2l2.data.types import RaySource
 
 __all__ = ["TrainBatch", "RayBatcher", "ErrorTiles"]
@@ -64,8 +70,7 @@ class ErrorTiles:
         self.cameras, self.tile = cameras.to("cpu"), int(tile)
         sizes = self.cameras.sizes
         self.tiles = torch.div(sizes + self.tile - 1, self.tile, rounding_mode="floor")  # (V, 2)
-        counts = self.tiles[:, 0] * self.tiles[:, 1]
-        self.offsets = torch.cat((counts.new_zeros(1), counts.cumsum(0)))  # (V + 1,)
+        self.offsets = grid_offsets(self.tiles)  # (V + 1,)
         self.error = torch.full((int(self.offsets[-1]),), float("nan"), dtype=torch.float64)
 
     def __len__(self) -> int:
@@ -88,10 +93,7 @@ class ErrorTiles:
         device = generator.device
         tile = torch.multinomial(weights.to(device), count, True, generator=generator).cpu()
         u = torch.rand(count, 2, generator=generator, device=device).double().cpu()
-        view = torch.searchsorted(self.offsets, tile, right=True) - 1
-        local = tile - self.offsets[view]
-        ty = torch.div(local, self.tiles[view, 1], rounding_mode="floor")
-        tx = local % self.tiles[view, 1]
+        view, ty, tx = locate_in_grids(self.offsets, self.tiles, tile)
         h, w = self.cameras.sizes[view].unbind(-1)
         r0, c0 = ty * self.tile, tx * self.tile
         rows = r0 + (u[:, 0] * (h - r0).clamp_max(self.tile)).long()

@@ -47,6 +47,8 @@ __all__ = [
     "SplitRays",
     "DownscaledRays",
     "CameraTable",
+    "grid_offsets",
+    "locate_in_grids",
     "distort_normalized",
     "undistort_normalized",
     "opencv_to_opengl",
@@ -332,6 +334,37 @@ def split_rays(dataset: PolarDataset, split: str, dtype: torch.dtype = torch.flo
     )
 
 
+def grid_offsets(sizes: torch.Tensor) -> torch.Tensor:
+    """``(V, 2)`` int64 (rows, columns) of V pixel grids → ``(V + 1,)`` int64 offsets: grid
+    v's cells are the flat indices ``offsets[v] … offsets[v + 1] − 1`` (grid-major, then
+    row-major), the numbering of :class:`SplitRays`, :class:`DownscaledRays` and
+    :class:`~nesp_s2l2.data.batches.ErrorTiles`."""
+    counts = sizes[:, 0] * sizes[:, 1]
+    return torch.cat((counts.new_zeros(1), counts.cumsum(0)))
+
+
+def locate_in_grids(
+    offsets: torch.Tensor, sizes: torch.Tensor, idx: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``(N,)`` flat indices of :func:`grid_offsets`' numbering → ``(N,)`` int64 grid, row
+    and column."""
+    grid = torch.searchsorted(offsets, idx, right=True) - 1
+    local = idx - offsets[grid]
+    width = sizes[grid, 1]
+    return grid, torch.div(local, width, rounding_mode="floor"), local % width
+
+
+def _checked_indices(idx: torch.Tensor | slice, count: int, device, what: str) -> torch.Tensor:
+    """``idx`` (an integer tensor or a slice of ``range(count)``) as int64 on ``device``;
+    IndexError naming ``what`` (e.g. "split 'train': ray indices") when one is out of range."""
+    if isinstance(idx, slice):
+        idx = torch.arange(count, device=device)[idx]
+    idx = idx.to(device=device, dtype=torch.int64)
+    if idx.numel() and not (0 <= int(idx.min()) and int(idx.max()) < count):
+        raise IndexError(f"{what} must be in [0, {count}), got {int(idx.min())} … {int(idx.max())}")
+    return idx
+
+
 class CameraTable:
     """The cameras of a list of views, stacked so that each ray looks its camera up.
 
@@ -358,8 +391,7 @@ class CameraTable:
         self.c2w = torch.stack(poses)
         self.intrinsics = torch.stack(intrinsics)
         self.sizes = torch.tensor([[v.height, v.width] for v in views], dtype=torch.int64)
-        counts = self.sizes[:, 0] * self.sizes[:, 1]
-        self.offsets = torch.cat((torch.zeros(1, dtype=torch.int64), counts.cumsum(0)))
+        self.offsets = grid_offsets(self.sizes)
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
@@ -372,10 +404,7 @@ class CameraTable:
 
     def locate(self, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(N,)`` flat pixel indices → ``(N,)`` int64 view, row and column."""
-        view = torch.searchsorted(self.offsets, idx, right=True) - 1
-        local = idx - self.offsets[view]
-        width = self.sizes[view, 1]
-        return view, torch.div(local, width, rounding_mode="floor"), local % width
+        return locate_in_grids(self.offsets, self.sizes, idx)
 
     def rays(
         self, view: torch.Tensor, row: torch.Tensor, col: torch.Tensor
@@ -489,15 +518,7 @@ class SplitRays:
         """The rays (and, with ``targets``, the targets and masks) at flat indices ``idx``
         (an ``(N,)`` integer tensor or a slice), as ``RayBundle.index`` of
         :func:`split_rays`'s bundle would give them."""
-        n_all = len(self)
-        if isinstance(idx, slice):
-            idx = torch.arange(n_all, device=self.device)[idx]
-        idx = idx.to(device=self.device, dtype=torch.int64)
-        if idx.numel() and not (0 <= int(idx.min()) and int(idx.max()) < n_all):
-            raise IndexError(
-                f"split {self.name!r}: ray indices must be in [0, {n_all}), got "
-                f"{int(idx.min())} … {int(idx.max())}"
-            )
+        idx = _checked_indices(idx, len(self), self.device, f"split {self.name!r}: ray indices")
         view, row, col = self.cameras.locate(idx)
         origins, d, frames = self.cameras.rays(view, row, col)
         stokes = mask = None
@@ -638,8 +659,7 @@ class DownscaledRays:
             )
         self.rays, self.factor = rays, factor
         self.blocks = torch.div(sizes, factor, rounding_mode="floor")  # (V, 2) rows, columns
-        counts = self.blocks[:, 0] * self.blocks[:, 1]
-        self.offsets = torch.cat((counts.new_zeros(1), counts.cumsum(0)))
+        self.offsets = grid_offsets(self.blocks)
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
@@ -658,20 +678,11 @@ class DownscaledRays:
     def index(self, idx: torch.Tensor | slice, targets: bool = True) -> RayBundle:
         """The block rays (and, with ``targets``, their box-filtered targets and masks) at
         flat block indices ``idx`` (an ``(N,)`` integer tensor or a slice)."""
-        n_all, f = len(self), self.factor
-        if isinstance(idx, slice):
-            idx = torch.arange(n_all)[idx]
-        idx = idx.to(device=self.device, dtype=torch.int64)
-        if idx.numel() and not (0 <= int(idx.min()) and int(idx.max()) < n_all):
-            raise IndexError(
-                f"split {self.rays.name!r} at 1/{f}: block indices must be in [0, {n_all}), "
-                f"got {int(idx.min())} … {int(idx.max())}"
-            )
+        f = self.factor
+        what = f"split {self.rays.name!r} at 1/{f}: block indices"
+        idx = _checked_indices(idx, len(self), self.device, what)
         offsets, blocks = self.offsets.to(self.device), self.blocks.to(self.device)
-        view = torch.searchsorted(offsets, idx, right=True) - 1
-        local = idx - offsets[view]
-        block_row = torch.div(local, blocks[view, 1], rounding_mode="floor")
-        block_col = local % blocks[view, 1]
+        view, block_row, block_col = locate_in_grids(offsets, blocks, idx)
         cameras = self.rays.cameras
         centre = 0.5 * (f - 1)
         origins, d, frames = pixel_rays(
