@@ -77,7 +77,7 @@ class RaySamples:
             (start, end): the sampler's K bins per ray are each 1/K long on it (the bin index
             ÷ K in the box; mip-NeRF 360's s-space, even in disparity, outside it). What the
             distortion loss measures distances in (:func:`nesp_s2l2.render.volume.distortion`);
-            None where a sampler gives none.
+            None unless the sampler was asked for them (``spans=True``).
 
     ``positions`` ``(M, 3)``: the world positions, computed from ``normalized`` on demand
     (through :func:`uncontract` for an unbounded scene).
